@@ -17,34 +17,69 @@ the Table-3 'equivalent emissivities' instead (with the same momentum scale), wh
 plates gives ``ε_w (1+ρ_t)/(1−ρ_w ρ_t)`` times Eq. 3 (0.25 for an EH wall with the Table-3
 values) and does not keep a uniformly heated cavity locally force-free.
 
-Radiosity mesh (modelling choice)
----------------------------------
-With ρ ≈ 0.95–0.98 radiation bounces hundreds of times but stays within a few gap widths of
-where it was emitted, so radiosity is far from uniform over a 23 mm temperature facet.  The
-exchange is therefore solved on a *radiosity mesh* of rectangular sub-patches, refined
-independently of the temperature facets (piecewise-constant radiosity, Galerkin-type
-exchange with exact analytic patch-to-patch view factors).  The mesh is conforming: its
-break points along every in-plane axis are the temperature-facet edges, the projections of
-the TM edges onto the EH walls (``±side/2``, where EH walls pass from "seen by a TM face" to
-"behind it") and 0 (so every mirror orbit has 8 members); each interval between break points
-is split into ``ceil(length / h)`` equal pieces, where ``h`` is the refinement parameter
-(target sub-patch edge, m).  Obstruction of EH–EH paths by the TM, vector and moment view
-factors: see :mod:`ltpda_py.lpf.viewfactors`.
-
-Solution (numerical choice)
----------------------------
-The cavity is symmetric under the three coordinate mirrors (group Z₂³ of order 8) and the
-conforming mesh is too, so the radiosity operator is block-diagonalised exactly into 8
-blocks of one eighth of the size (one per character of the group) and only the view-factor
-rows of one patch per mirror orbit are computed (``solver="symmetric"``, default).
-``solver="full"`` assembles and solves the whole dense system (the straightforward method,
-kept for checks and for benchmarking).  Each block is solved by dense LU for all
-temperature facets at once.  ``uniform_facets=True`` solves instead with radiosity assumed
-uniform over each temperature facet (exact integrals aggregated from the mesh): the
-textbook method, which PHYSICS.md says is off by tens of per cent for radiation pressure.
-
 Gain matrices are ``6 × N_facets``: rows ``F_x, F_y, F_z`` (N/K) and ``τ_x, τ_y, τ_z`` (N·m/K,
 about the TM centre) per kelvin of each temperature facet (EH and TM facets alike).
+
+Discretisation (modelling / numerical choices)
+----------------------------------------------
+With ρ ≈ 0.95–0.98 radiation bounces tens of times and stays within a diffusion length
+(≈ 1 cm) of where it was emitted, so radiosity is far from uniform over a 23 mm temperature
+facet.  The exchange is solved by a Galerkin method with piecewise-constant radiosity on a
+*radiosity mesh* of rectangular sub-patches, independent of the temperature facets, with
+exact patch-to-patch view factors (:mod:`ltpda_py.lpf.viewfactors`).  Every face of the
+cavity is a tensor-product grid whose break points include the temperature-facet edges, 0
+(so that each mirror orbit has 8 members) and, on the EH walls, the projections ``±side/2``
+of the TM edges.
+
+Where the error of that method comes from (measured, see ``tests/lpf`` and
+``benchmarks/bench_lpf_gains.py``):
+
+* a smooth ``O(h²)`` error from the diffusion profile of radiosity in the interior of the
+  faces — the largest part for radiation pressure (≈ 0.3 % at a 1 mm mesh);
+* a boundary layer on the EH walls within ≈ 0.5 mm of the projected TM edges: a wall point
+  just inside the projection sees, round the TM edge, a part of the perpendicular wall that
+  grows like ``g_1 g_2 / Y`` with its distance ``Y`` from the edge, so radiosity changes
+  over ``g_1 g_2 / side`` ≈ 0.25–0.5 mm; on a uniform mesh this spoils the ``h²`` behaviour;
+* the strips of the EH walls beyond the TM projection ("bands", one gap wide).
+
+The default mesh (``grading="graded"``) therefore has uniform cells of edge ≈ ``h`` in the
+interior and a fixed geometric grading (cells halving down to :data:`DEFAULT_EDGE`'s minimum
+sizes) in a zone of width ``DEFAULT_EDGE.width`` on both sides of every projected TM edge
+and towards the TM face edges.  The default gains are then the Richardson extrapolation
+``G = G_{h/2} + (G_{h/2} − G_h)/3`` of the gains on two nested meshes whose interior
+spacings are ``h`` and ``h/2`` (the graded zones are the same on both), which removes the
+``h²`` term; :func:`gain_estimate` returns the estimate together with the error estimates.
+``grading="uniform"`` (``ceil(L/h)`` equal cells between break points, the straightforward
+mesh) and ``"cosine"`` are kept for comparison.
+
+Operators and solution (numerical choices)
+------------------------------------------
+* **Assembly by face pairs**: the unobstructed view factors of all patch pairs of two faces
+  come at once from a table of the corner function (exact, see
+  :func:`~ltpda_py.lpf.viewfactors.grid_view_factors`); the EH–EH blocks are then corrected
+  for the shadow of the TM (exact classification and closed-form-in-one-direction
+  integration for the "prism" pairs, kink-split Gauss–Legendre for the rest; closure
+  ``Σ_j F_kj = 1`` then holds to ~1e-7 without any correction).  The TM momentum and moment
+  per unit power of each EH patch come from closed-form point-to-face vector view factors
+  integrated over the patch (:func:`~ltpda_py.lpf.viewfactors.rect_to_cube_vector_view_factors`).
+* **Symmetry** (``solver="symmetric"``, default): the cavity is invariant under the three
+  coordinate mirrors (group Z₂³).  Only the rows of the EH patches with all centre
+  coordinates > 0 (one per orbit) are assembled, directly into the 8 symmetry-adapted
+  blocks; each output (F_x … τ_z) transforms by one character, so only its block is needed
+  (6 of 8).
+* **Elimination of the TM**: TM patches only see the EH, so ``J_TM = E_TM + ρ_TM P J_EH``
+  is substituted; the optics-free product ``P D⁻¹ Pᵀ`` is shared by both effects and cached.
+  With reciprocity the remaining EH system is ``D_E (D_E⁻¹ − ρ_EH (M + ρ_TM Q))`` with ``M``,
+  ``Q`` symmetric, so each block is solved by one Cholesky factorisation.
+* **Adjoint**: one solve per output gives the output's row of the gain matrix for all 48
+  facets at once.
+* ``solver="full"`` assembles the whole dense ``F`` from the same face-pair blocks and
+  solves the full radiosity system (for checks); the pairwise assembly of the first version
+  (one analytic view factor per pair, Gauss visible fractions, closure by Sinkhorn) is kept
+  as ``assembly="pairwise"`` with ``solver="full"`` for benchmarking only.
+* Operators are cached per ``(mesh, solver, ...)`` in-process (``functools.lru_cache``;
+  ``Geometry`` and ``RadiosityMesh`` are hashable), so the two effects and repeated calls
+  share them.
 """
 
 from __future__ import annotations
@@ -52,7 +87,8 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -62,7 +98,11 @@ from scipy.constants import sigma as STEFAN_BOLTZMANN
 
 from .geometry import FACES, IN_PLANE_AXES, SURFACES, Geometry, SurfaceOptics
 from .viewfactors import (
+    FaceGrid,
+    grid_view_factors,
+    obstructed_grid_view_factors,
     obstructed_view_factors,
+    rect_to_cube_vector_view_factors,
     rectangle_view_factors,
     vector_moment_view_factors,
 )
@@ -74,37 +114,37 @@ __all__ = [
     "TM_OPTICS",
     "ConvergenceStudy",
     "ExchangeOperators",
+    "GainEstimate",
     "RadiosityMesh",
     "build_mesh",
     "convergence_study",
     "exchange_gains",
     "exchange_operators",
+    "gain_estimate",
     "radiation_pressure_gains",
     "radiometer_gains",
 ]
 
-#: Default radiosity-mesh refinement (target sub-patch edge, m).
-DEFAULT_H: float = 3.0e-3
+#: Default radiosity-mesh size ``h`` (finer Richardson level; the coarser one is 1.5 h), m.
+DEFAULT_H: float = 4.0e-3
 #: Paper Table 2 optics (radiation pressure): TM and EH.
 TM_OPTICS: SurfaceOptics = SurfaceOptics(0.02, 0.98)
 EH_OPTICS: SurfaceOptics = SurfaceOptics(0.05, 0.95)
 #: Default spacing of the radiosity mesh.
-DEFAULT_GRADING: str = "cosine"
+DEFAULT_GRADING: str = "graded"
 
 _GROUP = np.arange(8)  # bit c set: mirror x_c -> -x_c
+#: Character (bit mask of the mirrors that flip its sign) of F_x, F_y, F_z, τ_x, τ_y, τ_z.
+_CHI_OUT = (1, 2, 4, 6, 5, 3)
 
 
 def _signs(g: int) -> np.ndarray:
     return np.array([-1.0 if (g >> c) & 1 else 1.0 for c in range(3)])
 
 
-def _character(chi: int, g: np.ndarray | int) -> np.ndarray:
+def _char(chi: int, g: int) -> float:
     """Character χ(g) = (−1)^popcount(χ & g) of the group Z₂³."""
-    x = np.bitwise_and(chi, g)
-    par = np.zeros_like(np.asarray(x))
-    for c in range(3):
-        par = par ^ ((np.asarray(x) >> c) & 1)
-    return np.where(par == 1, -1.0, 1.0)
+    return -1.0 if bin(chi & g).count("1") % 2 else 1.0
 
 
 # --------------------------------------------------------------------------------- mesh
@@ -116,7 +156,11 @@ class RadiosityMesh:
     ----------
     geometry : Geometry
     h : float
-        Refinement parameter: target sub-patch edge, m.
+        Mesh size parameter, m (see :func:`build_mesh`).
+    grading : str
+        ``"graded"``, ``"uniform"`` or ``"cosine"``.
+    level : int
+        Interior cells are ``2**level`` times finer than for ``level=0``.
     lo, hi : ndarray, shape (ns, 3)
         Sub-patch corners, m.
     normal : ndarray, shape (ns, 3)
@@ -131,11 +175,18 @@ class RadiosityMesh:
     mirror : ndarray of int, shape (8, ns)
         ``mirror[g, s]`` is the image of sub-patch ``s`` under the mirrors in bit mask ``g``.
     reps : ndarray of int
-        One sub-patch per mirror orbit (the one with all centre coordinates > 0).
+        One sub-patch per mirror orbit (the one with all centre coordinates > 0): the
+        positive quadrants of the +X, +Y, +Z faces, EH first.
+    grids : tuple of FaceGrid
+        The 12 face grids (EH +X … −Z, then TM), sub-patches numbered face by face.
+    face_start : ndarray of int, shape (13,)
+        First sub-patch of each face (and the total).
     """
 
     geometry: Geometry
     h: float
+    grading: str
+    level: int
     lo: np.ndarray
     hi: np.ndarray
     normal: np.ndarray
@@ -145,29 +196,88 @@ class RadiosityMesh:
     facet: np.ndarray
     mirror: np.ndarray
     reps: np.ndarray
+    grids: tuple = field(repr=False, default=())
+    face_start: np.ndarray = field(repr=False, default=None)
 
     @property
     def size(self) -> int:
         """Number of sub-patches."""
         return len(self.area)
 
-
-def _breaks(edges: np.ndarray, extra: list[float], h: float, grading: str) -> np.ndarray:
-    pts = np.unique(np.round(np.concatenate([edges, extra]), 15))
-    out = [pts[:1]]
-    for a, b in itertools.pairwise(pts):
-        k = max(1, math.ceil((b - a) / h - 1e-9))
-        s = np.arange(1, k + 1) / k
-        if grading == "cosine":
-            s = 0.5 * (1.0 - np.cos(np.pi * s))
-            s[-1] = 1.0
-        out.append(a + (b - a) * s)
-    return np.concatenate(out)
+    @property
+    def n_rep_eh(self) -> int:
+        """Number of EH orbit representatives (they come first in ``reps``)."""
+        return int(np.count_nonzero(~self.is_tm[self.reps]))
 
 
-@functools.lru_cache(maxsize=8)
+def _split(a: float, b: float, k: int, grading: str) -> np.ndarray:
+    """``k`` cells on ``[a, b]`` (uniform or cosine), break points without ``a``."""
+    s = np.arange(1, k + 1) / k
+    if grading == "cosine":
+        s = 0.5 * (1.0 - np.cos(np.pi * s))
+        s[-1] = 1.0
+    return a + (b - a) * s
+
+
+def _cells(length: float, h: float, factor: float = 1.0) -> int:
+    return max(1, math.ceil(factor * length / h - 1e-6))
+
+
+def _half_axis(edges: np.ndarray, a: float, length: float, eh: bool, h: float, grading: str,
+               level: int) -> np.ndarray:
+    """Break points on ``[0, length]`` of one half axis of a face.
+
+    ``edges`` are the temperature-facet edges, ``a`` the TM half side; EH walls (``eh``)
+    extend beyond ``a`` by one gap.
+    """
+    fac = 2**level
+    tiny = 1e-9 * length
+    fixed = np.unique(np.concatenate([[0.0], edges[edges > tiny], [length]]))
+    if grading in ("uniform", "cosine"):
+        pts = fixed if not eh else np.unique(np.concatenate([fixed, [a]]))
+        out = [pts[:1]]
+        for lo, hi in itertools.pairwise(pts):
+            out.append(_split(lo, hi, _cells(hi - lo, h) * fac, grading))
+        return np.concatenate(out)
+    if grading != "graded":
+        raise ValueError(f"grading must be 'graded', 'uniform' or 'cosine', got {grading!r}")
+    out = [np.zeros(1)]
+    main = np.concatenate([[0.0], fixed[(fixed > tiny) & (fixed < a - tiny)], [a]])
+    for lo, hi in itertools.pairwise(main):
+        if hi < a - tiny:
+            out.append(_split(lo, hi, _cells(hi - lo, h) * fac, "uniform"))
+            continue
+        # last interval before the (projected) TM edge: x = a - (a - lo) (1 - s)^2
+        k = max(2, _cells(hi - lo, h, 2.0)) * fac
+        out.append(hi - (hi - lo) * (1.0 - np.arange(1, k + 1) / k) ** 2)
+    if eh:  # the strip beyond the projection: x = a + g s^2
+        band = np.concatenate([[a], fixed[fixed > a + tiny]])
+        for lo, hi in itertools.pairwise(band):
+            if lo > a + tiny:
+                out.append(_split(lo, hi, _cells(hi - lo, h) * fac, "uniform"))
+                continue
+            k = max(2, _cells(hi - lo, h, 4.0)) * fac
+            out.append(lo + (hi - lo) * (np.arange(1, k + 1) / k) ** 2)
+    pts = np.concatenate(out)
+    pts[-1] = length
+    return pts
+
+
+def _graded_count(geometry: Geometry, h: float) -> int:
+    """Cells of the graded interval of a TM face half axis (sets the Richardson ratio)."""
+    a = geometry.half
+    e = geometry.face_extent("TM", "+X")[1]
+    inner = e[(e > 1e-9 * a) & (e < a * (1 - 1e-9))]
+    lo = inner.max() if inner.size else 0.0
+    return max(2, _cells(a - lo, h, 2.0))
+
+
+@functools.lru_cache(maxsize=16)
 def build_mesh(
-    geometry: Geometry, h: float = DEFAULT_H, grading: str = DEFAULT_GRADING
+    geometry: Geometry,
+    h: float = DEFAULT_H,
+    grading: str = DEFAULT_GRADING,
+    level: int = 0,
 ) -> RadiosityMesh:
     """Build the conforming, mirror-symmetric radiosity mesh.
 
@@ -175,48 +285,57 @@ def build_mesh(
     ----------
     geometry : Geometry
     h : float
-        Target sub-patch edge, m (> 0): each interval between break points of length ``L``
-        gets ``ceil(L / h)`` sub-intervals.  ``h >= side`` gives the coarsest conforming mesh.
-    grading : {"cosine", "uniform"}
-        Spacing of the sub-intervals: uniform, or clustered towards both ends of each
-        interval (Chebyshev–Lobatto / cosine spacing), i.e. towards the TM edges, the
-        cavity corners and the temperature-facet boundaries where radiosity varies fastest.
+        Mesh size, m (> 0).  ``"uniform"`` / ``"cosine"``: each interval between break points
+        (facet edges, 0, ``±side/2``) of length ``L`` gets ``ceil(L / h)`` cells.
+        ``"graded"``: the interval ``[b, a]`` between the last facet edge ``b`` (0 for the
+        default 2 × 2 facets) and the (projected) TM edge ``a`` gets ``k = ceil(2 (a − b)/h)``
+        cells at ``x = a − (a − b)(1 − i/k)²`` (largest cell ≈ ``h`` next to ``b``, smallest
+        ``(a − b)/k²`` next to the edge), other facet intervals ``ceil(L/h)`` uniform cells,
+        and the strips of the EH walls beyond the projection (one gap ``g`` wide)
+        ``ceil(4 g/h)`` cells at ``a + g (i/k)²``.
+    grading : {"graded", "uniform", "cosine"}
+        See ``h``; ``"cosine"`` is uniform with cosine (Chebyshev–Lobatto) spacing.
+    level : int
+        Refinement level (>= 0): all cell counts times ``2**level`` (nested meshes).
     """
-    if grading not in ("cosine", "uniform"):
-        raise ValueError(f"grading must be 'cosine' or 'uniform', got {grading!r}")
     if not (isinstance(h, (int, float)) and np.isfinite(h) and h > 0):
         raise ValueError(f"h (radiosity mesh size, m) must be a finite number > 0, got {h!r}")
+    if grading not in ("graded", "uniform", "cosine"):
+        raise ValueError(f"grading must be 'graded', 'uniform' or 'cosine', got {grading!r}")
+    if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or level < 0:
+        raise ValueError(f"level must be an int >= 0, got {level!r}")
     h = float(h)
     a = geometry.half
-    table = geometry.facets()
     n = geometry.n
+    grids, starts = [], [0]
     los, his, nrm, fac, tm = [], [], [], [], []
     for si, surf in enumerate(SURFACES):
         for fi, face in enumerate(FACES):
             axis = "XYZ".index(face[1])
+            sign = 1.0 if face[0] == "+" else -1.0
             ua, va = IN_PLANE_AXES[axis]
             plane, ue, ve = geometry.face_extent(surf, face)
-            extra = [-a, 0.0, a] if surf == "EH" else [0.0]
-            bu = _breaks(ue, [x for x in extra if ue[0] < x < ue[-1]], h, grading)
-            bv = _breaks(ve, [x for x in extra if ve[0] < x < ve[-1]], h, grading)
+            bks = []
+            for e in (ue, ve):
+                pos = _half_axis(e, a, float(e[-1]), surf == "EH", h, grading, int(level))
+                bks.append(np.concatenate([-pos[::-1], pos[1:]]))
+            bu, bv = bks
+            nu, nv = len(bu) - 1, len(bv) - 1
             iu = np.clip(np.searchsorted(ue, 0.5 * (bu[:-1] + bu[1:])) - 1, 0, n - 1)
             iv = np.clip(np.searchsorted(ve, 0.5 * (bv[:-1] + bv[1:])) - 1, 0, n - 1)
-            nu, nv = len(bu) - 1, len(bv) - 1
-            lo = np.zeros((nu, nv, 3))
-            hi = np.zeros((nu, nv, 3))
-            lo[..., axis] = hi[..., axis] = plane
-            lo[..., ua] = bu[:-1, None]
-            hi[..., ua] = bu[1:, None]
-            lo[..., va] = bv[None, :-1]
-            hi[..., va] = bv[None, 1:]
-            base = (si * 6 + fi) * n * n
-            f = base + iu[:, None] * n + iv[None, :]
-            nvec = table.normal[base]
-            los.append(lo.reshape(-1, 3))
-            his.append(hi.reshape(-1, 3))
+            nsign = sign if surf == "TM" else -sign
+            grid = FaceGrid(axis, float(plane), nsign, bu, bv)
+            grids.append(grid)
+            lo, hi = grid.boxes()
+            los.append(lo)
+            his.append(hi)
+            nvec = np.zeros(3)
+            nvec[axis] = nsign
             nrm.append(np.repeat(nvec[None, :], nu * nv, axis=0))
-            fac.append(f.ravel())
+            base = (si * 6 + fi) * n * n
+            fac.append((base + iu[:, None] * n + iv[None, :]).ravel())
             tm.append(np.full(nu * nv, surf == "TM"))
+            starts.append(starts[-1] + nu * nv)
     lo = np.concatenate(los)
     hi = np.concatenate(his)
     normal = np.concatenate(nrm)
@@ -225,19 +344,28 @@ def build_mesh(
     ax = np.argmax(np.abs(normal), axis=1)
     ext[np.arange(len(ax)), ax] = 1.0
     area = np.prod(ext, axis=1)
-    # mirror permutations by matching centroids (quantised to 1e-10 of the cavity size)
-    q = 1e-10 * float(np.max(geometry.eh_half))
-    key = {tuple(k): i for i, k in enumerate(np.round(centre / q).astype(np.int64).tolist())}
-    mirror = np.empty((8, len(area)), dtype=int)
+    # mirror maps from the grid structure (break points are symmetric about 0)
+    mirror = np.empty((8, len(area)), dtype=np.int64)
     for g in _GROUP:
-        img = np.round(centre * _signs(int(g)) / q).astype(np.int64).tolist()
-        mirror[g] = [key[tuple(k)] for k in img]
+        for k, grid in enumerate(grids):
+            si, fi = divmod(k, 6)
+            axis = grid.axis
+            flip = (g >> axis) & 1
+            k2 = si * 6 + (fi ^ 1 if flip else fi)
+            nu, nv = grid.shape
+            iu = np.arange(nu)[::-1] if (g >> grid.uv[0]) & 1 else np.arange(nu)
+            iv = np.arange(nv)[::-1] if (g >> grid.uv[1]) & 1 else np.arange(nv)
+            mirror[g, starts[k] : starts[k + 1]] = (starts[k2] + iu[:, None] * nv
+                                                    + iv[None, :]).ravel()
     reps = np.flatnonzero(np.all(centre > 0, axis=1))
     mesh = RadiosityMesh(
-        geometry=geometry, h=h, lo=lo, hi=hi, normal=normal, centre=centre, area=area,
-        is_tm=np.concatenate(tm), facet=np.concatenate(fac), mirror=mirror, reps=reps,
+        geometry=geometry, h=h, grading=grading, level=int(level), lo=lo, hi=hi,
+        normal=normal, centre=centre, area=area, is_tm=np.concatenate(tm),
+        facet=np.concatenate(fac), mirror=mirror, reps=reps, grids=tuple(grids),
+        face_start=np.array(starts),
     )
-    for name in ("lo", "hi", "normal", "centre", "area", "is_tm", "facet", "mirror", "reps"):
+    for name in ("lo", "hi", "normal", "centre", "area", "is_tm", "facet", "mirror", "reps",
+                 "face_start"):
         getattr(mesh, name).flags.writeable = False
     if len(reps) * 8 != len(area):
         raise RuntimeError("radiosity mesh is not mirror-symmetric with free orbits")
@@ -252,198 +380,242 @@ class ExchangeOperators:
     Attributes
     ----------
     mesh : RadiosityMesh
+    solver : {"symmetric", "full"}
     rows : ndarray of int
-        Sub-patches whose view-factor rows are stored (``mesh.reps`` or all).
-    F : ndarray, shape (len(rows), ns)
-        View factors ``F[p, k]`` from ``rows[p]`` to sub-patch ``k``, with obstruction.
-    W : ndarray, shape (ns, 6)
-        For each sub-patch ``k``: ``Σ_{j∈TM} (U_kj, M_kj)`` — the momentum (and moment about
-        the TM centre, m) delivered to the TM per unit power leaving ``k`` times ``c``.
-        Zero for TM patches (the TM is convex).
+        Sub-patches whose view-factor rows were assembled (EH orbit representatives, or
+        all sub-patches).
+    F : ndarray, shape (ns, ns) or None
+        Full view-factor matrix (``solver="full"`` only).
+    W : ndarray, shape (ns, 6) or (n_rep_eh, 6)
+        Momentum × c (N s / J · c = dimensionless) and moment × c (m) delivered to the TM
+        per unit power leaving each EH sub-patch (zero for TM patches); for the symmetric
+        solver for the EH representatives only.
     raw_closure_error : float
-        ``max_k |Σ_j F_kj − 1|`` before the closure correction.
+        ``max_k |Σ_j F_kj − 1|`` over the assembled rows (no correction is applied by the
+        face-grid assembly).
+    blocks : dict
+        Symmetric solver: per character ``χ``, the symmetric matrices ``M`` and ``Q`` and the
+        coupling ``P`` (EH reps × TM reps) of the module notes.
+    timings : dict
+        Seconds spent in assembly, obstruction, vector view factors and products.
     """
 
     mesh: RadiosityMesh
     rows: np.ndarray
-    F: np.ndarray
+    F: np.ndarray | None
     W: np.ndarray
     raw_closure_error: float = float("nan")
+    solver: str = "symmetric"
+    blocks: dict = field(default_factory=dict, repr=False)
+    timings: dict = field(default_factory=dict, repr=False)
 
 
-def _in_front_pairs(lo_r, hi_r, n_r, lo_c, hi_c, tol):
-    """(nr, nc) bool: receiver rectangles c have some part strictly in front of rectangle r."""
-    ax = np.argmax(np.abs(n_r), axis=1)
-    rows = np.arange(len(ax))
-    s = n_r[rows, ax]
-    plane = lo_r[rows, ax]
-    top = np.where(s[:, None] > 0, hi_c[:, ax].T, -lo_c[:, ax].T) - (s * plane)[:, None]
-    return top > tol
+def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: int,
+                      skip=frozenset()):
+    """Yield ``(k1, rows, k2, cols, block)``: view factors from (a quadrant of) face ``k1``
+    to face ``k2`` for every pair of faces that see each other, except the ``(k1, k2)`` in
+    ``skip``; ``emitters`` lists ``(k1, quadrant)``."""
+    a = mesh.geometry.half
+    grids = mesh.grids
+    for k1, quadrant in emitters:
+        g1 = grids[k1]
+        nu1, nv1 = g1.shape
+        iu0 = int(np.searchsorted(g1.bu, 0.0)) if quadrant else 0
+        iv0 = int(np.searchsorted(g1.bv, 0.0)) if quadrant else 0
+        base1 = g1._replace(bu=g1.bu[iu0:], bv=g1.bv[iv0:])
+        iu_all = np.arange(iu0, nu1)
+        iv_all = np.arange(iv0, nv1)
+        tm1 = k1 >= 6
+        for k2, g2 in enumerate(grids):
+            if k2 == k1 or (tm1 and k2 >= 6) or (k1, k2) in skip:
+                continue
+            A, B = g1.axis, g2.axis
+            c1, c2, s1, s2 = g1.plane, g2.plane, g1.nsign, g2.nsign
+            e1, ju, jv = base1, iu_all, iv_all
+            r2 = g2
+            ku = np.arange(g2.shape[0])
+            kv = np.arange(g2.shape[1])
+            if A == B:
+                if not (s1 * (c2 - c1) > 0 and s2 * (c1 - c2) > 0):
+                    continue
+            else:
+                # emitter part in front of the receiver plane and vice versa
+                b = e1.breaks(B)
+                sel = np.flatnonzero(s2 * (0.5 * (b[:-1] + b[1:]) - c2) > 0)
+                if sel.size == 0:
+                    continue
+                e1 = e1.with_breaks(B, b[sel[0] : sel[-1] + 2])
+                if B == g1.uv[0]:
+                    ju = iu_all[sel]
+                else:
+                    jv = iv_all[sel]
+                b = r2.breaks(A)
+                sel = np.flatnonzero(s1 * (0.5 * (b[:-1] + b[1:]) - c1) > 0)
+                if sel.size == 0:
+                    continue
+                r2 = r2.with_breaks(A, b[sel[0] : sel[-1] + 2])
+                if A == g2.uv[0]:
+                    ku = ku[sel]
+                else:
+                    kv = kv[sel]
+            blk = grid_view_factors(e1, r2)
+            if not tm1 and k2 < 6:
+                blk = obstructed_grid_view_factors(e1, r2, a, blk, n_prism=n_prism,
+                                                   n_general=n_general)
+            rows = (mesh.face_start[k1] + ju[:, None] * nv1 + jv[None, :]).ravel()
+            cols = (mesh.face_start[k2] + ku[:, None] * g2.shape[1] + kv[None, :]).ravel()
+            yield k1, rows, k2, cols, blk
 
 
-@functools.lru_cache(maxsize=4)
+def _w_rule(mesh: RadiosityMesh) -> int:
+    return 8
+
+
+@functools.lru_cache(maxsize=8)
 def exchange_operators(
     mesh: RadiosityMesh,
     solver: Literal["symmetric", "full"] = "symmetric",
     *,
-    ng: int = 3,
-    n_leaf: int = 4,
-    enforce_closure: bool = True,
+    assembly: Literal["grid", "pairwise"] = "grid",
+    n_prism: int = 6,
+    n_general: int = 2,
+    ng: int = 8,
+    enforce_closure: bool = False,
 ) -> ExchangeOperators:
-    """Compute view-factor rows and TM momentum/moment sums on a radiosity mesh.
+    """Assemble the exchange operators on a radiosity mesh (cached in-process).
 
     Parameters
     ----------
     mesh : RadiosityMesh
     solver : {"symmetric", "full"}
-        Rows for one sub-patch per mirror orbit, or for all sub-patches.
+        Symmetry-adapted blocks from the orbit representatives (default), or the full
+        dense view-factor matrix.
+    assembly : {"grid", "pairwise"}
+        Face-pair assembly with exact obstruction (default), or the first version's
+        pair-by-pair assembly (``solver="full"`` only; for benchmarking).
+    n_prism, n_general : int
+        Gauss points per piece for partially visible EH–EH pairs (see
+        :func:`~ltpda_py.lpf.viewfactors.obstructed_grid_view_factors`).
     ng : int
-        Gauss points per axis for the vector / moment view factors.
-    n_leaf : int
-        Gauss points per axis for partially obstructed pairs (see
-        :func:`~ltpda_py.lpf.viewfactors.obstructed_view_factors`).
+        Gauss points per axis for the TM momentum of each EH patch.
     enforce_closure : bool
-        Correct the (approximate) obstructed EH–EH view factors by a symmetric
-        multiplicative rescaling ``A_k F_kj → λ_k λ_j A_k F_kj`` (symmetric Sinkhorn
-        iteration) so that closure holds to round-off while reciprocity is kept.  The EH–TM
-        factors are exact and untouched; ``raw_closure_error`` records the error before.
+        Pairwise assembly only: rescale the approximate obstructed view factors so that
+        closure holds (symmetric Sinkhorn iteration).
     """
     if solver not in ("symmetric", "full"):
         raise ValueError(f"solver must be 'symmetric' or 'full', got {solver!r}")
-    rows = mesh.reps if solver == "symmetric" else np.arange(mesh.size)
-    geo = mesh.geometry
-    box_hi = np.full(3, geo.half)
-    box_lo = -box_hi
-    tol = 1e-9 * geo.side
-    F = np.zeros((len(rows), mesh.size))
-    chunk = max(1, 4_000_000 // mesh.size)
-    for s in range(0, len(rows), chunk):
-        r = rows[s : s + chunk]
-        front = _in_front_pairs(mesh.lo[r], mesh.hi[r], mesh.normal[r], mesh.lo, mesh.hi, tol)
-        front &= _in_front_pairs(mesh.lo, mesh.hi, mesh.normal, mesh.lo[r], mesh.hi[r], tol).T
-        tm_r = mesh.is_tm[r][:, None]
-        tm_c = mesh.is_tm[None, :]
-        front &= ~(tm_r & tm_c)
-        ir, ic = np.nonzero(front & (tm_r | tm_c))
-        F[s + ir, ic] = rectangle_view_factors(
-            mesh.lo[r[ir]], mesh.hi[r[ir]], mesh.normal[r[ir]],
-            mesh.lo[ic], mesh.hi[ic], mesh.normal[ic], check=False,
-        )
-        ir, ic = np.nonzero(front & ~tm_r & ~tm_c)
-        F[s + ir, ic] = obstructed_view_factors(
-            mesh.lo[r[ir]], mesh.hi[r[ir]], mesh.normal[r[ir]],
-            mesh.lo[ic], mesh.hi[ic], mesh.normal[ic], box_lo, box_hi,
-            n_leaf=n_leaf,
-        )
-    eh_r = ~mesh.is_tm[rows]
-    raw_closure = float(np.max(np.abs(F.sum(axis=1) - 1.0)))
-    if enforce_closure:
-        _enforce_closure(F, rows, mesh)
-    # momentum / moment sums EH -> TM
-    eh_rows = rows[~mesh.is_tm[rows]]
-    Wr = np.zeros((len(eh_rows), 6))
-    tm_idx = np.flatnonzero(mesh.is_tm)
-    pos = {int(k): i for i, k in enumerate(rows)}
-    chunk = max(1, 400_000 // len(tm_idx))
-    for s in range(0, len(eh_rows), chunk):
-        r = eh_rows[s : s + chunk]
-        fr = F[[pos[int(k)] for k in r]][:, tm_idx]
-        ir, ic = np.nonzero(fr > 0)
-        u, m = vector_moment_view_factors(
-            mesh.lo[r[ir]], mesh.hi[r[ir]], mesh.normal[r[ir]],
-            mesh.lo[tm_idx[ic]], mesh.hi[tm_idx[ic]], mesh.normal[tm_idx[ic]],
-            f=fr[ir, ic], ng=ng,
-        )
-        np.add.at(Wr, s + ir, np.concatenate([u, m], axis=1))
-    W = np.zeros((mesh.size, 6))
+    if assembly not in ("grid", "pairwise"):
+        raise ValueError(f"assembly must be 'grid' or 'pairwise', got {assembly!r}")
+    if assembly == "pairwise":
+        if solver != "full":
+            raise ValueError("assembly='pairwise' requires solver='full'")
+        return _pairwise_operators(mesh, ng=3, n_leaf=4, enforce_closure=enforce_closure)
     if solver == "full":
-        W[eh_rows] = Wr
-    else:
-        for g in _GROUP:
-            sg = _signs(int(g))
-            det = float(np.prod(sg))
-            W[mesh.mirror[g, eh_rows], :3] = Wr[:, :3] * sg
-            W[mesh.mirror[g, eh_rows], 3:] = Wr[:, 3:] * sg * det
-    del eh_r
+        return _full_operators(mesh, n_prism, n_general, ng)
+    return _symmetric_operators(mesh, n_prism, n_general, ng)
+
+
+def _full_operators(mesh, n_prism, n_general, ng):
+    t0 = time.perf_counter()
+    N = mesh.size
+    F = np.zeros((N, N))
+    for _, rows, _, cols, blk in _face_pair_blocks(mesh, [(k, False) for k in range(12)],
+                                                   n_prism, n_general):
+        F[np.ix_(rows, cols)] = blk
+    t1 = time.perf_counter()
+    eh = np.flatnonzero(~mesh.is_tm)
+    u, m = rect_to_cube_vector_view_factors(mesh.lo[eh], mesh.hi[eh], mesh.normal[eh],
+                                            mesh.geometry.half, ng)
+    W = np.zeros((N, 6))
+    W[eh, :3] = u
+    W[eh, 3:] = m
+    raw = float(np.max(np.abs(F.sum(axis=1) - 1.0)))
     F.flags.writeable = False
     W.flags.writeable = False
-    return ExchangeOperators(mesh=mesh, rows=rows, F=F, W=W, raw_closure_error=raw_closure)
+    return ExchangeOperators(mesh=mesh, rows=np.arange(N), F=F, W=W, raw_closure_error=raw,
+                             solver="full",
+                             timings={"assembly": t1 - t0, "vector": time.perf_counter() - t1})
 
 
-def _enforce_closure(F: np.ndarray, rows: np.ndarray, mesh: RadiosityMesh) -> None:
-    """In place: rescale EH–EH entries so that every row of F sums to 1 (see above)."""
-    eh_rows = np.flatnonzero(~mesh.is_tm[rows])
-    eh_cols = ~mesh.is_tm
-    block = F[np.ix_(eh_rows, np.flatnonzero(eh_cols))]
-    target = 1.0 - F[np.ix_(eh_rows, np.flatnonzero(~eh_cols))].sum(axis=1)
-    # lambda per sub-patch; mirror-invariant when only orbit representatives are stored
-    full = len(rows) == mesh.size
-    eh_idx = np.flatnonzero(eh_cols)
-    if full:
-        col_of = np.arange(len(eh_idx))  # rows are all patches; EH rows in EH-column order
-        lam_cols = lambda lam: lam  # noqa: E731
-    else:
-        orbit = np.empty(mesh.size, dtype=int)
-        for g in _GROUP:
-            orbit[mesh.mirror[g, mesh.reps]] = np.arange(len(mesh.reps))
-        rep_pos = orbit[rows[eh_rows]]
-        col_rep = orbit[eh_idx]
-        # map lambda on EH representatives -> EH columns
-        pos_in_eh_rows = np.full(len(mesh.reps), -1)
-        pos_in_eh_rows[rep_pos] = np.arange(len(eh_rows))
-        col_of = pos_in_eh_rows[col_rep]
-        lam_cols = lambda lam: lam[col_of]  # noqa: E731
-    lam = np.ones(len(eh_rows))
-    for _ in range(200):
-        s = block @ lam_cols(lam)
-        new = np.sqrt(lam * target / s)
-        done = np.max(np.abs(new - lam)) < 1e-14
-        lam = new
-        if done:
-            break
-    F[np.ix_(eh_rows, eh_idx)] = block * lam[:, None] * lam_cols(lam)[None, :]
+def _symmetric_operators(mesh, n_prism, n_general, ng):
+    t0 = time.perf_counter()
+    grids = mesh.grids
+    reps = mesh.reps
+    nre = mesh.n_rep_eh
+    nrt = len(reps) - nre
+    rep_pos = np.empty(mesh.size, dtype=np.int64)  # index of each sub-patch's representative
+    g_of = np.empty(mesh.size, dtype=np.int64)  # mirror mapping the representative onto it
+    for g in _GROUP:
+        rep_pos[mesh.mirror[g, reps]] = np.arange(len(reps))
+        g_of[mesh.mirror[g, reps]] = g
+    chis = [0, *sorted(set(_CHI_OUT))]  # χ = 0 only for the closure diagnostic
+    char = np.array([[_char(c, g) for g in _GROUP] for c in range(8)])
+    PEE = {c: np.zeros((nre, nre)) for c in chis}
+    PET = {c: np.zeros((nre, nrt)) for c in chis}
+    # rows: the EH +X, +Y, +Z quadrants.  EH–EH blocks between perpendicular walls are
+    # computed for one order only (X→Y, X→Z, Y→Z); the other follows from the symmetry of
+    # P_EE D⁻¹ (reciprocity), which halves the obstruction work.
+    emitters = [(k, True) for k in range(6) if grids[k].nsign < 0]
+    skip = {(k1, k2) for k1 in range(6) for k2 in range(6)
+            if grids[k1].axis > grids[k2].axis}
+    face_of_rep = np.searchsorted(mesh.face_start, reps, side="right") - 1
+    for k1, rows, k2, cols, blk in _face_pair_blocks(mesh, emitters, n_prism, n_general,
+                                                      skip):
+        rpos = rep_pos[rows]
+        is_eh = k2 < 6
+        target = PEE if is_eh else PET
+        cp = rep_pos[cols] - (0 if is_eh else nre)
+        order = np.argsort(cp, kind="stable")
+        cp_sorted = cp[order]
+        starts = np.flatnonzero(np.r_[True, cp_sorted[1:] != cp_sorted[:-1]])
+        uq = cp_sorted[starts]
+        sub = blk[:, order]
+        gsorted = g_of[cols][order]
+        r0, r1 = int(rpos.min()), int(rpos.max()) + 1
+        contiguous = np.array_equal(rpos, np.arange(r0, r1))
+        for c in chis:
+            acc = np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1)
+            if contiguous:
+                target[c][r0:r1, uq] += acc
+            else:
+                target[c][np.ix_(rpos, uq)] += acc
+    t1 = time.perf_counter()
+    ehr = reps[:nre]
+    tmr = reps[nre:]
+    u, m = rect_to_cube_vector_view_factors(mesh.lo[ehr], mesh.hi[ehr], mesh.normal[ehr],
+                                            mesh.geometry.half, ng)
+    W = np.concatenate([u, m], axis=1)
+    t2 = time.perf_counter()
+    AE = mesh.area[ehr]
+    AT = mesh.area[tmr]
+    nT = mesh.normal[tmr]
+    axis_of = np.array([grids[k].axis for k in face_of_rep[:nre]])
+    lower = axis_of[:, None] > axis_of[None, :]  # entries filled from the transpose
+    blocks = {"AE": AE, "AT": AT,
+              "cT": np.concatenate([-(2.0 / 3.0) * nT,
+                                    -(2.0 / 3.0) * np.cross(mesh.centre[tmr], nT)], axis=1)}
+    rowsum = None
+    for c in chis:
+        M = PEE[c] / AE[None, :]
+        M = np.where(lower, M.T, M)
+        M = 0.5 * (M + M.T)  # same-axis blocks: average the two reciprocal estimates
+        if c == 0:
+            rowsum = (M * AE[None, :]).sum(axis=1) + PET[c].sum(axis=1)
+            continue
+        X = PET[c] / np.sqrt(AT)[None, :]
+        blocks[c] = {"M": M, "Q": X @ X.T, "P": PET[c]}
+        for arr in blocks[c].values():
+            arr.flags.writeable = False
+    t3 = time.perf_counter()
+    W.flags.writeable = False
+    return ExchangeOperators(
+        mesh=mesh, rows=ehr, F=None, W=W, raw_closure_error=float(np.max(np.abs(rowsum - 1))),
+        solver="symmetric", blocks=blocks,
+        timings={"assembly": t1 - t0, "vector": t2 - t1, "products": t3 - t2},
+    )
 
 
 # ---------------------------------------------------------------------------- solve
-def _solve_radiosity(ops: ExchangeOperators, rho: np.ndarray, E: np.ndarray) -> np.ndarray:
-    """Radiosity J (ns, m) for emission E (ns, m): J = E + diag(ρ) Fᵀ J."""
-    mesh = ops.mesh
-    ar = mesh.area
-    rows = ops.rows
-    # A[p, k] = δ − ρ_p A_p F[p, k] / A_k   (uses reciprocity A_k F_kp = A_p F_pk)
-    arow = -(rho[rows] * ar[rows])[:, None] * ops.F / ar[None, :]
-    if len(rows) == mesh.size:
-        arow[np.arange(mesh.size), np.arange(mesh.size)] += 1.0
-        return scipy.linalg.solve(arow, E, check_finite=False)
-    reps = mesh.reps
-    arow[np.arange(len(rows)), rows] += 1.0
-    J = np.zeros_like(E)
-    inv = 1.0 / np.sqrt(8.0)
-    imgs = mesh.mirror[:, reps]  # (8, nr)
-    for chi in range(8):
-        ch = _character(chi, _GROUP)
-        a_chi = np.zeros((len(reps), len(reps)))
-        b_chi = np.zeros((len(reps), E.shape[1]))
-        for g in _GROUP:
-            a_chi += ch[g] * arow[:, imgs[g]]
-            b_chi += ch[g] * E[imgs[g]]
-        x = scipy.linalg.solve(a_chi, b_chi * inv, check_finite=False)
-        for g in _GROUP:
-            J[imgs[g]] += (ch[g] * inv) * x
-    return J
-
-
-def _force_from_radiosity(ops: ExchangeOperators, J: np.ndarray) -> np.ndarray:
-    """(6, m) momentum-rate × c and moment × c on the TM for radiosity columns J."""
-    mesh = ops.mesh
-    tm = mesh.is_tm
-    out = ops.W.T @ J
-    rec = mesh.normal[tm]
-    out[:3] -= (2.0 / 3.0) * rec.T @ J[tm]
-    out[3:] -= (2.0 / 3.0) * np.cross(mesh.centre[tm], rec).T @ J[tm]
-    return out
-
-
 def exchange_gains(
     ops: ExchangeOperators,
     emission_per_kelvin: tuple[float, float],
@@ -464,45 +636,91 @@ def exchange_gains(
     momentum_scale : float
         Factor converting the exchanged quantity to momentum rate (1/c for radiation), s/m.
     uniform_facets : bool
-        Assume radiosity uniform over each temperature facet (the coarse textbook method).
+        Assume radiosity uniform over each temperature facet (the coarse textbook method;
+        needs ``solver="full"`` operators).
     """
+    if uniform_facets:
+        if ops.solver != "full":
+            raise ValueError("uniform_facets=True needs operators with solver='full'")
+        return momentum_scale * _uniform_facet_gains(ops, emission_per_kelvin, reflectivity)
+    if ops.solver == "full":
+        return momentum_scale * _dense_gains(ops, emission_per_kelvin, reflectivity)
+    return momentum_scale * _symmetric_gains(ops, emission_per_kelvin, reflectivity)
+
+
+def _symmetric_gains(ops, emis, rho):
     mesh = ops.mesh
+    nre = mesh.n_rep_eh
+    ehr = mesh.reps[:nre]
+    tmr = mesh.reps[nre:]
     nf = mesh.geometry.n_facets
-    e_s = np.where(mesh.is_tm, emission_per_kelvin[1], emission_per_kelvin[0]) * mesh.area
-    rho = np.where(mesh.is_tm, reflectivity[1], reflectivity[0])
+    bl = ops.blocks
+    AE, AT, cT = bl["AE"], bl["AT"], bl["cT"]
+    eE = emis[0] * AE
+    eT = emis[1] * AT
+    rows_e = np.arange(nre)
+    rows_t = np.arange(len(tmr))
+    G = np.zeros((6, nf))
+    inv8 = 1.0 / math.sqrt(8.0)
+    for o, c in enumerate(_CHI_OUT):
+        bE = np.zeros((nre, nf))
+        bT = np.zeros((len(tmr), nf))
+        for g in _GROUP:
+            ch = _char(c, int(g)) * inv8
+            np.add.at(bE, (rows_e, mesh.facet[mesh.mirror[g, ehr]]), ch * eE)
+            np.add.at(bT, (rows_t, mesh.facet[mesh.mirror[g, tmr]]), ch * eT)
+        blk = bl[c]
+        S = -rho[0] * (blk["M"] + rho[1] * blk["Q"])
+        S[np.diag_indices_from(S)] += 1.0 / AE
+        cE = ops.W[:, o] + rho[1] * (blk["P"] @ cT[:, o])
+        cf = scipy.linalg.cho_factor(S, check_finite=False)
+        y = scipy.linalg.cho_solve(cf, cE, check_finite=False)
+        # x_E = S^-1 D_E^-1 (b_E + rho_EH D_E P D_T^-1 b_T)
+        rhs = bE / AE[:, None] + rho[0] * (blk["P"] @ (bT / AT[:, None]))
+        G[o] = math.sqrt(8.0) * (y @ rhs + cT[:, o] @ bT)
+    return G
+
+
+def _emission_matrix(mesh, emis):
+    nf = mesh.geometry.n_facets
+    e_s = np.where(mesh.is_tm, emis[1], emis[0]) * mesh.area
     E = np.zeros((mesh.size, nf))
     E[np.arange(mesh.size), mesh.facet] = e_s
-    if not uniform_facets:
-        J = _solve_radiosity(ops, rho, E)
-        return momentum_scale * _force_from_radiosity(ops, J)
-    return momentum_scale * _uniform_facet_gains(ops, rho, E)
+    return E
 
 
-def _full_F(ops: ExchangeOperators) -> np.ndarray:
+def _force_from_radiosity(ops: ExchangeOperators, J: np.ndarray) -> np.ndarray:
+    """(6, m) momentum-rate × c and moment × c on the TM for radiosity columns J."""
     mesh = ops.mesh
-    if len(ops.rows) == mesh.size:
-        return np.asarray(ops.F)
-    F = np.zeros((mesh.size, mesh.size))
-    pos = np.empty(mesh.size, dtype=int)
-    for g in _GROUP:
-        img = mesh.mirror[g, ops.rows]
-        # F[g p, g k] = F[p, k]
-        pos[:] = mesh.mirror[g]
-        F[img[:, None], pos[None, :]] = ops.F
-    return F
+    tm = mesh.is_tm
+    out = ops.W.T @ J
+    rec = mesh.normal[tm]
+    out[:3] -= (2.0 / 3.0) * rec.T @ J[tm]
+    out[3:] -= (2.0 / 3.0) * np.cross(mesh.centre[tm], rec).T @ J[tm]
+    return out
 
 
-def _uniform_facet_gains(ops: ExchangeOperators, rho: np.ndarray, E: np.ndarray) -> np.ndarray:
+def _dense_gains(ops, emis, rho):
+    mesh = ops.mesh
+    rho_s = np.where(mesh.is_tm, rho[1], rho[0])
+    ar = mesh.area
+    A = -(rho_s * ar)[:, None] * ops.F / ar[None, :]
+    A[np.diag_indices_from(A)] += 1.0
+    J = scipy.linalg.solve(A, _emission_matrix(mesh, emis), check_finite=False)
+    return _force_from_radiosity(ops, J)
+
+
+def _uniform_facet_gains(ops, emis, rho):
     mesh = ops.mesh
     nf = mesh.geometry.n_facets
-    F = _full_F(ops)
+    rho_s = np.where(mesh.is_tm, rho[1], rho[0])
     agg = np.zeros((nf, mesh.size))
     agg[mesh.facet, np.arange(mesh.size)] = 1.0
     af = agg @ mesh.area
     # area-weighted aggregation: A_K F_KL = Σ A_k F_kl
-    Fc = (agg * mesh.area) @ F @ agg.T / af[:, None]
-    rho_c = (agg @ (rho * mesh.area)) / af
-    Ec = agg @ E
+    Fc = (agg * mesh.area) @ ops.F @ agg.T / af[:, None]
+    rho_c = (agg @ (rho_s * mesh.area)) / af
+    Ec = agg @ _emission_matrix(mesh, emis)
     Jc = np.linalg.solve(np.eye(nf) - rho_c[:, None] * Fc.T, Ec)
     # spread uniformly: J_k = J_K A_k / A_K
     J = (agg.T * (mesh.area[:, None] / af[None, :])) @ Jc
@@ -510,6 +728,182 @@ def _uniform_facet_gains(ops: ExchangeOperators, rho: np.ndarray, E: np.ndarray)
 
 
 # ---------------------------------------------------------------------- public gains
+@dataclass(frozen=True, eq=False)
+class GainEstimate:
+    """Richardson-extrapolated gain matrix with its error estimates.
+
+    Attributes
+    ----------
+    gains : ndarray, shape (6, N_facets)
+        Richardson extrapolation ``G_f + (G_f − G_c)/(r² − 1)`` of the two finest levels
+        (``r`` the ratio of their cell counts); with two levels the value the public
+        functions return.
+    levels : ndarray, shape (L, 6, N_facets)
+        Gains on each level, coarse to fine.
+    h : ndarray, shape (L,)
+        Mesh sizes of the levels, m.
+    error : ndarray, shape (6, N_facets)
+        Error estimate of ``gains``: with two levels ``|G_R − G_f|`` (the estimated error
+        of the finer level — a bound, typically ~10× the actual error for radiation
+        pressure); with three levels the change between the extrapolations from levels
+        (0, 1) and (1, 2) (a bound for the error of the former).
+    rel_error : tuple of float
+        ``max|error| / max|gains|`` over the force rows and over the torque rows.
+    order : float
+        Observed convergence order of the three levels (nan with two levels).
+    sizes : ndarray of int
+        Sub-patches of each level.
+    seconds : float
+        Wall time of the whole estimate (operators of all levels included).
+    """
+
+    gains: np.ndarray
+    levels: np.ndarray
+    h: np.ndarray
+    error: np.ndarray
+    rel_error: tuple[float, float]
+    order: float
+    sizes: np.ndarray
+    seconds: float
+
+
+def _rel(err: np.ndarray, ref: np.ndarray) -> tuple[float, float]:
+    return (float(np.max(np.abs(err[:3])) / np.max(np.abs(ref[:3]))),
+            float(np.max(np.abs(err[3:])) / max(np.max(np.abs(ref[3:])), 1e-300)))
+
+
+#: Ratio of the mesh sizes of consecutive Richardson levels.
+_LEVEL_RATIO = 1.5
+
+
+def _level_meshes(geometry, h, grading, levels):
+    hs = [h * _LEVEL_RATIO ** (1 - i) for i in range(levels)]
+    return hs, [build_mesh(geometry, hh, grading) for hh in hs]
+
+
+def _level_gains(geometry, h, grading, levels, solver, params):
+    hs, meshes = _level_meshes(geometry, h, grading, levels)
+    out = [exchange_gains(exchange_operators(m, solver), *params) for m in meshes]
+    counts = np.array([_graded_count(geometry, hh) for hh in hs], dtype=float)
+    return np.stack(out), np.array([m.size for m in meshes]), np.array(hs), counts
+
+
+def _extrapolate(g_c, g_f, r):
+    """Richardson extrapolation removing an ``h²`` term (``r`` = ratio of cell counts)."""
+    return g_f + (g_f - g_c) / (r * r - 1.0)
+
+
+def _observed_order(g, k):
+    """Order p with (G0 − G1)/(G1 − G2) = (k0^-p − k1^-p)/(k1^-p − k2^-p) (norm-wise)."""
+    d1 = np.linalg.norm(g[0] - g[1])
+    d2 = np.linalg.norm(g[1] - g[2])
+    if not (d1 > 0 and d2 > 0):
+        return float("nan")
+    q = d1 / d2
+    f = lambda p: (k[0] ** -p - k[1] ** -p) / (k[1] ** -p - k[2] ** -p) - q  # noqa: E731
+    lo, hi = 0.05, 8.0
+    if f(lo) * f(hi) > 0:
+        return float("nan")
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if f(lo) * f(mid) > 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _richardson(g, k):
+    r01 = _extrapolate(g[0], g[1], k[1] / k[0])
+    if len(g) == 2:
+        return r01, np.abs(r01 - g[1]), float("nan")
+    r12 = _extrapolate(g[1], g[2], k[2] / k[1])
+    return r12, np.abs(r12 - r01), _observed_order(g, k)
+
+
+def gain_estimate(
+    effect: Literal["radiation_pressure", "radiometer"],
+    geometry: Geometry,
+    mesh: float = DEFAULT_H,
+    *,
+    levels: int = 2,
+    grading: str = DEFAULT_GRADING,
+    solver: Literal["symmetric", "full"] = "symmetric",
+    **kwargs,
+) -> GainEstimate:
+    """Richardson-extrapolated gains of one effect with error estimates.
+
+    Parameters
+    ----------
+    effect : {"radiation_pressure", "radiometer"}
+    geometry : Geometry
+    mesh : float
+        Mesh size ``h`` of the finer level, m (see :func:`build_mesh`).
+    levels : int
+        2: meshes ``1.5 h`` and ``h``; 3: ``1.5 h``, ``h`` and ``h / 1.5``.
+    grading, solver
+        As for :func:`build_mesh` / :func:`exchange_operators`.
+    **kwargs
+        Optics and parameters of :func:`radiation_pressure_gains` /
+        :func:`radiometer_gains`.
+    """
+    if levels not in (2, 3):
+        raise ValueError(f"levels must be 2 or 3, got {levels!r}")
+    if effect == "radiation_pressure":
+        params = _rp_params(**kwargs)
+    elif effect == "radiometer":
+        params = _rm_params(**kwargs)
+    else:
+        raise ValueError(f"effect must be 'radiation_pressure' or 'radiometer', got {effect!r}")
+    t0 = time.perf_counter()
+    g, sizes, hs, counts = _level_gains(geometry, mesh, grading, levels, solver, params)
+    best, err, order = _richardson(g, counts)
+    return GainEstimate(
+        gains=best, levels=g, h=hs, error=err, rel_error=_rel(err, best), order=order,
+        sizes=sizes, seconds=time.perf_counter() - t0,
+    )
+
+
+def _rp_params(tm: SurfaceOptics = TM_OPTICS, eh: SurfaceOptics = EH_OPTICS,
+               T0: float = 293.0):
+    T0 = _check_T0(T0)
+    k = 4.0 * STEFAN_BOLTZMANN * T0**3
+    return ((k * eh.emissivity, k * tm.emissivity), (eh.reflectivity, tm.reflectivity),
+            1.0 / SPEED_OF_LIGHT)
+
+
+def _rm_params(p: float = 1e-5, T0: float = 293.0, rho_tm: float = 0.8, rho_eh: float = 0.8,
+               variant: str = "accommodation", *, eps_tm: float = 0.02, eps_eh: float = 0.05):
+    T0 = _check_T0(T0)
+    if not (np.isfinite(p) and p >= 0):
+        raise ValueError(f"p (pressure, Pa) must be finite and >= 0, got {p!r}")
+    for name, v in (("rho_tm", rho_tm), ("rho_eh", rho_eh), ("eps_tm", eps_tm),
+                    ("eps_eh", eps_eh)):
+        if not (0.0 <= v <= 1.0):
+            raise ValueError(f"{name} must be in [0, 1], got {v!r}")
+    if variant == "accommodation":
+        emis = (1.0 - rho_eh, 1.0 - rho_tm)
+    elif variant == "paper_equivalent_emissivity":
+        if eps_tm + rho_tm > 1 or eps_eh + rho_eh > 1:
+            raise ValueError("eps + rho must be <= 1 for each surface")
+        emis = (eps_eh, eps_tm)
+    else:
+        raise ValueError(
+            "variant must be 'accommodation' or 'paper_equivalent_emissivity', "
+            f"got {variant!r}"
+        )
+    return emis, (rho_eh, rho_tm), 3.0 * p / (8.0 * T0)
+
+
+def _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, params):
+    if uniform_facets:
+        m = build_mesh(geometry, mesh, grading)
+        ops = exchange_operators(m, "full")
+        return exchange_gains(ops, *params, uniform_facets=True)
+    if not extrapolate:
+        return exchange_gains(exchange_operators(build_mesh(geometry, mesh, grading), solver),
+                              *params)
+    g, _, _, counts = _level_gains(geometry, mesh, grading, 2, solver, params)
+    return _richardson(g, counts)[0]
+
+
 def radiation_pressure_gains(
     geometry: Geometry,
     tm: SurfaceOptics = TM_OPTICS,
@@ -519,6 +913,8 @@ def radiation_pressure_gains(
     *,
     solver: Literal["symmetric", "full"] = "symmetric",
     uniform_facets: bool = False,
+    grading: str = DEFAULT_GRADING,
+    extrapolate: bool = True,
 ) -> np.ndarray:
     """Radiation-pressure gain matrix (PHYSICS.md Eq. 2 generalised by multi-reflection).
 
@@ -530,28 +926,30 @@ def radiation_pressure_gains(
     T0 : float
         Linearisation temperature, K (> 0).
     mesh : float
-        Radiosity-mesh refinement ``h`` (target sub-patch edge), m.
+        Radiosity-mesh refinement ``h`` (interior cell edge of the coarser level), m.
     solver : {"symmetric", "full"}
         Symmetry-reduced solve (default) or full dense solve.
     uniform_facets : bool
-        Radiosity assumed uniform per temperature facet (coarse method, for comparison).
+        Radiosity assumed uniform per temperature facet (coarse method, for comparison;
+        dense, on the single mesh ``h``).
+    grading : {"graded", "uniform", "cosine"}
+        Radiosity-mesh spacing (see :func:`build_mesh`).
+    extrapolate : bool
+        Richardson extrapolation from the meshes of interior spacing ``h`` and ``h/2``
+        (default); ``False`` returns the gains on the single mesh ``h``.
 
     Returns
     -------
     ndarray, shape (6, geometry.n_facets)
         ``F_x, F_y, F_z`` in N/K and ``τ_x, τ_y, τ_z`` in N·m/K about the TM centre, per
         kelvin of each facet.
+
+    See Also
+    --------
+    gain_estimate : the same with error estimates.
     """
-    T0 = _check_T0(T0)
-    ops = exchange_operators(build_mesh(geometry, mesh), solver)
-    k = 4.0 * STEFAN_BOLTZMANN * T0**3
-    return exchange_gains(
-        ops,
-        (k * eh.emissivity, k * tm.emissivity),
-        (eh.reflectivity, tm.reflectivity),
-        1.0 / SPEED_OF_LIGHT,
-        uniform_facets=uniform_facets,
-    )
+    params = _rp_params(tm, eh, T0)
+    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, params)
 
 
 def radiometer_gains(
@@ -567,6 +965,8 @@ def radiometer_gains(
     eps_eh: float = 0.05,
     solver: Literal["symmetric", "full"] = "symmetric",
     uniform_facets: bool = False,
+    grading: str = DEFAULT_GRADING,
+    extrapolate: bool = True,
 ) -> np.ndarray:
     """Radiometer-effect gain matrix (PHYSICS.md Eq. 3 generalised by multi-reflection).
 
@@ -588,34 +988,16 @@ def radiometer_gains(
         Radiosity-mesh refinement ``h``, m.
     eps_tm, eps_eh : float
         Equivalent emissivities, used only by the paper variant.
+    solver, uniform_facets, grading, extrapolate
+        As for :func:`radiation_pressure_gains`.
 
     Returns
     -------
     ndarray, shape (6, geometry.n_facets)
         Forces (N/K) and torques (N·m/K) as for :func:`radiation_pressure_gains`.
     """
-    T0 = _check_T0(T0)
-    if not (np.isfinite(p) and p >= 0):
-        raise ValueError(f"p (pressure, Pa) must be finite and >= 0, got {p!r}")
-    for name, v in (("rho_tm", rho_tm), ("rho_eh", rho_eh), ("eps_tm", eps_tm),
-                    ("eps_eh", eps_eh)):
-        if not (0.0 <= v <= 1.0):
-            raise ValueError(f"{name} must be in [0, 1], got {v!r}")
-    if variant == "accommodation":
-        emis = (1.0 - rho_eh, 1.0 - rho_tm)
-    elif variant == "paper_equivalent_emissivity":
-        if eps_tm + rho_tm > 1 or eps_eh + rho_eh > 1:
-            raise ValueError("eps + rho must be <= 1 for each surface")
-        emis = (eps_eh, eps_tm)
-    else:
-        raise ValueError(
-            "variant must be 'accommodation' or 'paper_equivalent_emissivity', "
-            f"got {variant!r}"
-        )
-    ops = exchange_operators(build_mesh(geometry, mesh), solver)
-    return exchange_gains(
-        ops, emis, (rho_eh, rho_tm), 3.0 * p / (8.0 * T0), uniform_facets=uniform_facets
-    )
+    params = _rm_params(p, T0, rho_tm, rho_eh, variant, eps_tm=eps_tm, eps_eh=eps_eh)
+    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, params)
 
 
 def _check_T0(T0: float) -> float:
@@ -637,14 +1019,15 @@ class ConvergenceStudy:
         Number of sub-patches of each mesh.
     gains : ndarray, shape (L, 6, N_facets)
     change : ndarray, shape (L - 1,)
-        ``max|G_l − G_{l−1}| / max|G_l|`` (dominant-entry-relative change).
+        ``max|G_l − G_{l−1}| / max|G_l|`` over the force rows.
     order : float
-        Observed convergence order from the last three levels (nan if fewer).
+        Observed convergence order from the last three levels (nan if fewer or if the
+        ratios of the spacings differ).
     extrapolated : ndarray, shape (6, N_facets)
         Richardson extrapolation of the last two levels with ``order``
         (the finest gains if the order cannot be estimated).
     error_estimate : float
-        ``max|extrapolated − finest| / max|extrapolated|``.
+        ``max|extrapolated − finest| / max|extrapolated|`` over the force rows.
     """
 
     h: np.ndarray
@@ -659,10 +1042,11 @@ class ConvergenceStudy:
 def convergence_study(
     gain_function,
     geometry: Geometry,
-    hs: tuple[float, ...] = (4e-3, 2e-3, 1e-3),
+    hs: tuple[float, ...] = (8e-3, 4e-3, 2e-3),
     **kwargs,
 ) -> ConvergenceStudy:
-    """Evaluate a gain function on successively refined radiosity meshes.
+    """Evaluate a gain function on successively refined radiosity meshes (no
+    extrapolation inside each evaluation).
 
     Parameters
     ----------
@@ -672,14 +1056,17 @@ def convergence_study(
     hs : tuple of float
         Mesh refinements ``h`` (m), coarse to fine.
     **kwargs
-        Passed to ``gain_function``.
+        Passed to ``gain_function`` (e.g. ``grading="uniform"``).
     """
+    kwargs.setdefault("extrapolate", False)
+    grading = kwargs.get("grading", DEFAULT_GRADING)
     hs_arr = np.asarray(sorted(hs, reverse=True), dtype=float)
     gains = np.stack([gain_function(geometry, mesh=float(h), **kwargs) for h in hs_arr])
-    sizes = np.array([build_mesh(geometry, float(h)).size for h in hs_arr])
-    scale = np.max(np.abs(gains), axis=(1, 2))
+    sizes = np.array([build_mesh(geometry, float(h), grading).size for h in hs_arr])
+    scale = np.max(np.abs(gains[:, :3]), axis=(1, 2))
     change = np.array(
-        [np.max(np.abs(gains[i] - gains[i - 1])) / scale[i] for i in range(1, len(hs_arr))]
+        [np.max(np.abs(gains[i, :3] - gains[i - 1, :3])) / scale[i]
+         for i in range(1, len(hs_arr))]
     )
     order = float("nan")
     extrap = gains[-1]
@@ -691,10 +1078,90 @@ def convergence_study(
         if d2 > 0 and d1 > d2 and abs(r - r2) < 1e-9:
             order = float(np.log(d1 / d2) / np.log(r2))
             extrap = gains[-1] + (gains[-1] - gains[-2]) / (r2**order - 1.0)
-    err = float(np.max(np.abs(extrap - gains[-1])) / np.max(np.abs(extrap)))
+    err = float(np.max(np.abs(extrap[:3] - gains[-1, :3])) / np.max(np.abs(extrap[:3])))
     if not np.isfinite(order) and len(change):
         err = float(change[-1])
     return ConvergenceStudy(
         h=hs_arr, sizes=sizes, gains=gains, change=change, order=order,
         extrapolated=extrap, error_estimate=err,
     )
+
+
+# --------------------------------------------------- first version (benchmark baseline)
+def _in_front_pairs(lo_r, hi_r, n_r, lo_c, hi_c, tol):
+    """(nr, nc) bool: receiver rectangles c have some part strictly in front of rectangle r."""
+    ax = np.argmax(np.abs(n_r), axis=1)
+    rows = np.arange(len(ax))
+    s = n_r[rows, ax]
+    plane = lo_r[rows, ax]
+    top = np.where(s[:, None] > 0, hi_c[:, ax].T, -lo_c[:, ax].T) - (s * plane)[:, None]
+    return top > tol
+
+
+def _pairwise_operators(mesh: RadiosityMesh, ng: int, n_leaf: int,
+                        enforce_closure: bool) -> ExchangeOperators:
+    """The first version's assembly: all rows, one pair at a time (analytic view factors,
+    Gauss visible fractions for obstructed pairs, ratio-form vector view factors)."""
+    t0 = time.perf_counter()
+    rows = np.arange(mesh.size)
+    geo = mesh.geometry
+    box_hi = np.full(3, geo.half)
+    box_lo = -box_hi
+    tol = 1e-9 * geo.side
+    F = np.zeros((mesh.size, mesh.size))
+    chunk = max(1, 4_000_000 // mesh.size)
+    for s in range(0, mesh.size, chunk):
+        r = rows[s : s + chunk]
+        front = _in_front_pairs(mesh.lo[r], mesh.hi[r], mesh.normal[r], mesh.lo, mesh.hi, tol)
+        front &= _in_front_pairs(mesh.lo, mesh.hi, mesh.normal, mesh.lo[r], mesh.hi[r], tol).T
+        tm_r = mesh.is_tm[r][:, None]
+        tm_c = mesh.is_tm[None, :]
+        front &= ~(tm_r & tm_c)
+        ir, ic = np.nonzero(front & (tm_r | tm_c))
+        F[s + ir, ic] = rectangle_view_factors(
+            mesh.lo[r[ir]], mesh.hi[r[ir]], mesh.normal[r[ir]],
+            mesh.lo[ic], mesh.hi[ic], mesh.normal[ic], check=False,
+        )
+        ir, ic = np.nonzero(front & ~tm_r & ~tm_c)
+        F[s + ir, ic] = obstructed_view_factors(
+            mesh.lo[r[ir]], mesh.hi[r[ir]], mesh.normal[r[ir]],
+            mesh.lo[ic], mesh.hi[ic], mesh.normal[ic], box_lo, box_hi, n_leaf=n_leaf,
+        )
+    raw_closure = float(np.max(np.abs(F.sum(axis=1) - 1.0)))
+    if enforce_closure:
+        _enforce_closure(F, mesh)
+    eh = np.flatnonzero(~mesh.is_tm)
+    tm_idx = np.flatnonzero(mesh.is_tm)
+    W = np.zeros((mesh.size, 6))
+    chunk = max(1, 400_000 // len(tm_idx))
+    for s in range(0, len(eh), chunk):
+        r = eh[s : s + chunk]
+        fr = F[r][:, tm_idx]
+        ir, ic = np.nonzero(fr > 0)
+        u, m = vector_moment_view_factors(
+            mesh.lo[r[ir]], mesh.hi[r[ir]], mesh.normal[r[ir]],
+            mesh.lo[tm_idx[ic]], mesh.hi[tm_idx[ic]], mesh.normal[tm_idx[ic]],
+            f=fr[ir, ic], ng=ng,
+        )
+        np.add.at(W, r[ir], np.concatenate([u, m], axis=1))
+    F.flags.writeable = False
+    W.flags.writeable = False
+    return ExchangeOperators(mesh=mesh, rows=rows, F=F, W=W, raw_closure_error=raw_closure,
+                             solver="full", timings={"assembly": time.perf_counter() - t0})
+
+
+def _enforce_closure(F: np.ndarray, mesh: RadiosityMesh) -> None:
+    """In place: rescale EH–EH entries ``A_k F_kj → λ_k λ_j A_k F_kj`` so that every row of
+    F sums to 1 (symmetric Sinkhorn iteration; reciprocity is kept)."""
+    eh = np.flatnonzero(~mesh.is_tm)
+    tm = np.flatnonzero(mesh.is_tm)
+    block = F[np.ix_(eh, eh)]
+    target = 1.0 - F[np.ix_(eh, tm)].sum(axis=1)
+    lam = np.ones(len(eh))
+    for _ in range(200):
+        new = np.sqrt(lam * target / (block @ lam))
+        done = np.max(np.abs(new - lam)) < 1e-14
+        lam = new
+        if done:
+            break
+    F[np.ix_(eh, eh)] = block * lam[:, None] * lam[None, :]

@@ -26,6 +26,20 @@ Method
   means times the emitted power, standard errors are sample standard deviations / √N.
 * **Seeding**: the generator for facet ``i`` is ``numpy.random.default_rng([seed, i])``, so a
   facet's result does not depend on which other facets are traced.
+
+Speed (numerical choices, second version)
+-----------------------------------------
+* **Symmetry** (``symmetry=True``, default): the cavity is invariant under the three
+  coordinate mirrors, which permute the facets; only one facet per mirror orbit is traced
+  (6 of the 48 default facets: one per wall direction and surface) — always the one with
+  all centre coordinates >= 0, seeded with its own index — and the gains of the others
+  follow by mirroring (force components change sign with the mirrored axes, torques as an
+  axial vector).  ``symmetry=False`` traces every requested facet.
+* **Transport kernel**: positions and directions are kept as separate coordinate arrays
+  (structure of arrays), the slab tests are done with one reciprocal per component, the
+  arrays are compacted as rays end, and each facet's rays go through in batches of up to
+  ``batch`` rays, so that one step of the loop (one bounce of every live ray) costs a few
+  tens of whole-array operations.  Pure numpy, float64.
 """
 
 from __future__ import annotations
@@ -36,13 +50,14 @@ import numpy as np
 from scipy.constants import c as SPEED_OF_LIGHT
 from scipy.constants import sigma as STEFAN_BOLTZMANN
 
-from .geometry import IN_PLANE_AXES, Geometry, SurfaceOptics
+from .geometry import Geometry, SurfaceOptics
 
 _TM_OPTICS = SurfaceOptics(0.02, 0.98)  # paper Table 2 (kept local: no import of exchange)
 _EH_OPTICS = SurfaceOptics(0.05, 0.95)
 
 __all__ = [
     "MonteCarloGains",
+    "facet_orbits",
     "radiation_pressure_gains_mc",
     "radiometer_gains_mc",
     "trace_gains",
@@ -56,16 +71,19 @@ class MonteCarloGains:
     Attributes
     ----------
     gains : ndarray, shape (6, N_facets)
-        ``F_x, F_y, F_z`` (N/K), ``τ_x, τ_y, τ_z`` (N·m/K); columns of facets not traced are 0.
+        ``F_x, F_y, F_z`` (N/K), ``τ_x, τ_y, τ_z`` (N·m/K); columns of facets not requested
+        are 0.
     stderr : ndarray, shape (6, N_facets)
         Standard errors of ``gains`` (same units).
     facets : ndarray of int
-        Traced facets.
+        Facets with a gain column (the requested ones).
     n_rays : int
         Rays per traced facet.
     seed : int
     mean_bounces : float
         Mean number of surface hits per ray.
+    traced : ndarray of int
+        Facets actually traced (orbit representatives with ``symmetry=True``).
     """
 
     gains: np.ndarray
@@ -74,51 +92,49 @@ class MonteCarloGains:
     n_rays: int
     seed: int
     mean_bounces: float
+    traced: np.ndarray = None
 
 
-def _cosine_directions(rng: np.random.Generator, normal: np.ndarray) -> np.ndarray:
-    """Lambertian directions about axis-aligned unit normals (n, 3)."""
-    n = normal.shape[0]
-    u1 = rng.random(n)
-    u2 = rng.random(n)
-    sin_t = np.sqrt(u1)
-    cos_t = np.sqrt(1.0 - u1)
-    phi = 2.0 * np.pi * u2
-    ax = np.argmax(np.abs(normal), axis=1)
-    d = np.empty((n, 3))
-    r = np.arange(n)
-    a1 = np.array([IN_PLANE_AXES[k][0] for k in range(3)])[ax]
-    a2 = np.array([IN_PLANE_AXES[k][1] for k in range(3)])[ax]
-    d[r, ax] = cos_t * normal[r, ax]
-    d[r, a1] = sin_t * np.cos(phi)
-    d[r, a2] = sin_t * np.sin(phi)
-    return d
+def facet_orbits(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
+    """Mirror orbits of the facets.
 
-
-def _next_hit(p: np.ndarray, d: np.ndarray, box: np.ndarray, cube: float):
-    """Next surface hit of rays inside the gap.
-
-    Returns distance ``t``, hit axis, and whether the TM (cube) was hit.
+    Returns
+    -------
+    rep : ndarray of int, shape (N_facets,)
+        For each facet, the representative of its orbit (the facet of the orbit whose centre
+        has all coordinates >= 0).
+    mirror : ndarray of int, shape (N_facets,)
+        Bit mask ``g`` of the mirrors (bit ``c``: ``x_c → −x_c``) mapping the representative
+        onto the facet.
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / d
-    # exit of the EH box (interior)
-    tb = np.where(d > 0, (box - p) * inv, np.where(d < 0, (-box - p) * inv, np.inf))
-    ax_b = np.argmin(tb, axis=1)
-    r = np.arange(len(p))
-    t_box = tb[r, ax_b]
-    # entry into the TM cube (exterior)
-    t1 = (-cube - p) * inv
-    t2 = (cube - p) * inv
-    tnear = np.where(d == 0, np.where(np.abs(p) < cube, -np.inf, np.inf), np.minimum(t1, t2))
-    tfar = np.where(d == 0, np.where(np.abs(p) < cube, np.inf, -np.inf), np.maximum(t1, t2))
-    ax_c = np.argmax(tnear, axis=1)
-    t_in = tnear[r, ax_c]
-    t_out = np.min(tfar, axis=1)
-    hit_c = (t_in <= t_out) & (t_in > 0) & (t_in < t_box)
-    t = np.where(hit_c, t_in, t_box)
-    ax = np.where(hit_c, ax_c, ax_b)
-    return t, ax, hit_c
+    t = geometry.facets()
+    q = 1e-9 * float(np.max(geometry.eh_half))
+    key = {tuple(k): i for i, k in enumerate(np.round(t.centre / q).astype(np.int64).tolist())}
+    nf = len(t)
+    rep = np.full(nf, -1)
+    mir = np.zeros(nf, dtype=int)
+    for i in range(nf):
+        if np.all(t.centre[i] >= -q):
+            for g in range(8):
+                s = np.array([-1.0 if (g >> c) & 1 else 1.0 for c in range(3)])
+                j = key[tuple(np.round(t.centre[i] * s / q).astype(np.int64).tolist())]
+                if rep[j] < 0:
+                    rep[j] = i
+                    mir[j] = g
+    if np.any(rep < 0):
+        raise RuntimeError("facets are not mirror-symmetric")
+    return rep, mir
+
+
+def _mirror_gains(col: np.ndarray, g: int) -> np.ndarray:
+    """Gain column (6, ...) of the mirror image under mask ``g`` (forces polar, torques
+    axial vectors)."""
+    s = np.array([-1.0 if (g >> c) & 1 else 1.0 for c in range(3)])
+    det = float(np.prod(s))
+    out = np.array(col, dtype=float, copy=True)
+    out[:3] *= s[:, None] if out.ndim == 2 else s
+    out[3:] *= (s * det)[:, None] if out.ndim == 2 else s * det
+    return out
 
 
 def trace_gains(
@@ -130,8 +146,9 @@ def trace_gains(
     n_rays: int = 100_000,
     seed: int = 0,
     facets: np.ndarray | list[int] | None = None,
-    batch: int = 250_000,
+    batch: int = 1_000_000,
     max_bounces: int = 1_000_000,
+    symmetry: bool = True,
 ) -> MonteCarloGains:
     """Trace rays from each facet and tally momentum and moment on the TM.
 
@@ -145,15 +162,17 @@ def trace_gains(
     momentum_scale : float
         Momentum rate per unit exchanged power (``1/c`` for radiation), s/m.
     n_rays : int
-        Rays per emitting facet (>= 2).
+        Rays per traced facet (>= 2).
     seed : int
         Base seed (explicit; see module notes).
     facets : sequence of int, optional
-        Facets to emit from (default: all).
+        Facets whose gain columns are wanted (default: all).
     batch : int
-        Rays traced simultaneously (memory control).
+        Rays traced simultaneously (memory control: ~80 bytes per ray).
     max_bounces : int
         Safety cap on surface hits per batch.
+    symmetry : bool
+        Trace one facet per mirror orbit and map (see module notes).
     """
     if isinstance(n_rays, bool) or not isinstance(n_rays, (int, np.integer)) or n_rays < 2:
         raise ValueError(f"n_rays must be an int >= 2, got {n_rays!r}")
@@ -162,18 +181,27 @@ def trace_gains(
     for v in reflectivity:
         if not 0.0 <= v <= 1.0:
             raise ValueError(f"reflectivity must be in [0, 1], got {reflectivity!r}")
+    if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+        raise ValueError(f"batch must be an int >= 1, got {batch!r}")
     table = geometry.facets()
     nf = len(table)
-    facets = np.arange(nf) if facets is None else np.asarray(facets, dtype=int)
+    facets = np.arange(nf) if facets is None else np.asarray(facets, dtype=int).ravel()
     if facets.size and (facets.min() < 0 or facets.max() >= nf):
         raise ValueError(f"facets must be indices in [0, {nf}), got {facets!r}")
+    facets = np.unique(facets)
+    if symmetry:
+        rep, mir = facet_orbits(geometry)
+        traced = np.unique(rep[facets])
+    else:
+        rep, mir = np.arange(nf), np.zeros(nf, dtype=int)
+        traced = facets
     box = np.asarray(geometry.eh_half, float)
     cube = geometry.half
     lo, hi = table.corners()
-    gains = np.zeros((6, nf))
-    stderr = np.zeros((6, nf))
+    g_tr = np.zeros((6, nf))
+    s_tr = np.zeros((6, nf))
     hits_total = 0
-    for i in facets:
+    for i in traced:
         is_tm = table.surface[i] == "TM"
         power = emission_per_kelvin[1 if is_tm else 0] * table.area[i]
         rng = np.random.default_rng([int(seed), int(i)])
@@ -181,70 +209,138 @@ def trace_gains(
         s2 = np.zeros(6)
         done = 0
         while done < n_rays:
-            m = min(batch, n_rays - done)
-            tally, hits = _trace_batch(
-                rng, m, lo[i], hi[i], table.normal[i], is_tm, box, cube, reflectivity,
-                max_bounces,
-            )
+            m = min(int(batch), n_rays - done)
+            tally, hits = _trace_batch(rng, m, lo[i], hi[i], table.normal[i], is_tm, box,
+                                       cube, reflectivity, max_bounces)
             s1 += tally.sum(axis=0)
-            s2 += (tally * tally).sum(axis=0)
+            s2 += np.einsum("ij,ij->j", tally, tally)
             hits_total += hits
             done += m
         mean = s1 / n_rays
         var = np.maximum(s2 / n_rays - mean * mean, 0.0) * n_rays / (n_rays - 1)
-        gains[:, i] = momentum_scale * power * mean
-        stderr[:, i] = momentum_scale * power * np.sqrt(var / n_rays)
-    mb = hits_total / max(1, n_rays * facets.size)
+        g_tr[:, i] = momentum_scale * power * mean
+        s_tr[:, i] = momentum_scale * power * np.sqrt(var / n_rays)
+    gains = np.zeros((6, nf))
+    stderr = np.zeros((6, nf))
+    for j in facets:
+        gains[:, j] = _mirror_gains(g_tr[:, rep[j]], int(mir[j]))
+        stderr[:, j] = s_tr[:, rep[j]]
+    mb = hits_total / max(1, n_rays * traced.size)
     return MonteCarloGains(
         gains=gains, stderr=stderr, facets=facets, n_rays=int(n_rays), seed=int(seed),
-        mean_bounces=float(mb),
+        mean_bounces=float(mb), traced=traced,
     )
+
+
+def _cosine_directions(rng, n, axis, sign):
+    """Lambertian directions (three arrays) about normals ``sign · e_axis`` (per ray).
+
+    Malley's method: a uniform point ``(t1, t2)`` of the unit disk (rejection from the
+    square) gives the in-plane components, ``sqrt(1 − t1² − t2²)`` the normal one.
+    """
+    t1 = np.empty(n)
+    t2 = np.empty(n)
+    filled = 0
+    while filled < n:
+        need = n - filled
+        u = rng.random((2, int(need * 1.3) + 16)) * 2.0 - 1.0
+        ok = np.flatnonzero(u[0] * u[0] + u[1] * u[1] <= 1.0)[:need]
+        t1[filled : filled + ok.size] = u[0, ok]
+        t2[filled : filled + ok.size] = u[1, ok]
+        filled += ok.size
+    cn = np.sqrt(np.maximum(1.0 - t1 * t1 - t2 * t2, 0.0)) * sign
+    dx = np.where(axis == 0, cn, t1)
+    dy = np.where(axis == 1, cn, np.where(axis == 0, t1, t2))
+    dz = np.where(axis == 2, cn, t2)
+    return dx, dy, dz
 
 
 def _trace_batch(rng, m, lo, hi, normal, is_tm, box, cube, rho, max_bounces):
     """Trace ``m`` rays from one facet; return per-ray (m, 6) TM tallies and hit count."""
-    tally = np.zeros((m, 6))
-    p = lo + (hi - lo) * rng.random((m, 3))
-    nrm = np.repeat(normal[None, :], m, axis=0)
-    d = _cosine_directions(rng, nrm)
+    tal = np.zeros((6, m))
+    r = rng.random((3, m))
+    x = lo[0] + (hi[0] - lo[0]) * r[0]
+    y = lo[1] + (hi[1] - lo[1]) * r[1]
+    z = lo[2] + (hi[2] - lo[2]) * r[2]
+    ax0 = int(np.argmax(np.abs(normal)))
+    s0 = float(normal[ax0])
+    dx, dy, dz = _cosine_directions(rng, m, np.full(m, ax0), np.full(m, s0))
     if is_tm:
-        rec = -(2.0 / 3.0) * nrm
-        tally[:, :3] += rec
-        tally[:, 3:] += np.cross(p, rec)
+        rec = -(2.0 / 3.0) * np.asarray(normal, float)
+        tal[:3] += rec[:, None]
+        tal[3] += y * rec[2] - z * rec[1]
+        tal[4] += z * rec[0] - x * rec[2]
+        tal[5] += x * rec[1] - y * rec[0]
     idx = np.arange(m)
+    bx, by, bz = box
+    a = cube
+    rho_eh, rho_tm = rho
     hits = 0
-    eye = np.eye(3)
-    for _ in range(max_bounces):
-        if idx.size == 0:
-            break
-        t, ax, on_tm = _next_hit(p, d, box, cube)
-        p = p + t[:, None] * d
-        hits += idx.size
-        # snap the hit coordinate onto the surface plane
-        r = np.arange(idx.size)
-        sgn = np.sign(d[r, ax])
-        p[r, ax] = np.where(on_tm, -sgn * cube, sgn * box[ax])
-        n_hit = -sgn[:, None] * eye[ax]
-        if np.any(on_tm):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(max_bounces):
+            n = idx.size
+            if n == 0:
+                break
+            hits += n
+            ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+            # exit of the EH box: the wall ahead along each axis
+            tx = (np.copysign(bx, dx) - x) * ix
+            ty = (np.copysign(by, dy) - y) * iy
+            tz = (np.copysign(bz, dz) - z) * iz
+            # entry into / exit from the TM cube's slabs (entry plane at -sign(d) a)
+            nx_ = (np.copysign(a, -dx) - x) * ix
+            ny_ = (np.copysign(a, -dy) - y) * iy
+            nz_ = (np.copysign(a, -dz) - z) * iz
+            t_out = np.minimum(np.minimum((np.copysign(a, dx) - x) * ix,
+                                          (np.copysign(a, dy) - y) * iy),
+                               (np.copysign(a, dz) - z) * iz)
+            mx = nx_ >= np.maximum(ny_, nz_)
+            my = ~mx & (ny_ >= nz_)
+            t_in = np.where(mx, nx_, np.where(my, ny_, nz_))
+            bxm = tx <= np.minimum(ty, tz)
+            bym = ~bxm & (ty <= tz)
+            t_box = np.where(bxm, tx, np.where(bym, ty, tz))
+            on_tm = (t_in <= t_out) & (t_in > 0) & (t_in < t_box)
+            m0 = np.where(on_tm, mx, bxm)
+            m1 = np.where(on_tm, my, bym)
+            m2 = ~(m0 | m1)
+            t = np.where(on_tm, t_in, t_box)
+            x += t * dx
+            y += t * dy
+            z += t * dz
+            # snap the hit coordinate onto the surface; normal into the gap
+            dsel = np.where(m0, dx, np.where(m1, dy, dz))
+            sgn = np.sign(dsel)
+            plane = sgn * np.where(on_tm, -a, np.where(m0, bx, np.where(m1, by, bz)))
+            x = np.where(m0, plane, x)
+            y = np.where(m1, plane, y)
+            z = np.where(m2, plane, z)
+            axis = m1 + 2 * m2
+            nsign = -sgn
+            keep = rng.random(n) < np.where(on_tm, rho_tm, rho_eh)
             k = np.flatnonzero(on_tm)
-            inc = d[k]
-            tally[idx[k], :3] += inc
-            tally[idx[k], 3:] += np.cross(p[k], inc)
-        rho_hit = np.where(on_tm, rho[1], rho[0])
-        keep = rng.random(idx.size) < rho_hit
-        if not np.any(keep):
-            break
-        idx = idx[keep]
-        p = p[keep]
-        n_hit = n_hit[keep]
-        tm_k = on_tm[keep]
-        if np.any(tm_k):
-            k = np.flatnonzero(tm_k)
-            rec = -(2.0 / 3.0) * n_hit[k]
-            tally[idx[k], :3] += rec
-            tally[idx[k], 3:] += np.cross(p[k], rec)
-        d = _cosine_directions(rng, n_hit)
-    return tally, hits
+            if k.size:
+                # incident momentum, plus the expected recoil -(2/3) n of a diffuse
+                # re-emission from the TM
+                ik = idx[k]
+                w = np.where(keep[k], -(2.0 / 3.0) * nsign[k], 0.0)
+                ak = axis[k]
+                ux = dx[k] + np.where(ak == 0, w, 0.0)
+                uy = dy[k] + np.where(ak == 1, w, 0.0)
+                uz = dz[k] + np.where(ak == 2, w, 0.0)
+                px, py, pz = x[k], y[k], z[k]
+                tal[0, ik] += ux
+                tal[1, ik] += uy
+                tal[2, ik] += uz
+                tal[3, ik] += py * uz - pz * uy
+                tal[4, ik] += pz * ux - px * uz
+                tal[5, ik] += px * uy - py * ux
+            if not keep.any():
+                break
+            idx, x, y, z = idx[keep], x[keep], y[keep], z[keep]
+            axis, nsign = axis[keep], nsign[keep]
+            dx, dy, dz = _cosine_directions(rng, idx.size, axis, nsign)
+    return tal.T, hits
 
 
 def radiation_pressure_gains_mc(
@@ -256,6 +352,7 @@ def radiation_pressure_gains_mc(
     n_rays: int = 100_000,
     seed: int = 0,
     facets: np.ndarray | list[int] | None = None,
+    symmetry: bool = True,
 ) -> MonteCarloGains:
     """Monte-Carlo radiation-pressure gains (same physics as
     :func:`~ltpda_py.lpf.exchange.radiation_pressure_gains`)."""
@@ -264,7 +361,7 @@ def radiation_pressure_gains_mc(
     k = 4.0 * STEFAN_BOLTZMANN * T0**3
     return trace_gains(
         geometry, (k * eh.emissivity, k * tm.emissivity), (eh.reflectivity, tm.reflectivity),
-        1.0 / SPEED_OF_LIGHT, n_rays=n_rays, seed=seed, facets=facets,
+        1.0 / SPEED_OF_LIGHT, n_rays=n_rays, seed=seed, facets=facets, symmetry=symmetry,
     )
 
 
@@ -278,6 +375,7 @@ def radiometer_gains_mc(
     n_rays: int = 100_000,
     seed: int = 0,
     facets: np.ndarray | list[int] | None = None,
+    symmetry: bool = True,
 ) -> MonteCarloGains:
     """Monte-Carlo radiometer gains, accommodation variant (molecules as rays: re-emitted
     without accommodation with probability ρ, 'emission' ``(1 − ρ) A dT``, momentum scale
@@ -288,5 +386,5 @@ def radiometer_gains_mc(
         raise ValueError(f"p (pressure, Pa) must be finite and >= 0, got {p!r}")
     return trace_gains(
         geometry, (1.0 - rho_eh, 1.0 - rho_tm), (rho_eh, rho_tm), 3.0 * p / (8.0 * T0),
-        n_rays=n_rays, seed=seed, facets=facets,
+        n_rays=n_rays, seed=seed, facets=facets, symmetry=symmetry,
     )
