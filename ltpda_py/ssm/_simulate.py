@@ -124,8 +124,8 @@ def simulate(
     Returns
     -------
     y : ndarray, shape (n_outputs, n_steps)
-        Outputs. For speed this is usually a transposed view of a time-major array
-        (Fortran order); use :func:`numpy.ascontiguousarray` if rows must be contiguous.
+        Outputs; each row (one output over time) is contiguous in memory (the array may be
+        a column slice of a slightly longer, block-padded buffer).
     x : ndarray, shape (n_states, n_steps)
         States, only if ``return_states``; ``x[:, k]`` is the state *before* step ``k``.
 
@@ -219,8 +219,8 @@ def _simulate_loop(
     for k in range(N):
         X[k] = x
         x = A @ x + BU[k]
-    Y = X @ C.T + U.T @ D.T  # (N, p)
-    return Y.T, (X.T if want_x else None)
+    Y = C @ X.T + D @ U  # (p, N), rows contiguous
+    return Y, (np.ascontiguousarray(X.T) if want_x else None)
 
 
 # --------------------------------------------------------------------------- lifted
@@ -427,9 +427,24 @@ def _simulate_lifted(
     W = Ublk @ K  # (P, n): w_b^T
     S = _scan(_accurate_powers(A, L, _scan_levels(P)), W, s0)  # (P+1, n)
     Z[:, :n] = S[:P]
-    Y = (Z @ G).reshape(P * L, p)[:N]  # time-major outputs, C-contiguous
-    X = (Z @ Gx).reshape(P * L, n)[:N] if want_x else None
-    return Y.T, (X.T if want_x else None), S, Ublk
+    Y = _output_major(Z, G, p, L, P)[:, :N]
+    X = _output_major(Z, Gx, n, L, P)[:, :N] if want_x else None
+    return Y, X, S, Ublk
+
+
+def _output_major(Z: NDArray, G: NDArray, p: int, L: int, P: int) -> NDArray:
+    """``Z @ G`` laid out channel-major: row ``i`` is channel ``i`` over time, contiguous.
+
+    Columns of ``G`` are ordered ``j * p + i`` (step ``j`` of the block, channel ``i``), so
+    the product for one channel, ``Z @ G[:, i::p]`` of shape ``(P, L)``, *is* that channel's
+    time series in C order: one BLAS-3 product per channel writes straight into the result
+    and no transposed copy of the (large) output is ever made.
+    """
+    out = np.empty((p, P * L))
+    Gc = np.ascontiguousarray(G.reshape(G.shape[0], L, p).transpose(2, 0, 1))  # (p, n+Lm, L)
+    for i in range(p):
+        np.matmul(Z, Gc[i], out=out[i].reshape(P, L))
+    return out
 
 
 def _check_lifted(

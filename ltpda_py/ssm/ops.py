@@ -1023,13 +1023,14 @@ def _initial_state(model: StateSpaceModel, x0: Any) -> np.ndarray | None:
 
 
 def _rows(M: np.ndarray, chunk: int = 2048) -> np.ndarray:
-    """Read-only C-ordered copy of ``M`` (usually a transposed time-major array).
+    """Read-only array with contiguous rows holding ``M`` (a fresh kernel result).
 
-    Copied in column chunks so each transposed piece stays in cache: several times faster
-    than one ``np.ascontiguousarray`` of a tall transposed array.
+    The simulation kernel already lays its outputs out channel by channel, so usually
+    this only flags the array read-only (no copy). Other layouts (a transposed
+    time-major array) are copied in column chunks so each transposed piece stays in cache.
     """
-    if M.flags.c_contiguous:
-        out = M.copy()
+    if M.ndim == 2 and M.strides[1] == M.itemsize:
+        out = M  # rows already contiguous; the kernel result is ours
     else:
         out = np.empty(M.shape)
         for k in range(0, M.shape[1], chunk):
