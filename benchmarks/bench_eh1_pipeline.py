@@ -4,7 +4,7 @@ straightforward method it replaced, measured in the same run.
 Straightforward method: the same force gains from a full dense radiosity solve
 (``solver="full"``, no symmetry reduction) and the simulation by ``scipy.signal.dlsim``.
 
-Run: ``python benchmarks/bench_eh1_pipeline.py [--mesh 0.004]``.
+Run: ``python benchmarks/bench_eh1_pipeline.py [--mesh 0.012]``.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def _clear_caches() -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--mesh", type=float, default=0.004)
+    parser.add_argument("--mesh", type=float, default=0.012)
     parser.add_argument("--skip-full", action="store_true", help="skip the slow dense-solve comparator")
     args = parser.parse_args()
 

@@ -1,76 +1,106 @@
-"""Timing of the LPF radiation-pressure / radiometer gain matrices and the Monte-Carlo check.
+"""Benchmark: LPF radiation-pressure and radiometer gain matrices — time and convergence.
 
-Usage: python benchmarks/bench_lpf_gains.py [rays_per_facet] [h_mm]
+Usage: ``python benchmarks/bench_lpf_gains.py [--no-reference] [--no-baseline]``
 
-Prints, for the default 48-facet geometry:
-1. the deterministic gains of both effects (symmetry-reduced solver) at the radiosity mesh
-   ``h`` and the straightforward full dense solve on a coarser mesh, with the time ratio
-   measured on the same mesh;
-2. the textbook uniform-radiosity-per-temperature-facet result, its time and its error;
-3. the Monte-Carlo ray trace at ``rays_per_facet`` rays for one facet per mirror orbit
-   (6 of 48; the others follow by symmetry), its time, the time extrapolated to all 48
-   facets, and the deviation from the deterministic gains in units of its standard error.
+Prints, for the default 48-facet geometry, with a cold operator cache each time:
+
+1. **Default** (what ``radiation_pressure_gains`` / ``radiometer_gains`` / the pipeline use):
+   both effects' 6 × 48 gain matrices, Richardson-extrapolated over the refinements
+   M = 2, 3, 4 of the 12 mm graded base mesh; wall time (operators shared by both effects).
+2. **Reference** (``--no-reference`` skips it; a few minutes): the same extrapolation from
+   M = 4, 5, 6 (meshes up to 2.25× finer per axis). The convergence of the default is
+   ``max|G − G_ref| / max|G_ref|`` over the force rows and over the torque rows. The
+   agreement of the two extrapolations, and of the finest single level with both, is
+   printed, so that the reference's own uncertainty is visible.
+3. **Straightforward method we started from** (``--no-baseline`` skips it): a uniform
+   4 mm mesh, pair-by-pair assembly and one dense solve of the full radiosity system per
+   effect, its time and its error against the reference.
+4. The textbook uniform-radiosity-per-temperature-facet result and its error.
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
+import os
 import time
 
 import numpy as np
 
 from ltpda_py.lpf import exchange
 from ltpda_py.lpf.geometry import Geometry
-from ltpda_py.lpf.montecarlo import radiation_pressure_gains_mc, radiometer_gains_mc
 
 
-def _timed(fn, *a, **k):
+def _cold(fn, *a, **k):
+    exchange.exchange_operators.cache_clear()
+    exchange.build_mesh.cache_clear()
     t = time.perf_counter()
     out = fn(*a, **k)
     return out, time.perf_counter() - t
 
 
-def main() -> None:
-    rays = int(float(sys.argv[1])) if len(sys.argv) > 1 else 1_000_000
-    h = float(sys.argv[2]) * 1e-3 if len(sys.argv) > 2 else exchange.DEFAULT_H
+def _both_estimates(g, h, levels):
+    return (exchange.gain_estimate("radiation_pressure", g, h, levels=levels),
+            exchange.gain_estimate("radiometer", g, h, levels=levels))
+
+
+def _fmt(rel):
+    return f"forces {rel[0]:.1e}, torques {rel[1]:.1e}"
+
+
+def main(argv: list[str] | None = None) -> dict[str, float]:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--no-reference", action="store_true")
+    ap.add_argument("--no-baseline", action="store_true")
+    args = ap.parse_args(argv)
     g = Geometry()
-    t = g.facets()
+    print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
+    out: dict[str, float] = {}
 
-    def both(mesh, solver="symmetric"):
-        exchange.exchange_operators.cache_clear()
-        return (exchange.radiation_pressure_gains(g, mesh=mesh, solver=solver),
-                exchange.radiometer_gains(g, mesh=mesh, solver=solver))
+    (rp, rm), t_def = _cold(lambda: (exchange.radiation_pressure_gains(g), exchange.radiometer_gains(g)))
+    sizes = [exchange.build_mesh(g, exchange.DEFAULT_H, refine=k).size for k in exchange.DEFAULT_LEVELS]
+    print(f"default, both effects: {t_def:.1f} s (levels M = {exchange.DEFAULT_LEVELS} of h = "
+          f"{exchange.DEFAULT_H * 1e3:.0f} mm: {sizes} sub-patches)   target < 10 s")
+    out["default_seconds"] = t_def
 
-    (rp, rm), t_sym = _timed(both, h)
-    print(f"deterministic, both effects, h = {h * 1e3:.2f} mm "
-          f"({exchange.build_mesh(g, h).size} sub-patches): {t_sym:.1f} s")
-    hc = 8e-3
-    _, t_sym_c = _timed(both, hc)
-    _, t_full_c = _timed(both, hc, "full")
-    print(f"  same at h = 8 mm: symmetric {t_sym_c:.2f} s, full dense {t_full_c:.2f} s, "
-          f"ratio {t_full_c / t_sym_c:.1f}x")
-    exchange.exchange_operators.cache_clear()
-    uni, t_uni = _timed(exchange.radiation_pressure_gains, g, mesh=h, uniform_facets=True)
-    i0 = t.index("EH+X_00")
-    print(f"  uniform radiosity per temperature facet: F_x(EH+X_00) = {uni[0, i0]:.4e} N/K vs "
-          f"refined {rp[0, i0]:.4e} N/K ({uni[0, i0] / rp[0, i0] - 1:+.1%}), {t_uni:.1f} s")
+    if not args.no_reference:
+        (ref_rp, ref_rm), t_ref = _cold(_both_estimates, g, exchange.DEFAULT_H, (4, 5, 6))
+        (d_rp, d_rm), _ = _cold(_both_estimates, g, exchange.DEFAULT_H, exchange.DEFAULT_LEVELS)
+        assert np.array_equal(d_rp.gains, rp) and np.array_equal(d_rm.gains, rm)
+        print(f"reference M = (4, 5, 6): {t_ref:.0f} s ({list(ref_rp.sizes)} sub-patches)")
+        for name, dflt, ref in (("radiation pressure", d_rp, ref_rp), ("radiometer", d_rm, ref_rm)):
+            conv = exchange._rel(dflt.gains - ref.gains, ref.gains)
+            finest = exchange._rel(ref.levels[-1] - ref.gains, ref.gains)
+            print(f"  {name}: default vs reference: {_fmt(conv)}   (target 1e-4)")
+            print(f"    finest single level (M = 6) vs reference: {_fmt(finest)}; observed order "
+                  f"{ref.order:.2f}; conservative estimate of the default: {_fmt(dflt.rel_error)}")
+            out[f"{name}_forces"], out[f"{name}_torques"] = conv
+        i0 = g.facets().index("EH+X_00")
+        print(f"  F_x(EH+X_00) radiation pressure: default {rp[0, i0]:.6e}, reference "
+              f"{ref_rp.gains[0, i0]:.6e} N/K")
+    else:
+        ref_rp = ref_rm = None
 
-    # one facet per mirror orbit
-    reps = [t.index(n) for n in ("EH+X_11", "EH+Y_11", "EH+Z_11",
-                                 "TM+X_11", "TM+Y_11", "TM+Z_11")]
-    for name, fn, det in (("radiation pressure", radiation_pressure_gains_mc, rp),
-                          ("radiometer", radiometer_gains_mc, rm)):
-        mc, t_mc = _timed(fn, g, n_rays=rays, seed=2024, facets=reps)
-        z = (mc.gains[:3, reps] - det[:3, reps]) / mc.stderr[:3, reps]
-        dom = np.argmax(np.abs(det[:3, reps]), axis=0)
-        rel = [(mc.gains[d, i] / det[d, i] - 1) for d, i in zip(dom, reps)]
-        rel_err = [mc.stderr[d, i] / abs(mc.gains[d, i]) for d, i in zip(dom, reps)]
-        print(f"Monte Carlo {name}: {rays:.0e} rays x {len(reps)} facets in {t_mc:.1f} s "
-              f"(all 48 facets: ~{t_mc * 48 / len(reps):.0f} s); mean bounces "
-              f"{mc.mean_bounces:.1f}")
-        print("  dominant-component (MC/det - 1): " + ", ".join(f"{r:+.2%}" for r in rel))
-        print("  MC relative standard error:      " + ", ".join(f"{r:.2%}" for r in rel_err))
-        print(f"  max |MC - det| / sigma over F components: {np.max(np.abs(z)):.1f}")
+    if not args.no_baseline:
+        def straightforward():
+            m = exchange.build_mesh(g, 4e-3, "uniform")
+            ops = exchange.exchange_operators(m, "full", assembly="pairwise")
+            return (exchange.exchange_gains(ops, *exchange._rp_params()),
+                    exchange.exchange_gains(ops, *exchange._rm_params()))
+
+        (b_rp, b_rm), t_base = _cold(straightforward)
+        n_base = exchange.build_mesh(g, 4e-3, "uniform").size
+        print(f"straightforward (uniform 4 mm mesh, {n_base} sub-patches, pairwise assembly, dense "
+              f"solve): {t_base:.1f} s = {t_base / t_def:.1f}x the default's time")
+        if ref_rp is not None:
+            print(f"  radiation pressure vs reference: {_fmt(exchange._rel(b_rp - ref_rp.gains, ref_rp.gains))}; "
+                  f"radiometer: {_fmt(exchange._rel(b_rm - ref_rm.gains, ref_rm.gains))}")
+        out["baseline_seconds"] = t_base
+
+    uni, t_uni = _cold(exchange.radiation_pressure_gains, g, mesh=8e-3, grading="uniform", uniform_facets=True)
+    target = ref_rp.gains if ref_rp is not None else rp
+    print(f"textbook uniform radiosity per temperature facet: {t_uni:.1f} s, error "
+          f"{_fmt(exchange._rel(uni - target, target))}")
+    return out
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ def run(
     side: float = 0.046,
     gaps: tuple = (4.0e-3, 2.9e-3, 3.5e-3),
     n: int = 2,
-    mesh: float = 0.004,
+    mesh: float = 0.012,
     wall_thickness: float = 0.015,
     thermal: dict | None = None,
     pressure: float = 1e-5,
@@ -61,7 +61,8 @@ def run(
     side, gaps, n : float, tuple, int
         TM side (m), TM–EH gaps along x, y, z (m), facets per wall edge.
     mesh : float
-        Radiosity-mesh size for the force gains, m.
+        Base radiosity-mesh size for the force gains, m (the gains are extrapolated over its
+        refinements 2, 3, 4; see ``ltpda_py.lpf.exchange``).
     wall_thickness : float
         EH wall thickness in the thermal network, m.
     thermal : dict, optional

@@ -16,7 +16,7 @@ import ltpda_py as lp
 from ltpda_py.cli import main
 
 PIPELINE = str(Path(__file__).resolve().parents[1] / "pipelines" / "eh1_heater_experiment.py")
-FAST = ["--set", "mesh=0.008"]  # coarse radiosity mesh: same physics, faster gains
+FAST = ["--set", "mesh=0.024"]  # coarse base radiosity mesh: same physics, faster gains
 
 
 @pytest.fixture(scope="module")

@@ -31,26 +31,32 @@ cavity is a tensor-product grid whose break points include the temperature-facet
 (so that each mirror orbit has 8 members) and, on the EH walls, the projections ``±side/2``
 of the TM edges.
 
-Where the error of that method comes from (measured, see ``tests/lpf`` and
-``benchmarks/bench_lpf_gains.py``):
+Where the error of that method comes from:
 
-* a smooth ``O(h²)`` error from the diffusion profile of radiosity in the interior of the
-  faces — the largest part for radiation pressure (≈ 0.3 % at a 1 mm mesh);
-* a boundary layer on the EH walls within ≈ 0.5 mm of the projected TM edges: a wall point
-  just inside the projection sees, round the TM edge, a part of the perpendicular wall that
-  grows like ``g_1 g_2 / Y`` with its distance ``Y`` from the edge, so radiosity changes
-  over ``g_1 g_2 / side`` ≈ 0.25–0.5 mm; on a uniform mesh this spoils the ``h²`` behaviour;
-* the strips of the EH walls beyond the TM projection ("bands", one gap wide).
+* a smooth error from the diffusion profile of radiosity in the interior of the faces;
+* a boundary layer on the EH walls near the projected TM edges: a wall point just inside
+  the projection sees, round the TM edge, a part of the perpendicular wall that grows like
+  ``g_1 g_2 / Y`` with its distance ``Y`` from the edge, so radiosity changes over
+  ``g_1 g_2 / side`` ≈ 0.25–0.5 mm;
+* the strips of the EH walls beyond the TM projection ("bands", one gap wide) and the TM
+  face edges.
 
-The default mesh (``grading="graded"``) therefore has uniform cells of edge ≈ ``h`` in the
-interior and a fixed geometric grading (cells halving down to :data:`DEFAULT_EDGE`'s minimum
-sizes) in a zone of width ``DEFAULT_EDGE.width`` on both sides of every projected TM edge
-and towards the TM face edges.  The default gains are then the Richardson extrapolation
-``G = G_{h/2} + (G_{h/2} − G_h)/3`` of the gains on two nested meshes whose interior
-spacings are ``h`` and ``h/2`` (the graded zones are the same on both), which removes the
-``h²`` term; :func:`gain_estimate` returns the estimate together with the error estimates.
-``grading="uniform"`` (``ceil(L/h)`` equal cells between break points, the straightforward
-mesh) and ``"cosine"`` are kept for comparison.
+The mesh (``grading="graded"``, default) is a fixed map of a uniform parameter grid: on each
+half axis, uniform cells of about ``h`` between facet edges, a quadratic grading
+``x = a − (a − b)(1 − s)²`` on the last interval before a (projected) TM edge ``a`` and
+``x = a + g s²`` across the band of width ``g``.  ``refine = M`` divides every parameter
+cell into ``M`` (so all cells shrink together and no cell count is re-rounded), and then the
+gains expand in even powers of the parameter spacing, ``G(M) = G∞ + c₁ M⁻² + c₂ M⁻⁴ + …``
+(measured: observed order 1.9–2.0 from ``M = 2…6``; three-level fits with exponents
+(2, 4) agree from ``M = (2, 3, 4)`` and from ``(4, 5, 6)`` to 2e-5 of the largest force and
+1.5e-4 of the largest torque, whereas (2, 3) or (1.5, 2) do not).  The default gains are
+the Richardson extrapolation over ``M = (2, 3, 4)`` of the base mesh ``h = 12 mm``
+(:data:`DEFAULT_LEVELS`, :data:`DEFAULT_H`), which removes the ``M⁻²`` and ``M⁻⁴`` terms;
+:func:`gain_estimate` returns it with the level gains and a (conservative) error estimate.
+It agrees with the independent Monte-Carlo tracer (:mod:`.montecarlo`) within its
+statistical error (4e-4 with 1e7 rays per facet).  ``grading="uniform"`` (``ceil(L/h)``
+equal cells between break points, the straightforward mesh) and ``"cosine"`` are kept for
+comparison.
 
 Operators and solution (numerical choices)
 ------------------------------------------
@@ -87,7 +93,9 @@ from __future__ import annotations
 import functools
 import itertools
 import math
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -110,14 +118,13 @@ from .viewfactors import (
 __all__ = [
     "DEFAULT_GRADING",
     "DEFAULT_H",
+    "DEFAULT_LEVELS",
     "EH_OPTICS",
     "TM_OPTICS",
-    "ConvergenceStudy",
     "ExchangeOperators",
     "GainEstimate",
     "RadiosityMesh",
     "build_mesh",
-    "convergence_study",
     "exchange_gains",
     "exchange_operators",
     "gain_estimate",
@@ -125,13 +132,18 @@ __all__ = [
     "radiometer_gains",
 ]
 
-#: Default radiosity-mesh size ``h`` (finer Richardson level; the coarser one is 1.5 h), m.
-DEFAULT_H: float = 4.0e-3
+#: Default base radiosity-mesh size ``h``, m (refined by the factors :data:`DEFAULT_LEVELS`).
+DEFAULT_H: float = 1.2e-2
+#: Refinement multipliers of the default Richardson extrapolation.
+DEFAULT_LEVELS: tuple[int, ...] = (2, 3, 4)
 #: Paper Table 2 optics (radiation pressure): TM and EH.
 TM_OPTICS: SurfaceOptics = SurfaceOptics(0.02, 0.98)
 EH_OPTICS: SurfaceOptics = SurfaceOptics(0.05, 0.95)
 #: Default spacing of the radiosity mesh.
 DEFAULT_GRADING: str = "graded"
+
+#: Threads used to assemble the face-pair blocks (the machine's cores, at most 4).
+_ASSEMBLY_THREADS: int = max(1, min(4, os.cpu_count() or 1))
 
 _GROUP = np.arange(8)  # bit c set: mirror x_c -> -x_c
 #: Character (bit mask of the mirrors that flip its sign) of F_x, F_y, F_z, τ_x, τ_y, τ_z.
@@ -159,8 +171,8 @@ class RadiosityMesh:
         Mesh size parameter, m (see :func:`build_mesh`).
     grading : str
         ``"graded"``, ``"uniform"`` or ``"cosine"``.
-    level : int
-        Interior cells are ``2**level`` times finer than for ``level=0``.
+    level, refine : int
+        All cell counts are ``refine · 2**level`` times those of ``level=0, refine=1``.
     lo, hi : ndarray, shape (ns, 3)
         Sub-patch corners, m.
     normal : ndarray, shape (ns, 3)
@@ -187,6 +199,7 @@ class RadiosityMesh:
     h: float
     grading: str
     level: int
+    refine: int
     lo: np.ndarray
     hi: np.ndarray
     normal: np.ndarray
@@ -224,13 +237,12 @@ def _cells(length: float, h: float, factor: float = 1.0) -> int:
 
 
 def _half_axis(edges: np.ndarray, a: float, length: float, eh: bool, h: float, grading: str,
-               level: int) -> np.ndarray:
+               fac: int) -> np.ndarray:
     """Break points on ``[0, length]`` of one half axis of a face.
 
     ``edges`` are the temperature-facet edges, ``a`` the TM half side; EH walls (``eh``)
     extend beyond ``a`` by one gap.
     """
-    fac = 2**level
     tiny = 1e-9 * length
     fixed = np.unique(np.concatenate([[0.0], edges[edges > tiny], [length]]))
     if grading in ("uniform", "cosine"):
@@ -278,6 +290,7 @@ def build_mesh(
     h: float = DEFAULT_H,
     grading: str = DEFAULT_GRADING,
     level: int = 0,
+    refine: int = 1,
 ) -> RadiosityMesh:
     """Build the conforming, mirror-symmetric radiosity mesh.
 
@@ -297,6 +310,10 @@ def build_mesh(
         See ``h``; ``"cosine"`` is uniform with cosine (Chebyshev–Lobatto) spacing.
     level : int
         Refinement level (>= 0): all cell counts times ``2**level`` (nested meshes).
+    refine : int
+        Further integer multiplier (>= 1) of all cell counts: meshes with the same ``h``
+        and different ``refine`` subdivide the same graded map uniformly in its parameter,
+        which is what makes Richardson extrapolation in ``1/refine`` clean.
     """
     if not (isinstance(h, (int, float)) and np.isfinite(h) and h > 0):
         raise ValueError(f"h (radiosity mesh size, m) must be a finite number > 0, got {h!r}")
@@ -304,7 +321,10 @@ def build_mesh(
         raise ValueError(f"grading must be 'graded', 'uniform' or 'cosine', got {grading!r}")
     if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or level < 0:
         raise ValueError(f"level must be an int >= 0, got {level!r}")
+    if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 1:
+        raise ValueError(f"refine must be an int >= 1, got {refine!r}")
     h = float(h)
+    mult = int(refine) * 2 ** int(level)
     a = geometry.half
     n = geometry.n
     grids, starts = [], [0]
@@ -317,7 +337,7 @@ def build_mesh(
             plane, ue, ve = geometry.face_extent(surf, face)
             bks = []
             for e in (ue, ve):
-                pos = _half_axis(e, a, float(e[-1]), surf == "EH", h, grading, int(level))
+                pos = _half_axis(e, a, float(e[-1]), surf == "EH", h, grading, mult)
                 bks.append(np.concatenate([-pos[::-1], pos[1:]]))
             bu, bv = bks
             nu, nv = len(bu) - 1, len(bv) - 1
@@ -359,7 +379,7 @@ def build_mesh(
                                                     + iv[None, :]).ravel()
     reps = np.flatnonzero(np.all(centre > 0, axis=1))
     mesh = RadiosityMesh(
-        geometry=geometry, h=h, grading=grading, level=int(level), lo=lo, hi=hi,
+        geometry=geometry, h=h, grading=grading, level=int(level), refine=int(refine), lo=lo, hi=hi,
         normal=normal, centre=centre, area=area, is_tm=np.concatenate(tm),
         facet=np.concatenate(fac), mirror=mirror, reps=reps, grids=tuple(grids),
         face_start=np.array(starts),
@@ -417,6 +437,7 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
     ``skip``; ``emitters`` lists ``(k1, quadrant)``."""
     a = mesh.geometry.half
     grids = mesh.grids
+    tasks = []
     for k1, quadrant in emitters:
         g1 = grids[k1]
         nu1, nv1 = g1.shape
@@ -458,13 +479,27 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
                     ku = ku[sel]
                 else:
                     kv = kv[sel]
-            blk = grid_view_factors(e1, r2)
-            if not tm1 and k2 < 6:
-                blk = obstructed_grid_view_factors(e1, r2, a, blk, n_prism=n_prism,
-                                                   n_general=n_general)
             rows = (mesh.face_start[k1] + ju[:, None] * nv1 + jv[None, :]).ravel()
             cols = (mesh.face_start[k2] + ku[:, None] * g2.shape[1] + kv[None, :]).ravel()
-            yield k1, rows, k2, cols, blk
+            tasks.append((k1, rows, k2, cols, e1, r2, not tm1 and k2 < 6))
+
+    def block(task):
+        k1, rows, k2, cols, e1, r2, obstructed = task
+        blk = grid_view_factors(e1, r2)
+        if obstructed:
+            blk = obstructed_grid_view_factors(e1, r2, a, blk, n_prism=n_prism,
+                                               n_general=n_general)
+        return k1, rows, k2, cols, blk
+
+    # The face pairs are independent; numpy releases the GIL in the large array
+    # operations, so two threads overlap well.  ``map`` keeps the task order, so the
+    # accumulation (and the result) is the same bit for bit with any number of workers.
+    workers = min(_ASSEMBLY_THREADS, len(tasks)) or 1
+    if workers == 1:
+        yield from map(block, tasks)
+        return
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        yield from pool.map(block, tasks)
 
 
 def _w_rule(mesh: RadiosityMesh) -> int:
@@ -662,13 +697,15 @@ def _symmetric_gains(ops, emis, rho):
     rows_t = np.arange(len(tmr))
     G = np.zeros((6, nf))
     inv8 = 1.0 / math.sqrt(8.0)
+    facE = [mesh.facet[mesh.mirror[g, ehr]] for g in _GROUP]
+    facT = [mesh.facet[mesh.mirror[g, tmr]] for g in _GROUP]
     for o, c in enumerate(_CHI_OUT):
         bE = np.zeros((nre, nf))
         bT = np.zeros((len(tmr), nf))
-        for g in _GROUP:
+        for g in _GROUP:  # each row gets one facet per mirror: plain fancy-index adds
             ch = _char(c, int(g)) * inv8
-            np.add.at(bE, (rows_e, mesh.facet[mesh.mirror[g, ehr]]), ch * eE)
-            np.add.at(bT, (rows_t, mesh.facet[mesh.mirror[g, tmr]]), ch * eT)
+            bE[rows_e, facE[g]] += ch * eE
+            bT[rows_t, facT[g]] += ch * eT
         blk = bl[c]
         S = -rho[0] * (blk["M"] + rho[1] * blk["Q"])
         S[np.diag_indices_from(S)] += 1.0 / AE
@@ -730,27 +767,28 @@ def _uniform_facet_gains(ops, emis, rho):
 # ---------------------------------------------------------------------- public gains
 @dataclass(frozen=True, eq=False)
 class GainEstimate:
-    """Richardson-extrapolated gain matrix with its error estimates.
+    """Richardson-extrapolated gain matrix with its error estimate.
 
     Attributes
     ----------
     gains : ndarray, shape (6, N_facets)
-        Richardson extrapolation ``G_f + (G_f − G_c)/(r² − 1)`` of the two finest levels
-        (``r`` the ratio of their cell counts); with two levels the value the public
-        functions return.
+        Extrapolation of the level gains to infinite refinement (the value the public
+        functions return with their defaults).
     levels : ndarray, shape (L, 6, N_facets)
         Gains on each level, coarse to fine.
-    h : ndarray, shape (L,)
-        Mesh sizes of the levels, m.
+    refine : tuple of int
+        Refinement multipliers of the levels (see :func:`build_mesh`).
+    h : float
+        Base mesh size, m.
     error : ndarray, shape (6, N_facets)
-        Error estimate of ``gains``: with two levels ``|G_R − G_f|`` (the estimated error
-        of the finer level — a bound, typically ~10× the actual error for radiation
-        pressure); with three levels the change between the extrapolations from levels
-        (0, 1) and (1, 2) (a bound for the error of the former).
+        ``|G − G'|`` with ``G'`` the extrapolation from the finest ``L − 1`` levels alone: a
+        conservative error estimate (measured: about 10× the actual error of ``gains``
+        for radiation pressure with the default levels; see the module notes).
     rel_error : tuple of float
         ``max|error| / max|gains|`` over the force rows and over the torque rows.
     order : float
-        Observed convergence order of the three levels (nan with two levels).
+        Observed convergence order of the three finest levels (nan with two levels); 2 in
+        the asymptotic range.
     sizes : ndarray of int
         Sub-patches of each level.
     seconds : float
@@ -759,7 +797,8 @@ class GainEstimate:
 
     gains: np.ndarray
     levels: np.ndarray
-    h: np.ndarray
+    refine: tuple
+    h: float
     error: np.ndarray
     rel_error: tuple[float, float]
     order: float
@@ -768,29 +807,36 @@ class GainEstimate:
 
 
 def _rel(err: np.ndarray, ref: np.ndarray) -> tuple[float, float]:
+    """``max|err| / max|ref|`` over the force rows and over the torque rows."""
     return (float(np.max(np.abs(err[:3])) / np.max(np.abs(ref[:3]))),
             float(np.max(np.abs(err[3:])) / max(np.max(np.abs(ref[3:])), 1e-300)))
 
 
-#: Ratio of the mesh sizes of consecutive Richardson levels.
-_LEVEL_RATIO = 1.5
+def _check_levels(levels) -> tuple[int, ...]:
+    try:
+        out = tuple(int(k) for k in levels)
+        ok = all(isinstance(k, (int, np.integer)) and not isinstance(k, bool) for k in levels)
+    except TypeError:
+        ok, out = False, ()
+    if not ok or len(out) < 1 or min(out) < 1 or len(set(out)) != len(out) or list(out) != sorted(out):
+        raise ValueError(
+            f"levels must be increasing distinct ints >= 1 (refinement multipliers), got {levels!r}"
+        )
+    return out
 
 
-def _level_meshes(geometry, h, grading, levels):
-    hs = [h * _LEVEL_RATIO ** (1 - i) for i in range(levels)]
-    return hs, [build_mesh(geometry, hh, grading) for hh in hs]
+def _richardson_weights(levels: tuple[int, ...]) -> np.ndarray:
+    """Weights ``w`` with ``Σ w_l G(M_l) = G∞`` when ``G(M) = G∞ + Σ_j c_j M^(−2j)``,
+    ``j = 1 … L−1`` (the even-power error expansion of the uniformly refined graded map)."""
+    k = np.asarray(levels, dtype=float)
+    V = k[:, None] ** (-2.0 * np.arange(len(k))[None, :])
+    e0 = np.zeros(len(k))
+    e0[0] = 1.0
+    return np.linalg.solve(V.T, e0)
 
 
-def _level_gains(geometry, h, grading, levels, solver, params):
-    hs, meshes = _level_meshes(geometry, h, grading, levels)
-    out = [exchange_gains(exchange_operators(m, solver), *params) for m in meshes]
-    counts = np.array([_graded_count(geometry, hh) for hh in hs], dtype=float)
-    return np.stack(out), np.array([m.size for m in meshes]), np.array(hs), counts
-
-
-def _extrapolate(g_c, g_f, r):
-    """Richardson extrapolation removing an ``h²`` term (``r`` = ratio of cell counts)."""
-    return g_f + (g_f - g_c) / (r * r - 1.0)
+def _extrapolate_levels(g: np.ndarray, levels: tuple[int, ...]) -> np.ndarray:
+    return np.tensordot(_richardson_weights(levels), g, axes=1)
 
 
 def _observed_order(g, k):
@@ -810,12 +856,21 @@ def _observed_order(g, k):
     return 0.5 * (lo + hi)
 
 
-def _richardson(g, k):
-    r01 = _extrapolate(g[0], g[1], k[1] / k[0])
-    if len(g) == 2:
-        return r01, np.abs(r01 - g[1]), float("nan")
-    r12 = _extrapolate(g[1], g[2], k[2] / k[1])
-    return r12, np.abs(r12 - r01), _observed_order(g, k)
+def _level_gains(geometry, h, grading, levels, solver, params):
+    meshes = [build_mesh(geometry, h, grading, 0, k) for k in levels]
+    g = np.stack([exchange_gains(exchange_operators(m, solver), *params) for m in meshes])
+    return g, np.array([m.size for m in meshes])
+
+
+def _estimate(g: np.ndarray, levels: tuple[int, ...]):
+    best = _extrapolate_levels(g, levels)
+    if len(levels) == 1:
+        return best, np.full_like(best, np.nan), float("nan")
+    rest = _extrapolate_levels(g[1:], levels[1:])
+    order = float("nan")
+    if len(levels) >= 3:
+        order = _observed_order(g[-3:], np.asarray(levels[-3:], dtype=float))
+    return best, np.abs(best - rest), order
 
 
 def gain_estimate(
@@ -823,29 +878,29 @@ def gain_estimate(
     geometry: Geometry,
     mesh: float = DEFAULT_H,
     *,
-    levels: int = 2,
+    levels: tuple[int, ...] = DEFAULT_LEVELS,
     grading: str = DEFAULT_GRADING,
     solver: Literal["symmetric", "full"] = "symmetric",
     **kwargs,
 ) -> GainEstimate:
-    """Richardson-extrapolated gains of one effect with error estimates.
+    """Richardson-extrapolated gains of one effect with an error estimate.
 
     Parameters
     ----------
     effect : {"radiation_pressure", "radiometer"}
     geometry : Geometry
     mesh : float
-        Mesh size ``h`` of the finer level, m (see :func:`build_mesh`).
-    levels : int
-        2: meshes ``1.5 h`` and ``h``; 3: ``1.5 h``, ``h`` and ``h / 1.5``.
+        Base mesh size ``h``, m (see :func:`build_mesh`).
+    levels : tuple of int
+        Refinement multipliers (``refine`` of :func:`build_mesh`), increasing; default
+        ``(2, 3, 4)``.  ``L`` levels remove the error terms ``M⁻², …, M^(−2(L−1))``.
     grading, solver
         As for :func:`build_mesh` / :func:`exchange_operators`.
     **kwargs
         Optics and parameters of :func:`radiation_pressure_gains` /
         :func:`radiometer_gains`.
     """
-    if levels not in (2, 3):
-        raise ValueError(f"levels must be 2 or 3, got {levels!r}")
+    levels = _check_levels(levels)
     if effect == "radiation_pressure":
         params = _rp_params(**kwargs)
     elif effect == "radiometer":
@@ -853,11 +908,11 @@ def gain_estimate(
     else:
         raise ValueError(f"effect must be 'radiation_pressure' or 'radiometer', got {effect!r}")
     t0 = time.perf_counter()
-    g, sizes, hs, counts = _level_gains(geometry, mesh, grading, levels, solver, params)
-    best, err, order = _richardson(g, counts)
+    g, sizes = _level_gains(geometry, mesh, grading, levels, solver, params)
+    best, err, order = _estimate(g, levels)
     return GainEstimate(
-        gains=best, levels=g, h=hs, error=err, rel_error=_rel(err, best), order=order,
-        sizes=sizes, seconds=time.perf_counter() - t0,
+        gains=best, levels=g, refine=levels, h=float(mesh), error=err,
+        rel_error=_rel(err, best), order=order, sizes=sizes, seconds=time.perf_counter() - t0,
     )
 
 
@@ -892,7 +947,7 @@ def _rm_params(p: float = 1e-5, T0: float = 293.0, rho_tm: float = 0.8, rho_eh: 
     return emis, (rho_eh, rho_tm), 3.0 * p / (8.0 * T0)
 
 
-def _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, params):
+def _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params):
     if uniform_facets:
         m = build_mesh(geometry, mesh, grading)
         ops = exchange_operators(m, "full")
@@ -900,8 +955,9 @@ def _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, params)
     if not extrapolate:
         return exchange_gains(exchange_operators(build_mesh(geometry, mesh, grading), solver),
                               *params)
-    g, _, _, counts = _level_gains(geometry, mesh, grading, 2, solver, params)
-    return _richardson(g, counts)[0]
+    levels = _check_levels(levels)
+    g, _ = _level_gains(geometry, mesh, grading, levels, solver, params)
+    return _extrapolate_levels(g, levels)
 
 
 def radiation_pressure_gains(
@@ -915,6 +971,7 @@ def radiation_pressure_gains(
     uniform_facets: bool = False,
     grading: str = DEFAULT_GRADING,
     extrapolate: bool = True,
+    levels: tuple[int, ...] = DEFAULT_LEVELS,
 ) -> np.ndarray:
     """Radiation-pressure gain matrix (PHYSICS.md Eq. 2 generalised by multi-reflection).
 
@@ -926,7 +983,8 @@ def radiation_pressure_gains(
     T0 : float
         Linearisation temperature, K (> 0).
     mesh : float
-        Radiosity-mesh refinement ``h`` (interior cell edge of the coarser level), m.
+        Base radiosity-mesh size ``h``, m (see :func:`build_mesh`; the extrapolation
+        refines it by the factors ``levels``).
     solver : {"symmetric", "full"}
         Symmetry-reduced solve (default) or full dense solve.
     uniform_facets : bool
@@ -935,8 +993,10 @@ def radiation_pressure_gains(
     grading : {"graded", "uniform", "cosine"}
         Radiosity-mesh spacing (see :func:`build_mesh`).
     extrapolate : bool
-        Richardson extrapolation from the meshes of interior spacing ``h`` and ``h/2``
-        (default); ``False`` returns the gains on the single mesh ``h``.
+        Richardson extrapolation over the refinement ``levels`` of the base mesh ``h``
+        (default); ``False`` returns the gains on the single mesh ``h`` (``refine=1``).
+    levels : tuple of int
+        Refinement multipliers of the extrapolation (see :func:`gain_estimate`).
 
     Returns
     -------
@@ -949,7 +1009,7 @@ def radiation_pressure_gains(
     gain_estimate : the same with error estimates.
     """
     params = _rp_params(tm, eh, T0)
-    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, params)
+    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params)
 
 
 def radiometer_gains(
@@ -967,6 +1027,7 @@ def radiometer_gains(
     uniform_facets: bool = False,
     grading: str = DEFAULT_GRADING,
     extrapolate: bool = True,
+    levels: tuple[int, ...] = DEFAULT_LEVELS,
 ) -> np.ndarray:
     """Radiometer-effect gain matrix (PHYSICS.md Eq. 3 generalised by multi-reflection).
 
@@ -985,10 +1046,10 @@ def radiometer_gains(
         ``"paper_equivalent_emissivity"``: 'emission' ``ε_equiv A dT`` with ``eps_tm`` /
         ``eps_eh`` (paper Table 3, 0.02 / 0.05).
     mesh : float
-        Radiosity-mesh refinement ``h``, m.
+        Base radiosity-mesh size ``h``, m (as for :func:`radiation_pressure_gains`).
     eps_tm, eps_eh : float
         Equivalent emissivities, used only by the paper variant.
-    solver, uniform_facets, grading, extrapolate
+    solver, uniform_facets, grading, extrapolate, levels
         As for :func:`radiation_pressure_gains`.
 
     Returns
@@ -997,94 +1058,13 @@ def radiometer_gains(
         Forces (N/K) and torques (N·m/K) as for :func:`radiation_pressure_gains`.
     """
     params = _rm_params(p, T0, rho_tm, rho_eh, variant, eps_tm=eps_tm, eps_eh=eps_eh)
-    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, params)
+    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params)
 
 
 def _check_T0(T0: float) -> float:
     if not (np.isfinite(T0) and T0 > 0):
         raise ValueError(f"T0 (temperature, K) must be finite and > 0, got {T0!r}")
     return float(T0)
-
-
-# ------------------------------------------------------------------ convergence study
-@dataclass(frozen=True, eq=False)
-class ConvergenceStudy:
-    """Gains on a sequence of radiosity meshes.
-
-    Attributes
-    ----------
-    h : ndarray, shape (L,)
-        Mesh refinement parameters, m (decreasing).
-    sizes : ndarray, shape (L,)
-        Number of sub-patches of each mesh.
-    gains : ndarray, shape (L, 6, N_facets)
-    change : ndarray, shape (L - 1,)
-        ``max|G_l − G_{l−1}| / max|G_l|`` over the force rows.
-    order : float
-        Observed convergence order from the last three levels (nan if fewer or if the
-        ratios of the spacings differ).
-    extrapolated : ndarray, shape (6, N_facets)
-        Richardson extrapolation of the last two levels with ``order``
-        (the finest gains if the order cannot be estimated).
-    error_estimate : float
-        ``max|extrapolated − finest| / max|extrapolated|`` over the force rows.
-    """
-
-    h: np.ndarray
-    sizes: np.ndarray
-    gains: np.ndarray
-    change: np.ndarray
-    order: float
-    extrapolated: np.ndarray
-    error_estimate: float
-
-
-def convergence_study(
-    gain_function,
-    geometry: Geometry,
-    hs: tuple[float, ...] = (8e-3, 4e-3, 2e-3),
-    **kwargs,
-) -> ConvergenceStudy:
-    """Evaluate a gain function on successively refined radiosity meshes (no
-    extrapolation inside each evaluation).
-
-    Parameters
-    ----------
-    gain_function : callable
-        :func:`radiation_pressure_gains` or :func:`radiometer_gains`.
-    geometry : Geometry
-    hs : tuple of float
-        Mesh refinements ``h`` (m), coarse to fine.
-    **kwargs
-        Passed to ``gain_function`` (e.g. ``grading="uniform"``).
-    """
-    kwargs.setdefault("extrapolate", False)
-    grading = kwargs.get("grading", DEFAULT_GRADING)
-    hs_arr = np.asarray(sorted(hs, reverse=True), dtype=float)
-    gains = np.stack([gain_function(geometry, mesh=float(h), **kwargs) for h in hs_arr])
-    sizes = np.array([build_mesh(geometry, float(h), grading).size for h in hs_arr])
-    scale = np.max(np.abs(gains[:, :3]), axis=(1, 2))
-    change = np.array(
-        [np.max(np.abs(gains[i, :3] - gains[i - 1, :3])) / scale[i]
-         for i in range(1, len(hs_arr))]
-    )
-    order = float("nan")
-    extrap = gains[-1]
-    if len(hs_arr) >= 3:
-        d1 = np.linalg.norm(gains[-2] - gains[-3])
-        d2 = np.linalg.norm(gains[-1] - gains[-2])
-        r = hs_arr[-3] / hs_arr[-2]
-        r2 = hs_arr[-2] / hs_arr[-1]
-        if d2 > 0 and d1 > d2 and abs(r - r2) < 1e-9:
-            order = float(np.log(d1 / d2) / np.log(r2))
-            extrap = gains[-1] + (gains[-1] - gains[-2]) / (r2**order - 1.0)
-    err = float(np.max(np.abs(extrap[:3] - gains[-1, :3])) / np.max(np.abs(extrap[:3])))
-    if not np.isfinite(order) and len(change):
-        err = float(change[-1])
-    return ConvergenceStudy(
-        h=hs_arr, sizes=sizes, gains=gains, change=change, order=order,
-        extrapolated=extrap, error_estimate=err,
-    )
 
 
 # --------------------------------------------------- first version (benchmark baseline)

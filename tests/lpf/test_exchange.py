@@ -1,10 +1,11 @@
 """Radiosity solution and gain matrices: conservation, symmetry, limits, convergence, accuracy.
 
 Accuracy references (measured; see ``benchmarks/bench_lpf_gains.py``): the default gains
-(Richardson extrapolation from the graded meshes of size 6 mm and 4 mm) agree with an
-extrapolation from finer meshes (4 mm and 3 mm) to 7e-4 (radiation-pressure forces) and
-4e-5 (radiometer forces) of the largest entry, and with a Monte Carlo of 1e7 rays per facet
-within its 4e-4 statistical error (2 σ) — the tests below check the cheaper parts of this.
+(Richardson extrapolation over the refinements M = 2, 3, 4 of the 12 mm graded base mesh)
+agree with the same extrapolation from M = 4, 5, 6 to 2e-5 of the largest force and 1.5e-4
+of the largest torque (radiation pressure; radiometer 1e-5 / 6e-5), and with a Monte Carlo
+of 1e7 rays per facet within its 4e-4 statistical error — the tests below check the
+cheaper parts of this.
 """
 
 import numpy as np
@@ -51,10 +52,30 @@ def default_gains(default_estimate):
 def test_default_gains_are_the_extrapolation(default_estimate):
     e = default_estimate[0]
     np.testing.assert_array_equal(e.gains, radiation_pressure_gains(G0))
-    assert abs(e.levels[1][0, 0]) > abs(e.levels[0][0, 0])
-    assert e.h[1] == ex.DEFAULT_H and e.h[0] == pytest.approx(1.5 * ex.DEFAULT_H)
-    # the bound |G_R - G_fine| of the default radiation-pressure forces is ~1 %
-    assert e.rel_error[0] < 0.02
+    assert e.refine == ex.DEFAULT_LEVELS == (2, 3, 4) and e.h == ex.DEFAULT_H
+    # converges from below, monotonically, with order ~2 (the even-power expansion)
+    assert abs(e.levels[0][0, 0]) < abs(e.levels[1][0, 0]) < abs(e.levels[2][0, 0]) < abs(e.gains[0, 0])
+    assert 1.7 < e.order < 2.3
+    # the conservative estimate (vs the two finest levels alone) is below 1e-3
+    assert e.rel_error[0] < 1e-3
+    assert list(e.sizes) == [build_mesh(G0, ex.DEFAULT_H, refine=k).size for k in (2, 3, 4)]
+
+
+def test_richardson_weights_remove_the_even_powers():
+    """Oracle: G(M) = G∞ + c1 M^-2 + c2 M^-4 is extrapolated exactly; an M^-6 term is
+    reduced by the known factor; weights sum to 1."""
+    rng = np.random.default_rng(3)
+    ginf, c1, c2, c3 = rng.standard_normal((4, 6, 48))
+    levels = (2, 3, 4)
+    g = np.stack([ginf + c1 / k**2 + c2 / k**4 for k in levels])
+    np.testing.assert_allclose(ex._extrapolate_levels(g, levels), ginf, rtol=0, atol=1e-13)
+    w = ex._richardson_weights(levels)
+    assert w.sum() == pytest.approx(1.0, abs=1e-14)
+    g6 = np.stack([c3 / k**6 for k in levels])
+    np.testing.assert_allclose(ex._extrapolate_levels(g6, levels),
+                               c3 * sum(wi / k**6 for wi, k in zip(w, levels, strict=True)), atol=1e-15)
+    np.testing.assert_allclose(ex._extrapolate_levels(g[1:], (3, 4)),
+                               ginf + c2 * (16 / 7 / 4**4 - 9 / 7 / 3**4), atol=1e-13)
 
 
 def test_shapes_and_signs(rp, rm):
@@ -178,11 +199,17 @@ def test_mesh_conforms_and_grades_towards_the_tm_edges():
             assert np.any(np.abs(b) < 1e-15) and np.min(np.abs(np.abs(b) - a)) < 1e-15
             cells = np.diff(b[b >= 0])
             inside = cells[: np.searchsorted(b[b >= 0], a * (1 - 1e-12))]
-            assert inside[-1] < 0.05 * inside[0]  # quadratic grading towards the edge
+            # quadratic grading x = a (1 - (1 - i/k)^2) towards the edge (2 x 2 facets: the
+            # whole half axis [0, a] is one graded interval): last / first = 1 / (2k - 1)
+            assert inside[-1] / inside[0] == pytest.approx(1 / (2 * len(inside) - 1), rel=1e-9)
     assert m.size == 8 * len(m.reps)
     np.testing.assert_allclose(np.bincount(m.facet, m.area), G0.facets().area, rtol=1e-12)
     m2 = build_mesh(G0, level=1)
     assert m2.size == 4 * m.size  # nested: every cell split in 2 x 2
+    m3 = build_mesh(G0, refine=3)
+    assert m3.size == 9 * m.size  # the same graded map, every parameter cell split in 3
+    for g1, g3 in zip(m.grids, m3.grids, strict=True):
+        np.testing.assert_allclose(g3.bu[::3], g1.bu, rtol=0, atol=1e-15)
 
 
 def test_uniform_facets_textbook_method_is_tens_of_percent_off(default_gains):
@@ -192,38 +219,26 @@ def test_uniform_facets_textbook_method_is_tens_of_percent_off(default_gains):
     i = G0.facets().index("EH+X_00")
     assert abs(coarse[0, i] / default_gains[0][0, i] - 1) > 0.2
     seq = [radiation_pressure_gains(G0, mesh=h, extrapolate=False)[0, i]
-           for h in (11.5e-3, 7.67e-3)]
+           for h in (24e-3, 12e-3)]
     assert abs(default_gains[0][0, i]) > abs(seq[1]) > abs(seq[0])
 
 
 @pytest.mark.slow
-def test_default_gains_against_refined_mesh(default_estimate):
-    """The claimed accuracy of the defaults: against the extrapolation from the next finer
-    pair of meshes (graded intervals of 12 and 16 cells instead of 8 and 12), forces agree
-    to 1.5e-3 (radiation pressure) and 1e-4 (radiometer) of the largest entry, torques to
-    1.5e-2 and 5e-3; the three levels 8, 12, 16 converge with an order close to 2."""
-    est, rm_default = default_estimate
-    h16 = 2 * G0.half / 16
-    m = build_mesh(G0, h16)
-    ops = exchange_operators(m)
-    ref = []
-    for params, default, fine in (
-        (ex._rp_params(), est.gains, est.levels[1]),
-        (ex._rm_params(), rm_default, None),
-    ):
-        g16 = ex.exchange_gains(ops, *params)
-        if fine is None:
-            fine = ex.exchange_gains(exchange_operators(build_mesh(G0, ex.DEFAULT_H)), *params)
-        ref.append((default, ex._extrapolate(fine, g16, 16 / 12), g16, fine))
-    (rp_d, rp_ref, rp16, rp12), (rm_d, rm_ref, _, _) = ref
-    f_rp, t_rp = ex._rel(rp_d - rp_ref, rp_ref)
-    f_rm, t_rm = ex._rel(rm_d - rm_ref, rm_ref)
-    assert f_rp < 1.5e-3 and t_rp < 1.5e-2
-    assert f_rm < 1e-4 and t_rm < 5e-3
-    order = ex._observed_order(np.stack([est.levels[0], rp12, rp16]), np.array([8.0, 12, 16]))
-    assert 1.5 < order < 2.5
-    # the two-level bound is conservative
-    assert ex._rel(est.error, est.gains)[0] > f_rp
+def test_extrapolation_against_finer_levels():
+    """The claim behind the defaults, on a coarser base mesh (24 mm, so that the check stays
+    cheap; at 12 mm the agreement is 2e-5 / 1.5e-4, see the benchmark): the extrapolation
+    from M = 2, 3, 4 agrees with the one from M = 4, 5, 6 — meshes up to 2.25 times finer —
+    to 2e-3 of the largest force and 2e-2 of the largest torque, several times better than the
+    finest single level."""
+    h = 24e-3
+    for effect in ("radiation_pressure", "radiometer"):
+        lo = gain_estimate(effect, G0, h, levels=(2, 3, 4))
+        hi = gain_estimate(effect, G0, h, levels=(4, 5, 6))
+        f, t = ex._rel(lo.gains - hi.gains, hi.gains)
+        f_raw, _ = ex._rel(hi.levels[-1] - hi.gains, hi.gains)
+        assert f < 2e-3 and t < 2e-2, (effect, f, t)
+        assert f < 0.25 * f_raw
+        assert 1.7 < hi.order < 2.3
 
 
 # ------------------------------------------------------------------------------ bad inputs
@@ -239,7 +254,10 @@ def test_default_gains_against_refined_mesh(default_estimate):
         (lambda: build_mesh(G0, H, "log"), "grading must be"),
         (lambda: build_mesh(G0, H, level=-1), "level must be an int >= 0"),
         (lambda: gain_estimate("other", G0), "effect must be"),
-        (lambda: gain_estimate("radiometer", G0, levels=4), "levels must be 2 or 3"),
+        (lambda: gain_estimate("radiometer", G0, levels=4), "levels must be increasing"),
+        (lambda: gain_estimate("radiometer", G0, levels=(3, 2)), "levels must be increasing"),
+        (lambda: radiometer_gains(G0, levels=(0, 1)), "levels must be increasing"),
+        (lambda: build_mesh(G0, H, refine=0), "refine must be an int >= 1"),
         (lambda: exchange_operators(build_mesh(G0, H), assembly="pairwise"),
          "requires solver='full'"),
     ],

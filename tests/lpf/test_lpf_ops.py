@@ -14,7 +14,7 @@ from ltpda_py.lpf.requirement import requirement_asd, snr
 from ltpda_py.lpf.thermal_model import heater_inputs, thermal_model
 from ltpda_py.lpf.thermal_network import ThermalParameters, build_network
 
-COARSE = 0.012  # radiosity mesh (m) coarse enough for fast tests
+COARSE = 0.024  # base radiosity mesh (m) coarse enough for fast tests
 
 
 def test_heater_inputs_match_experiment_and_replay(tmp_path):

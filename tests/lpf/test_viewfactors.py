@@ -151,20 +151,27 @@ def test_obstructed_against_brute_force(case, rel):
 
 
 def test_closure_of_cavity_facets():
-    """Σ_j F_kj = 1 for every temperature facet of the closed gap (raw obstructed factors,
-    aggregated from a coarse radiosity mesh), and to round-off after the closure correction."""
+    """Σ_j F_kj = 1 for every sub-patch of the closed gap with the exact face-pair assembly
+    (no correction applied), TM rows exactly; reciprocity A_k F_kj = A_j F_jk.  The first
+    version's pairwise assembly needs its closure correction to get there."""
     g = Geometry()
     mesh = build_mesh(g, 12e-3)
-    for enforce, tol in ((False, 5e-3), (True, 1e-10)):
-        ops = exchange_operators(mesh, "full", enforce_closure=enforce)
-        rowsum = ops.F.sum(axis=1)
-        per_facet = np.bincount(mesh.facet, mesh.area * rowsum) / np.bincount(
-            mesh.facet, mesh.area)
-        assert np.all(np.abs(per_facet - 1) < tol)
-    tm = mesh.is_tm
-    np.testing.assert_allclose(rowsum[tm], 1.0, atol=1e-12)  # TM rows exact
+    ops = exchange_operators(mesh, "full")
+    rowsum = ops.F.sum(axis=1)
+    assert np.max(np.abs(rowsum - 1)) < 1e-5
+    assert ops.raw_closure_error == pytest.approx(np.max(np.abs(rowsum - 1)), rel=1e-9)
+    np.testing.assert_allclose(rowsum[mesh.is_tm], 1.0, atol=1e-12)  # TM rows exact
     af = ops.F * mesh.area[:, None]
-    np.testing.assert_allclose(af, af.T, rtol=0, atol=1e-12 * af.max())  # reciprocity
+    # reciprocity: exact for unobstructed pairs, to the quadrature of the shadows otherwise
+    # (measured 1.1e-6 of the largest entry, 3e-5 of a row sum; the symmetric solver
+    # symmetrises these blocks)
+    np.testing.assert_allclose(af, af.T, rtol=0, atol=3e-6 * af.max())
+    assert np.max(np.abs(af - af.T).sum(axis=1) / af.sum(axis=1)) < 1e-4
+    # the symmetric operators report the same closure (rows of the orbit representatives)
+    assert exchange_operators(mesh).raw_closure_error < 5e-5
+    old = exchange_operators(build_mesh(g, 12e-3, "uniform"), "full", assembly="pairwise",
+                             enforce_closure=True)
+    np.testing.assert_allclose(old.F.sum(axis=1), 1.0, atol=1e-10)
 
 
 def test_vector_view_factor_against_brute_force():
