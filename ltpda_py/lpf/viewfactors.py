@@ -1243,7 +1243,7 @@ def _obstructed_grid_view_factors(
       :func:`_prism_shadow` (closed form along ``t``).
     * The rest: certainly visible when both lie in the closed outer half-space of one cube
       face, certainly blocked when the box swept by ``(1-τ) P + τ Q`` lies inside the cube
-      for one of 49 fixed ``τ``; otherwise the shadowed part is integrated by
+      for some ``τ`` (:func:`_swept_box_inside`, exact); otherwise the shadowed part is integrated by
       :func:`_general_shadow` and subtracted from the unobstructed ``F``.
     """
     if F is None:
@@ -1302,10 +1302,7 @@ def _obstructed_grid_view_factors(
         return np.clip(out, 0.0, None)
     L1, H1, L2, H2, rest = L1[cand], H1[cand], L2[cand], H2[cand], rest[cand]
     # certainly blocked: the box swept by (1-τ) P + τ Q inside the cube for a fixed τ
-    blocked = np.zeros(rest.size, dtype=bool)
-    for tau in np.linspace(0.05, 0.95, 19):
-        blocked |= np.all(((1 - tau) * L1 + tau * L2 > -half) & ((1 - tau) * H1 + tau * H2 < half),
-                          axis=1)
+    blocked = _swept_box_inside(L1, H1, L2, H2, half)
     flat[rest[blocked]] = 0.0
     p = np.flatnonzero(~blocked)
     if p.size:
@@ -1316,6 +1313,30 @@ def _obstructed_grid_view_factors(
             flat[rest[p]] -= _general_shadow(L1[p], H1[p], g1, L2[p], H2[p], g2, half,
                                              node_size, n_min, n_max)
     return np.clip(out, 0.0, None)
+
+
+def _swept_box_inside(L1, H1, L2, H2, a):
+    """True where, for some ``τ ∈ (0, 1)``, the box ``(1 − τ) R₁ + τ R₂`` swept by the points
+    ``(1 − τ) P + τ Q`` (``P ∈ R₁``, ``Q ∈ R₂``) lies strictly inside the cube ``|x| < a``:
+    then every segment between the rectangles passes through the cube (fully blocked).
+
+    Each of the six conditions ``(1 − τ) L₁ + τ L₂ > −a``, ``(1 − τ) H₁ + τ H₂ < a`` is linear in
+    ``τ``, i.e. a half-line; the pair is blocked when their intersection with ``(0, 1)`` is
+    not empty (exact, no sampling of ``τ``).
+    """
+    t_lo = np.zeros(len(L1))
+    t_hi = np.ones(len(L1))
+    for c in range(3):
+        # f(τ) = f0 + τ (f1 − f0) must be > 0 (lower faces) and > 0 (upper faces, sign flipped)
+        for f0, f1 in ((L1[:, c] + a, L2[:, c] + a), (a - H1[:, c], a - H2[:, c])):
+            df = f1 - f0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                root = -f0 / df
+            rising = df > 0
+            t_lo = np.where(rising, np.maximum(t_lo, root), t_lo)
+            t_hi = np.where(df < 0, np.minimum(t_hi, root), t_hi)
+            t_hi = np.where((df == 0) & (f0 <= 0), -1.0, t_hi)  # never satisfied
+    return t_lo < t_hi
 
 
 def _shadow_box_misses(lo1, hi1, g1, lo2, hi2, g2, a):
