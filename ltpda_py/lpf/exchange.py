@@ -104,7 +104,7 @@ import scipy.linalg
 from scipy.constants import c as SPEED_OF_LIGHT
 from scipy.constants import sigma as STEFAN_BOLTZMANN
 
-from .geometry import FACES, IN_PLANE_AXES, SURFACES, Geometry, SurfaceOptics
+from .geometry import FACES, SURFACES, Geometry, SurfaceOptics
 from .viewfactors import (
     FaceGrid,
     grid_view_factors,
@@ -333,7 +333,6 @@ def build_mesh(
         for fi, face in enumerate(FACES):
             axis = "XYZ".index(face[1])
             sign = 1.0 if face[0] == "+" else -1.0
-            ua, va = IN_PLANE_AXES[axis]
             plane, ue, ve = geometry.face_extent(surf, face)
             bks = []
             for e in (ue, ve):
@@ -594,7 +593,7 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
     skip = {(k1, k2) for k1 in range(6) for k2 in range(6)
             if grids[k1].axis > grids[k2].axis}
     face_of_rep = np.searchsorted(mesh.face_start, reps, side="right") - 1
-    for k1, rows, k2, cols, blk in _face_pair_blocks(mesh, emitters, n_prism, n_general,
+    for _k1, rows, k2, cols, blk in _face_pair_blocks(mesh, emitters, n_prism, n_general,
                                                       skip):
         rpos = rep_pos[rows]
         is_eh = k2 < 6

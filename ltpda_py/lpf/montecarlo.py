@@ -24,36 +24,59 @@ Method
   cosine law, which is exact and removes a source of variance.
 * **Statistics**: each ray's total TM momentum and moment is one sample; gains are sample
   means times the emitted power, standard errors are sample standard deviations / √N.
-* **Seeding**: the generator for facet ``i`` is ``numpy.random.default_rng([seed, i])``, so a
-  facet's result does not depend on which other facets are traced.
+* **Seeding**: numpy engine: the generator for facet ``i`` is
+  ``numpy.random.default_rng([seed, i])``; numba engine: one xoshiro256** generator per chunk
+  ``k`` of :data:`~._mc_kernel.CHUNK` rays of facet ``i``, seeded from
+  ``numpy.random.SeedSequence([seed, i, k])``.  Either way a facet's result does not depend on
+  which other facets are traced, and the same seed gives a bit-identical result.
 
-Speed (numerical choices, second version)
------------------------------------------
+Speed (numerical choices, third version)
+----------------------------------------
 * **Symmetry** (``symmetry=True``, default): the cavity is invariant under the three
   coordinate mirrors, which permute the facets; only one facet per mirror orbit is traced
   (6 of the 48 default facets: one per wall direction and surface) — always the one with
   all centre coordinates >= 0, seeded with its own index — and the gains of the others
   follow by mirroring (force components change sign with the mirrored axes, torques as an
   axial vector).  ``symmetry=False`` traces every requested facet.
-* **Transport kernel**: positions and directions are kept as separate coordinate arrays
-  (structure of arrays), the slab tests are done with one reciprocal per component, the
-  arrays are compacted as rays end, and each facet's rays go through in batches of up to
-  ``batch`` rays, so that one step of the loop (one bounce of every live ray) costs a few
-  tens of whole-array operations.  Pure numpy, float64.
+* **Engines** (``engine=``): ``"numba"`` (default via ``"auto"`` when numba is importable)
+  is the compiled kernel :mod:`._mc_kernel`: one ray at a time from emission to absorption,
+  all in registers (no per-ray arrays), IEEE float64 without fast-math, the numpy kernel's
+  ``np.where`` rules written as branch-free selects; the chunks of all traced facets are
+  spread over the threads with ``numba.prange`` and their partial sums (Σ tally, Σ tally²,
+  hits) are added in chunk order afterwards, so the result is bit-identical for any
+  ``numba.get_num_threads()``.  ``"numpy"`` is the original vectorised kernel
+  (:func:`_trace_batch`: structure of arrays, one reciprocal per component, arrays compacted
+  as rays end, batches of up to ``batch`` rays; one step of the loop, one bounce of every
+  live ray, costs a few tens of whole-array operations); it stays as fallback and
+  cross-check.  Both implement the same rules (slab tests and tie-breaks, snapping, normals,
+  roulette, tallies, per-ray ``max_bounces`` cap; fed the same random numbers, they give the
+  same per-ray tallies to the last bit, see ``tests/lpf/test_montecarlo.py``) but draw from
+  different random streams, so their results agree **statistically** (within their standard
+  errors), not bitwise.
+* **Measured** (``benchmarks/bench_lpf_mc.py``, 2 shared cores, load ≈ 1): radiation
+  pressure with the Table-2 optics (ρ_EH = 0.95, ρ_TM = 0.98, ≈ 27 surface hits per ray),
+  1e6 rays per emitting facet, gains of all 48 facets (6 traced): 4.0 s with numba vs 40-45 s
+  with numpy (timed on 1e5 rays, extrapolated linearly), ≈ 10-11×; the radiometer (ρ = 0.8,
+  ≈ 5 hits per ray) 0.8 s vs 9 s.  Tracing all 48 facets (``symmetry=False``): 34 s and 7 s.
+  About 50 ns per surface hit per thread.  The first call in a fresh environment compiles
+  the kernel (≈ 17 s); later processes load it from numba's on-disk cache (``cache=True``,
+  ≈ 0.2 s).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from scipy.constants import c as SPEED_OF_LIGHT
 from scipy.constants import sigma as STEFAN_BOLTZMANN
 
-from .geometry import Geometry, SurfaceOptics
+from .geometry import FacetTable, Geometry, SurfaceOptics
 
 _TM_OPTICS = SurfaceOptics(0.02, 0.98)  # paper Table 2 (kept local: no import of exchange)
 _EH_OPTICS = SurfaceOptics(0.05, 0.95)
+_ENGINES = ("auto", "numba", "numpy")
 
 __all__ = [
     "MonteCarloGains",
@@ -84,6 +107,8 @@ class MonteCarloGains:
         Mean number of surface hits per ray.
     traced : ndarray of int
         Facets actually traced (orbit representatives with ``symmetry=True``).
+    engine : str
+        Transport kernel used, ``"numba"`` or ``"numpy"``.
     """
 
     gains: np.ndarray
@@ -93,6 +118,7 @@ class MonteCarloGains:
     seed: int
     mean_bounces: float
     traced: np.ndarray = None
+    engine: str = "numpy"
 
 
 def facet_orbits(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
@@ -149,6 +175,7 @@ def trace_gains(
     batch: int = 1_000_000,
     max_bounces: int = 1_000_000,
     symmetry: bool = True,
+    engine: Literal["auto", "numba", "numpy"] = "auto",
 ) -> MonteCarloGains:
     """Trace rays from each facet and tally momentum and moment on the TM.
 
@@ -168,11 +195,21 @@ def trace_gains(
     facets : sequence of int, optional
         Facets whose gain columns are wanted (default: all).
     batch : int
-        Rays traced simultaneously (memory control: ~80 bytes per ray).
+        Rays traced simultaneously by the numpy engine (memory control: ~80 bytes per ray);
+        not used by the numba engine (fixed chunks of ``_mc_kernel.CHUNK`` rays).
     max_bounces : int
-        Safety cap on surface hits per batch.
+        Safety cap on surface hits per ray.
     symmetry : bool
         Trace one facet per mirror orbit and map (see module notes).
+    engine : {"auto", "numba", "numpy"}
+        Transport kernel: the compiled numba kernel, the pure-numpy one, or ``"auto"`` (numba
+        if it can be imported, else numpy).  Same physics, different random streams: the two
+        agree statistically, not bitwise (see module notes).
+
+    Returns
+    -------
+    MonteCarloGains
+        With ``engine`` the kernel actually used (``"numba"`` or ``"numpy"``).
     """
     if isinstance(n_rays, bool) or not isinstance(n_rays, (int, np.integer)) or n_rays < 2:
         raise ValueError(f"n_rays must be an int >= 2, got {n_rays!r}")
@@ -183,6 +220,9 @@ def trace_gains(
             raise ValueError(f"reflectivity must be in [0, 1], got {reflectivity!r}")
     if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
         raise ValueError(f"batch must be an int >= 1, got {batch!r}")
+    if isinstance(max_bounces, bool) or not isinstance(max_bounces, (int, np.integer)) or max_bounces < 0:
+        raise ValueError(f"max_bounces must be a non-negative int, got {max_bounces!r}")
+    engine = _resolve_engine(engine)
     table = geometry.facets()
     nf = len(table)
     facets = np.arange(nf) if facets is None else np.asarray(facets, dtype=int).ravel()
@@ -200,22 +240,15 @@ def trace_gains(
     lo, hi = table.corners()
     g_tr = np.zeros((6, nf))
     s_tr = np.zeros((6, nf))
-    hits_total = 0
-    for i in traced:
+    if engine == "numba":
+        sums1, sums2, hits_total = _sums_numba(table, traced, lo, hi, box, cube, reflectivity,
+                                               int(n_rays), int(seed), int(max_bounces))
+    else:
+        sums1, sums2, hits_total = _sums_numpy(table, traced, lo, hi, box, cube, reflectivity,
+                                               int(n_rays), int(seed), int(batch), int(max_bounces))
+    for i, s1, s2 in zip(traced, sums1, sums2):
         is_tm = table.surface[i] == "TM"
         power = emission_per_kelvin[1 if is_tm else 0] * table.area[i]
-        rng = np.random.default_rng([int(seed), int(i)])
-        s1 = np.zeros(6)
-        s2 = np.zeros(6)
-        done = 0
-        while done < n_rays:
-            m = min(int(batch), n_rays - done)
-            tally, hits = _trace_batch(rng, m, lo[i], hi[i], table.normal[i], is_tm, box,
-                                       cube, reflectivity, max_bounces)
-            s1 += tally.sum(axis=0)
-            s2 += np.einsum("ij,ij->j", tally, tally)
-            hits_total += hits
-            done += m
         mean = s1 / n_rays
         var = np.maximum(s2 / n_rays - mean * mean, 0.0) * n_rays / (n_rays - 1)
         g_tr[:, i] = momentum_scale * power * mean
@@ -228,8 +261,73 @@ def trace_gains(
     mb = hits_total / max(1, n_rays * traced.size)
     return MonteCarloGains(
         gains=gains, stderr=stderr, facets=facets, n_rays=int(n_rays), seed=int(seed),
-        mean_bounces=float(mb), traced=traced,
+        mean_bounces=float(mb), traced=traced, engine=engine,
     )
+
+
+def _resolve_engine(engine: object) -> str:
+    """Validate ``engine`` and resolve ``"auto"``; raise if numba is asked for but missing."""
+    if not isinstance(engine, str) or engine not in _ENGINES:
+        raise ValueError(f"engine must be one of {_ENGINES}, got {engine!r}")
+    if engine == "numpy":
+        return engine
+    try:
+        import numba  # noqa: F401
+
+        from . import _mc_kernel  # noqa: F401
+    except ImportError as exc:
+        if engine == "numba":
+            raise ImportError(f"engine='numba' needs the numba package ({exc})") from exc
+        return "numpy"
+    return "numba"
+
+
+def _sums_numpy(
+    table: FacetTable, traced: np.ndarray, lo: np.ndarray, hi: np.ndarray, box: np.ndarray, cube: float,
+    reflectivity: tuple[float, float], n_rays: int, seed: int, batch: int, max_bounces: int,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Per-facet sums (s1, s2: (nt, 6)) of the per-ray tallies and total hits, numpy engine."""
+    sums1 = np.zeros((traced.size, 6))
+    sums2 = np.zeros((traced.size, 6))
+    hits_total = 0
+    for r, i in enumerate(traced):
+        is_tm = table.surface[i] == "TM"
+        rng = np.random.default_rng([seed, int(i)])
+        done = 0
+        while done < n_rays:
+            m = min(batch, n_rays - done)
+            tally, hits = _trace_batch(rng, m, lo[i], hi[i], table.normal[i], is_tm, box,
+                                       cube, reflectivity, max_bounces)
+            sums1[r] += tally.sum(axis=0)
+            sums2[r] += np.einsum("ij,ij->j", tally, tally)
+            hits_total += hits
+            done += m
+    return sums1, sums2, hits_total
+
+
+def _sums_numba(
+    table: FacetTable, traced: np.ndarray, lo: np.ndarray, hi: np.ndarray, box: np.ndarray, cube: float,
+    reflectivity: tuple[float, float], n_rays: int, seed: int, max_bounces: int,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Same as :func:`_sums_numpy` with the compiled kernel (chunked, thread-count independent)."""
+    from . import _mc_kernel as kern
+
+    nt = traced.size
+    if nt == 0:
+        return np.zeros((0, 6)), np.zeros((0, 6)), 0
+    n_chunks = -(-n_rays // kern.CHUNK)
+    axis0 = np.asarray(table.axis[traced], dtype=np.int64)
+    sign0 = np.ascontiguousarray(table.normal[traced, axis0], dtype=float)
+    states = np.concatenate([kern.chunk_states(seed, int(i), n_chunks) for i in traced])
+    chunk_facet = np.repeat(np.arange(nt, dtype=np.int64), n_chunks)
+    chunk_start = np.tile(np.arange(n_chunks, dtype=np.int64) * kern.CHUNK, nt)
+    s1, s2, hits = kern.trace_facets(
+        np.ascontiguousarray(lo[traced]), np.ascontiguousarray(hi[traced]), axis0, sign0,
+        np.asarray(table.surface[traced] == "TM"), n_rays, chunk_facet, chunk_start, states,
+        np.ascontiguousarray(box, dtype=float), float(cube), float(reflectivity[0]),
+        float(reflectivity[1]), max_bounces,
+    )
+    return s1, s2, int(hits.sum())
 
 
 def _cosine_directions(rng, n, axis, sign):
@@ -353,15 +451,33 @@ def radiation_pressure_gains_mc(
     seed: int = 0,
     facets: np.ndarray | list[int] | None = None,
     symmetry: bool = True,
+    engine: Literal["auto", "numba", "numpy"] = "auto",
 ) -> MonteCarloGains:
     """Monte-Carlo radiation-pressure gains (same physics as
-    :func:`~ltpda_py.lpf.exchange.radiation_pressure_gains`)."""
+    :func:`~ltpda_py.lpf.exchange.radiation_pressure_gains`).
+
+    Parameters
+    ----------
+    geometry : Geometry
+    tm, eh : SurfaceOptics
+        Grey diffuse optics of the TM and EH surfaces (default paper Table 2).
+    T0 : float
+        Reference temperature, K (emission per kelvin ``4 ε σ T0³``).
+    n_rays, seed, facets, symmetry, engine
+        As in :func:`trace_gains`.
+
+    Returns
+    -------
+    MonteCarloGains
+        Gains in N/K and N·m/K.
+    """
     if not (np.isfinite(T0) and T0 > 0):
         raise ValueError(f"T0 (temperature, K) must be finite and > 0, got {T0!r}")
     k = 4.0 * STEFAN_BOLTZMANN * T0**3
     return trace_gains(
         geometry, (k * eh.emissivity, k * tm.emissivity), (eh.reflectivity, tm.reflectivity),
         1.0 / SPEED_OF_LIGHT, n_rays=n_rays, seed=seed, facets=facets, symmetry=symmetry,
+        engine=engine,
     )
 
 
@@ -376,10 +492,29 @@ def radiometer_gains_mc(
     seed: int = 0,
     facets: np.ndarray | list[int] | None = None,
     symmetry: bool = True,
+    engine: Literal["auto", "numba", "numpy"] = "auto",
 ) -> MonteCarloGains:
     """Monte-Carlo radiometer gains, accommodation variant (molecules as rays: re-emitted
     without accommodation with probability ρ, 'emission' ``(1 − ρ) A dT``, momentum scale
-    ``3 p / (8 T0)``)."""
+    ``3 p / (8 T0)``).
+
+    Parameters
+    ----------
+    geometry : Geometry
+    p : float
+        Residual gas pressure, Pa.
+    T0 : float
+        Reference temperature, K.
+    rho_tm, rho_eh : float
+        Probability of re-emission without accommodation at the TM and EH (dimensionless).
+    n_rays, seed, facets, symmetry, engine
+        As in :func:`trace_gains`.
+
+    Returns
+    -------
+    MonteCarloGains
+        Gains in N/K and N·m/K.
+    """
     if not (np.isfinite(T0) and T0 > 0):
         raise ValueError(f"T0 (temperature, K) must be finite and > 0, got {T0!r}")
     if not (np.isfinite(p) and p >= 0):
@@ -387,4 +522,5 @@ def radiometer_gains_mc(
     return trace_gains(
         geometry, (1.0 - rho_eh, 1.0 - rho_tm), (rho_eh, rho_tm), 3.0 * p / (8.0 * T0),
         n_rays=n_rays, seed=seed, facets=facets, symmetry=symmetry,
+        engine=engine,
     )

@@ -813,7 +813,7 @@ def grid_view_factors(g1: FaceGrid, g2: FaceGrid) -> np.ndarray:
     """
     a1, a2 = g1.axis, g2.axis
     u1, v1 = g1.uv
-    u2, v2 = g2.uv
+    u2, _v2 = g2.uv
     n1u, n1v = g1.shape
     n2u, n2v = g2.shape
     span = max(np.ptp(np.concatenate([g1.bu, g1.bv, g2.bu, g2.bv])), abs(g1.plane - g2.plane))
@@ -876,7 +876,7 @@ def _shadow_bounds(pc, a, inf, smin, smax):
 
 def _clip_halfplane(U, V, ok, A, B, C):
     """Clip convex polygons (rows of U, V; repeated vertices allowed) by ``A u + B v <= C``."""
-    m, k = U.shape
+    _m, k = U.shape
     d = A[:, None] * U + B[:, None] * V - C[:, None]
     inside = d <= 0.0
     all_in = inside.all(axis=1)
@@ -1264,7 +1264,7 @@ def _obstructed_grid_view_factors(
             continue
         s1 = g1.with_breaks(t, g1.breaks(t)[i1[0] : i1[-1] + 2])
         s2 = g2.with_breaks(t, g2.breaks(t)[i2[0] : i2[-1] + 2])
-        vis, blk, part, shadow = _prism_shadow(s1, s2, t, half, n_prism)
+        _vis, blk, part, shadow = _prism_shadow(s1, s2, t, half, n_prism)
         w1, w2 = 3 - g1.axis - t, 3 - g2.axis - t
         # index grids of the 4-D block (u1, v1, u2, v2) for (w1, t1, w2, t2)
         n_w1, n_w2 = blk.shape
@@ -1458,7 +1458,6 @@ def rect_to_cube_vector_view_factors(lo, hi, normal, half, ng=6, origin=(0.0, 0.
     m = len(lo)
     pts, w = gauss_rectangle(lo, hi, ng)  # (m, q, 3)
     q = pts.shape[1]
-    ax = np.argmax(np.abs(normal), axis=1)
     U = np.zeros((m, q, 3))
     for b in range(3):
         for sb in (1.0, -1.0):
