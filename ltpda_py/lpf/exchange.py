@@ -430,10 +430,11 @@ class ExchangeOperators:
 
 
 def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: int,
-                      skip=frozenset()):
+                      skip=frozenset(), post=None):
     """Yield ``(k1, rows, k2, cols, block)``: view factors from (a quadrant of) face ``k1``
     to face ``k2`` for every pair of faces that see each other, except the ``(k1, k2)`` in
-    ``skip``; ``emitters`` lists ``(k1, quadrant)``."""
+    ``skip``; ``emitters`` lists ``(k1, quadrant)``.  With ``post``, yield
+    ``post(k1, rows, k2, cols, block)`` instead (computed in the worker threads)."""
     a = mesh.geometry.half
     grids = mesh.grids
     tasks = []
@@ -488,7 +489,7 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
         if obstructed:
             blk = obstructed_grid_view_factors(e1, r2, a, blk, n_prism=n_prism,
                                                n_general=n_general)
-        return k1, rows, k2, cols, blk
+        return (k1, rows, k2, cols, blk) if post is None else post(k1, rows, k2, cols, blk)
 
     # The face pairs are independent; numpy releases the GIL in the large array
     # operations, so two threads overlap well.  ``map`` keeps the task order, so the
@@ -511,7 +512,7 @@ def exchange_operators(
     solver: Literal["symmetric", "full"] = "symmetric",
     *,
     assembly: Literal["grid", "pairwise"] = "grid",
-    n_prism: int = 6,
+    n_prism: int = 3,
     n_general: int = 2,
     ng: int = 8,
     enforce_closure: bool = False,
@@ -529,7 +530,9 @@ def exchange_operators(
         pair-by-pair assembly (``solver="full"`` only; for benchmarking).
     n_prism, n_general : int
         Gauss points per piece for partially visible EH–EH pairs (see
-        :func:`~ltpda_py.lpf.viewfactors.obstructed_grid_view_factors`).
+        :func:`~ltpda_py.lpf.viewfactors.obstructed_grid_view_factors`).  The pieces are
+        split at the kinks of the integrand; with the defaults (3, 2) the rows close to
+        ~1e-5 (1e-3 with ``n_general=1``), and (6, 2) changes the gains by < 1e-9.
     ng : int
         Gauss points per axis for the TM momentum of each EH patch.
     enforce_closure : bool
@@ -593,11 +596,11 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
     skip = {(k1, k2) for k1 in range(6) for k2 in range(6)
             if grids[k1].axis > grids[k2].axis}
     face_of_rep = np.searchsorted(mesh.face_start, reps, side="right") - 1
-    for _k1, rows, k2, cols, blk in _face_pair_blocks(mesh, emitters, n_prism, n_general,
-                                                      skip):
+    def reduce_block(_k1, rows, k2, cols, blk):
+        """Fold one face-pair block onto the orbit representatives, per character (runs in
+        the worker threads; the main thread only adds the folded blocks)."""
         rpos = rep_pos[rows]
         is_eh = k2 < 6
-        target = PEE if is_eh else PET
         cp = rep_pos[cols] - (0 if is_eh else nre)
         order = np.argsort(cp, kind="stable")
         cp_sorted = cp[order]
@@ -605,10 +608,15 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
         uq = cp_sorted[starts]
         sub = blk[:, order]
         gsorted = g_of[cols][order]
+        accs = [np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1) for c in chis]
+        return is_eh, rpos, uq, accs
+
+    for is_eh, rpos, uq, accs in _face_pair_blocks(mesh, emitters, n_prism, n_general, skip,
+                                                   post=reduce_block):
+        target = PEE if is_eh else PET
         r0, r1 = int(rpos.min()), int(rpos.max()) + 1
         contiguous = np.array_equal(rpos, np.arange(r0, r1))
-        for c in chis:
-            acc = np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1)
+        for c, acc in zip(chis, accs, strict=True):
             if contiguous:
                 target[c][r0:r1, uq] += acc
             else:
@@ -709,12 +717,26 @@ def _symmetric_gains(ops, emis, rho):
         S = -rho[0] * (blk["M"] + rho[1] * blk["Q"])
         S[np.diag_indices_from(S)] += 1.0 / AE
         cE = ops.W[:, o] + rho[1] * (blk["P"] @ cT[:, o])
-        cf = scipy.linalg.cho_factor(S, check_finite=False)
-        y = scipy.linalg.cho_solve(cf, cE, check_finite=False)
+        y = _spd_solve(S, cE)
         # x_E = S^-1 D_E^-1 (b_E + rho_EH D_E P D_T^-1 b_T)
         rhs = bE / AE[:, None] + rho[0] * (blk["P"] @ (bT / AT[:, None]))
         G[o] = math.sqrt(8.0) * (y @ rhs + cT[:, o] @ bT)
     return G
+
+
+def _spd_solve(S: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve ``S y = b`` for a symmetric positive definite ``S`` (overwritten).
+
+    LAPACK ``potrf``/``potrs`` on the Fortran-ordered view ``S.T`` (equal to ``S``), which
+    saves the copy that :func:`scipy.linalg.cho_factor` makes of a C-ordered matrix.
+    """
+    c, info = scipy.linalg.lapack.dpotrf(S.T, lower=0, overwrite_a=1, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"radiosity block not positive definite (potrf info {info})")
+    y, info = scipy.linalg.lapack.dpotrs(c, b, lower=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"potrs failed (info {info})")
+    return y
 
 
 def _emission_matrix(mesh, emis):

@@ -62,6 +62,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy.special import xlogy
 
+from ._vf_kernel import HAVE_NUMBA, classify_pairs, shadow_events
+from ._vf_kernel import shadowed_point_view_factors as _shadowed_kernel
+
 __all__ = [
     "FaceGrid",
     "gauss_rectangle",
@@ -79,6 +82,8 @@ __all__ = [
 ]
 
 _IN_PLANE = {0: (1, 2), 1: (0, 2), 2: (0, 1)}
+#: Classify EH–EH pairs with the compiled kernel when numba is available (tests compare both).
+_USE_KERNEL: bool = True
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -966,6 +971,9 @@ def _shadowed_point_view_factors(p, emitter_axis, lo2, hi2, receiver_axis, recei
     """
     b = receiver_axis
     u, v = _IN_PLANE[b]
+    if _USE_KERNEL and HAVE_NUMBA:
+        wmode = 0 if emitter_axis == b else (1 if emitter_axis == u else 2)
+        return _shadowed_kernel(p, lo2, hi2, b, u, v, receiver_plane, half, wmode)
     pb, pu, pv = p[:, b], p[:, u], p[:, v]
     has, inf, smin, smax = _slab_scales(pb, receiver_plane, half)
     su0, su1 = _shadow_bounds(pu, half, inf, smin, smax)
@@ -1289,6 +1297,19 @@ def _obstructed_grid_view_factors(
     lo2, hi2 = g2.boxes()
     flat = out.reshape(-1)
     rest = rest[flat[rest] > 0]
+    if _USE_KERNEL and HAVE_NUMBA:
+        # the same three tests fused in one compiled pass (see ltpda_py/lpf/_vf_kernel.py)
+        cat = classify_pairs(rest, n2u * n2v, lo1, hi1, lo2, hi2, half, g2.axis, g2.plane,
+                             *g1.uv, *_IN_PLANE[g2.axis])
+        flat[rest[cat == 1]] = 0.0
+        rest = rest[cat == 2]
+        if rest.size == 0:
+            return np.clip(out, 0.0, None)
+        p1, p2 = np.divmod(rest, n2u * n2v)
+        L1, H1, L2, H2 = lo1[p1], hi1[p1], lo2[p2], hi2[p2]
+        flat[rest] -= _partial_shadow(L1, H1, g1, L2, H2, g2, half, split, n_general,
+                                      node_size, n_min, n_max)
+        return np.clip(out, 0.0, None)
     p1, p2 = np.divmod(rest, n2u * n2v)
     L1, H1, L2, H2 = lo1[p1], hi1[p1], lo2[p2], hi2[p2]
     # certainly visible: both in the closed outer half-space of one cube face, or the
@@ -1306,13 +1327,15 @@ def _obstructed_grid_view_factors(
     flat[rest[blocked]] = 0.0
     p = np.flatnonzero(~blocked)
     if p.size:
-        if split:
-            flat[rest[p]] -= _general_shadow_split(L1[p], H1[p], g1, L2[p], H2[p], g2, half,
-                                                   n_general)
-        else:
-            flat[rest[p]] -= _general_shadow(L1[p], H1[p], g1, L2[p], H2[p], g2, half,
-                                             node_size, n_min, n_max)
+        flat[rest[p]] -= _partial_shadow(L1[p], H1[p], g1, L2[p], H2[p], g2, half, split,
+                                         n_general, node_size, n_min, n_max)
     return np.clip(out, 0.0, None)
+
+
+def _partial_shadow(L1, H1, g1, L2, H2, g2, half, split, n_general, node_size, n_min, n_max):
+    if split:
+        return _general_shadow_split(L1, H1, g1, L2, H2, g2, half, n_general)
+    return _general_shadow(L1, H1, g1, L2, H2, g2, half, node_size, n_min, n_max)
 
 
 def _swept_box_inside(L1, H1, L2, H2, a):
@@ -1493,6 +1516,8 @@ def _shadow_events(p, ref, lo2, hi2, b, c2, a):
     the kinks of the integrand.
     """
     u, v = _IN_PLANE[b]
+    if _USE_KERNEL and HAVE_NUMBA:
+        return shadow_events(p, ref, lo2, hi2, b, u, v, c2, a)
     has, inf, _, _ = _slab_scales(ref[:, b], c2, a)
     d = c2 - p[:, b]
     tp = (a - p[:, b]) / d

@@ -210,3 +210,44 @@ def test_vector_closure_of_enclosed_patch():
     total = (mesh.area[k, None] * u).sum(0) / mesh.area[j]
     np.testing.assert_allclose(total, -(2 / 3) * mesh.normal[j], atol=2e-3)
     assert (mesh.area[k] * f).sum() / mesh.area[j] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_compiled_pair_kernels_equal_numpy(monkeypatch):
+    """The numba kernels (ltpda_py/lpf/_vf_kernel.py: pair classification, kink functions,
+    shadowed point view factors) compute what the numpy code they stand for computes: the
+    obstructed face-pair blocks agree to rounding (1e-11; the Lambert sums add the same
+    terms in a different grouping), the kink functions bit for bit on random points,
+    including points on the symmetry axes (ties in the silhouette corners)."""
+    from ltpda_py.lpf import _vf_kernel
+    from ltpda_py.lpf import viewfactors as vf
+
+    if not _vf_kernel.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    mesh = build_mesh(Geometry(), 12e-3, refine=2)
+    a = mesh.geometry.half
+    pairs = [(0, 2), (0, 1), (0, 4), (2, 3)]  # +X->+Y, +X->-X, +X->+Z, +Y->-Y
+    for k1, k2 in pairs:
+        g1, g2 = mesh.grids[k1], mesh.grids[k2]
+        base = vf.grid_view_factors(g1, g2)
+        monkeypatch.setattr(vf, "_USE_KERNEL", False)
+        ref = vf.obstructed_grid_view_factors(g1, g2, a, base, n_prism=3, n_general=1)
+        monkeypatch.setattr(vf, "_USE_KERNEL", True)
+        new = vf.obstructed_grid_view_factors(g1, g2, a, base, n_prism=3, n_general=1)
+        np.testing.assert_allclose(new, ref, rtol=1e-11, atol=1e-13 * base.max())
+        assert np.any(new < base)  # the shadow did something
+    rng = np.random.default_rng(0)
+    m = 20000
+    p = np.column_stack([np.full(m, 0.027), rng.uniform(-0.026, 0.026, m), rng.uniform(-0.027, 0.027, m)])
+    ref_pts = p + rng.normal(0, 1e-4, (m, 3))
+    ref_pts[:, 0] = 0.027
+    ref_pts[:500, 2] = 0.0
+    ref_pts[500:1000, 1] = 0.0
+    lo2 = np.column_stack([rng.uniform(-0.027, 0.02, m), np.full(m, 0.0259), rng.uniform(-0.027, 0.02, m)])
+    hi2 = lo2 + np.column_stack([rng.uniform(0, 5e-3, m), np.zeros(m), rng.uniform(0, 5e-3, m)])
+    monkeypatch.setattr(vf, "_USE_KERNEL", False)
+    want = vf._shadow_events(p, ref_pts, lo2, hi2, 1, 0.0259, a)
+    monkeypatch.setattr(vf, "_USE_KERNEL", True)
+    got = vf._shadow_events(p, ref_pts, lo2, hi2, 1, 0.0259, a)
+    for w, g in zip(want, got, strict=True):
+        np.testing.assert_array_equal(g, w)
+        assert np.isfinite(g).mean() > 0.1

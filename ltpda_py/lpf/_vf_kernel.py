@@ -1,0 +1,409 @@
+"""Compiled classification of EH–EH patch pairs around the opaque TM cube (numba).
+
+One fused pass over the candidate pairs of two face grids replaces a chain of whole-array
+numpy steps (gather the pair boxes, half-space test, shadow-bounding-box test, swept-box
+test) in :func:`ltpda_py.lpf.viewfactors._obstructed_grid_view_factors`. It computes
+exactly the same predicates, in the same floating-point operations, as the numpy
+functions it stands for (``_shadow_box_misses``, ``_slab_scales``, ``_swept_box_inside``);
+``tests/lpf/test_viewfactors.py`` checks that the categories agree pair by pair. The numpy
+path is used when numba is not importable.
+
+Categories: 0 = certainly fully visible, 1 = certainly fully blocked, 2 = partially
+shadowed (integrated by the caller).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    import numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - numba is a dependency; kept for robustness
+    numba = None
+    HAVE_NUMBA = False
+
+__all__ = ["HAVE_NUMBA", "classify_pairs", "shadow_events", "shadowed_point_view_factors"]
+
+
+def _npmin(x: float, y: float) -> float:
+    """``np.minimum`` semantics (NaN propagates)."""
+    if x != x or y != y:
+        return math.nan
+    return x if x < y else y
+
+
+def _npmax(x: float, y: float) -> float:
+    """``np.maximum`` semantics (NaN propagates)."""
+    if x != x or y != y:
+        return math.nan
+    return x if x > y else y
+
+
+def _classify(rest, n2, lo1, hi1, lo2, hi2, a, b, c2, eu, ev, u, v, out):  # pragma: no cover - compiled
+    m = rest.shape[0]
+    for k in range(m):
+        i = rest[k] // n2
+        j = rest[k] - i * n2
+        # certainly visible: both in the closed outer half-space of one cube face
+        sure = False
+        for c in range(3):
+            if _npmin(lo1[i, c], lo2[j, c]) >= a or _npmax(hi1[i, c], hi2[j, c]) <= -a:
+                sure = True
+        if sure:
+            out[k] = 0
+            continue
+        # shadow bounding box over the emitter corners misses the receiver
+        mb = 0.5 * (lo1[i, b] + hi1[i, b])
+        d = c2 - mb
+        tp = (a - mb) / d
+        tm = (-a - mb) / d
+        tlo = _npmax(_npmin(tp, tm), 0.0)
+        thi = _npmin(_npmax(tp, tm), 1.0)
+        has = thi > tlo
+        inf = tlo <= 0.0
+        if not has:
+            out[k] = 0
+            continue
+        mid_u = 0.5 * (lo1[i, u] + hi1[i, u])
+        mid_v = 0.5 * (lo1[i, v] + hi1[i, v])
+        lo_u = math.inf
+        hi_u = -math.inf
+        lo_v = math.inf
+        hi_v = -math.inf
+        for cu_sel in range(2):
+            for cv_sel in range(2):
+                p0 = lo1[i, 0]
+                p1 = lo1[i, 1]
+                p2 = lo1[i, 2]
+                cu = lo1[i, eu] if cu_sel == 0 else hi1[i, eu]
+                cv = lo1[i, ev] if cv_sel == 0 else hi1[i, ev]
+                if eu == 0:
+                    p0 = cu
+                elif eu == 1:
+                    p1 = cu
+                else:
+                    p2 = cu
+                if ev == 0:
+                    p0 = cv
+                elif ev == 1:
+                    p1 = cv
+                else:
+                    p2 = cv
+                pb = p0 if b == 0 else (p1 if b == 1 else p2)
+                dd = c2 - pb
+                tpp = (a - pb) / dd
+                tmm = (-a - pb) / dd
+                smin = 1.0 / _npmin(_npmax(tpp, tmm), 1.0)
+                smax = 1.0 / _npmax(_npmin(tpp, tmm), 0.0)
+                for which in range(2):
+                    ax = u if which == 0 else v
+                    pc = p0 if ax == 0 else (p1 if ax == 1 else p2)
+                    rc = mid_u if which == 0 else mid_v
+                    if rc > -a:
+                        lo = -math.inf if inf else pc + smax * (-a - pc)
+                    else:
+                        lo = pc + smin * (-a - pc)
+                    if rc < a:
+                        hi = math.inf if inf else pc + smax * (a - pc)
+                    else:
+                        hi = pc + smin * (a - pc)
+                    if which == 0:
+                        lo_u = _npmin(lo_u, lo)
+                        hi_u = _npmax(hi_u, hi)
+                    else:
+                        lo_v = _npmin(lo_v, lo)
+                        hi_v = _npmax(hi_v, hi)
+        if hi_u <= lo2[j, u] or lo_u >= hi2[j, u] or hi_v <= lo2[j, v] or lo_v >= hi2[j, v]:
+            out[k] = 0
+            continue
+        # certainly blocked: the swept box (1-τ) R1 + τ R2 inside the cube for some τ
+        t_lo = 0.0
+        t_hi = 1.0
+        for c in range(3):
+            for side in range(2):
+                if side == 0:
+                    f0 = lo1[i, c] + a
+                    f1 = lo2[j, c] + a
+                else:
+                    f0 = a - hi1[i, c]
+                    f1 = a - hi2[j, c]
+                df = f1 - f0
+                root = -f0 / df
+                if df > 0:
+                    t_lo = _npmax(t_lo, root)
+                if df < 0:
+                    t_hi = _npmin(t_hi, root)
+                if df == 0 and f0 <= 0:
+                    t_hi = -1.0
+        out[k] = 1 if t_lo < t_hi else 2
+
+
+if HAVE_NUMBA:
+    _npmin = numba.njit(cache=True, inline="always", error_model="numpy")(_npmin)
+    _npmax = numba.njit(cache=True, inline="always", error_model="numpy")(_npmax)
+    _classify = numba.njit(cache=True, nogil=True, error_model="numpy")(_classify)
+
+
+def classify_pairs(rest: np.ndarray, n2: int, lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray,
+                   hi2: np.ndarray, a: float, b: int, c2: float, eu: int, ev: int, u: int,
+                   v: int) -> np.ndarray:
+    """Category (0 visible, 1 blocked, 2 partial) of each flat pair index in ``rest``.
+
+    Parameters
+    ----------
+    rest : ndarray of int64
+        Flat pair indices ``i * n2 + j`` (emitter patch ``i``, receiver patch ``j``).
+    n2 : int
+        Number of receiver patches.
+    lo1, hi1, lo2, hi2 : ndarray, shape (n, 3)
+        Patch boxes of the emitter and receiver grids, m.
+    a : float
+        Half side of the cube, m.
+    b, c2 : int, float
+        Receiver normal axis and plane coordinate (m).
+    eu, ev : int
+        In-plane axes of the emitter face.
+    u, v : int
+        In-plane axes of the receiver face.
+    """
+    out = np.empty(rest.shape[0], dtype=np.int8)
+    _classify(np.ascontiguousarray(rest, dtype=np.int64), int(n2), np.ascontiguousarray(lo1),
+              np.ascontiguousarray(hi1), np.ascontiguousarray(lo2), np.ascontiguousarray(hi2),
+              float(a), int(b), float(c2), int(eu), int(ev), int(u), int(v), out)
+    return out
+
+
+_CU = np.array([-1.0, 1.0, 1.0, -1.0])
+_CV = np.array([-1.0, -1.0, 1.0, 1.0])
+
+
+def _nan_argext(x, want_max):  # pragma: no cover - compiled
+    """``np.argmin`` / ``np.argmax`` of a length-4 row (first NaN wins, ties: first)."""
+    best = 0
+    for k in range(4):
+        if x[k] != x[k]:
+            return k
+    for k in range(1, 4):
+        if (x[k] > x[best]) if want_max else (x[k] < x[best]):
+            best = k
+    return best
+
+
+def _events(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, e1, e2):  # pragma: no cover - compiled
+    m = p.shape[0]
+    ang = np.empty(4)
+    blo = np.empty(2)
+    bhi = np.empty(2)
+    for k in range(m):
+        # slab scales of the reference point (discrete choices) and of the point itself
+        rb = ref[k, b]
+        d = c2 - rb
+        tp = (a - rb) / d
+        tm = (-a - rb) / d
+        tlo = _npmax(_npmin(tp, tm), 0.0)
+        thi = _npmin(_npmax(tp, tm), 1.0)
+        has = thi > tlo
+        inf = tlo <= 0.0
+        pb = p[k, b]
+        d = c2 - pb
+        tp = (a - pb) / d
+        tm = (-a - pb) / d
+        smin = 1.0 / _npmin(_npmax(tp, tm), 1.0)
+        smax = 1.0 / _npmax(_npmin(tp, tm), 0.0)
+        col = 0
+        for w in range(2):
+            ax = u if w == 0 else v
+            pc = p[k, ax]
+            rc = ref[k, ax]
+            if rc > -a:
+                lo = -math.inf if inf else pc + smax * (-a - pc)
+            else:
+                lo = pc + smin * (-a - pc)
+            if rc < a:
+                hi = math.inf if inf else pc + smax * (a - pc)
+            else:
+                hi = pc + smin * (a - pc)
+            blo[w] = lo
+            bhi[w] = hi
+            for sel in range(2):
+                s = lo if sel == 0 else hi
+                for ee in range(2):
+                    e = lo2[k, ax] if ee == 0 else hi2[k, ax]
+                    e1[k, col] = s - e if (math.isfinite(s) and has) else math.nan
+                    col += 1
+        ru0 = _npmax(lo2[k, u], blo[0])
+        ru1 = _npmin(hi2[k, u], bhi[0])
+        rv0 = _npmax(lo2[k, v], blo[1])
+        rv1 = _npmin(hi2[k, v], bhi[1])
+        qu = ref[k, u]
+        qv = ref[k, v]
+        outside = has and (abs(qu) >= a or abs(qv) >= a)
+        if not outside:
+            for col in range(8):
+                e2[k, col] = math.nan
+            continue
+        for c in range(4):
+            du = a * cu[c] - qu
+            dv = a * cv[c] - qv
+            ang[c] = math.atan2(-qu * dv + qv * du, -qu * du - qv * dv)
+        pu = p[k, u]
+        pv = p[k, v]
+        col = 0
+        for wm in range(2):
+            cc = _nan_argext(ang, wm == 1)
+            eu = a * cu[cc] - pu
+            ev = a * cv[cc] - pv
+            for corner in range(4):
+                qx = ru0 if (corner == 0 or corner == 3) else ru1
+                qy = rv0 if corner < 2 else rv1
+                e2[k, col] = eu * (qy - pv) - ev * (qx - pu)
+                col += 1
+
+
+if HAVE_NUMBA:
+    _nan_argext = numba.njit(cache=True, inline="always", error_model="numpy")(_nan_argext)
+    _events = numba.njit(cache=True, nogil=True, error_model="numpy")(_events)
+
+
+def shadow_events(p: np.ndarray, ref: np.ndarray, lo2: np.ndarray, hi2: np.ndarray, b: int,
+                  u: int, v: int, c2: float, a: float) -> tuple[np.ndarray, np.ndarray]:
+    """Compiled :func:`ltpda_py.lpf.viewfactors._shadow_events` (same columns, same rules).
+
+    Returns ``(e1, e2)``, each of shape ``(m, 8)``; see the numpy function.
+    """
+    m = p.shape[0]
+    e1 = np.empty((m, 8))
+    e2 = np.empty((m, 8))
+    _events(np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(ref, dtype=float),
+            np.ascontiguousarray(lo2, dtype=float), np.ascontiguousarray(hi2, dtype=float),
+            int(b), int(u), int(v), float(c2), float(a), _CU, _CV, e1, e2)
+    return e1, e2
+
+
+def _shadowed(p, lo2, hi2, b, u, v, c2, a, cu, cv, wmode, out):  # pragma: no cover - compiled
+    """Compiled ``_shadowed_point_view_factors`` (same clipping order, same Lambert sum)."""
+    m = p.shape[0]
+    U = np.empty(8)
+    V = np.empty(8)
+    NU = np.empty(8)
+    NV = np.empty(8)
+    dd = np.empty(8)
+    ang = np.empty(4)
+    for k in range(m):
+        out[k] = 0.0
+        pb = p[k, b]
+        pu = p[k, u]
+        pv = p[k, v]
+        d = c2 - pb
+        tp = (a - pb) / d
+        tm = (-a - pb) / d
+        tlo = _npmax(_npmin(tp, tm), 0.0)
+        thi = _npmin(_npmax(tp, tm), 1.0)
+        has = thi > tlo
+        inf = tlo <= 0.0
+        smin = 1.0 / (thi if has else 1.0)
+        smax = 1.0 / (1.0 if (inf or not has) else tlo)
+        # shadow bounds along u and v
+        cl = -a - pu
+        ch = a - pu
+        su0 = (-math.inf if inf else pu + smax * cl) if cl < 0 else pu + smin * cl
+        su1 = (math.inf if inf else pu + smax * ch) if ch > 0 else pu + smin * ch
+        cl = -a - pv
+        ch = a - pv
+        sv0 = (-math.inf if inf else pv + smax * cl) if cl < 0 else pv + smin * cl
+        sv1 = (math.inf if inf else pv + smax * ch) if ch > 0 else pv + smin * ch
+        ru0 = _npmax(lo2[k, u], su0)
+        ru1 = _npmin(hi2[k, u], su1)
+        rv0 = _npmax(lo2[k, v], sv0)
+        rv1 = _npmin(hi2[k, v], sv1)
+        if not (has and ru1 > ru0 and rv1 > rv0):
+            continue
+        n = 4
+        U[0], U[1], U[2], U[3] = ru0, ru1, ru1, ru0
+        V[0], V[1], V[2], V[3] = rv0, rv0, rv1, rv1
+        ok = True
+        if abs(pu) >= a or abs(pv) >= a:
+            for c in range(4):
+                du = a * cu[c] - pu
+                dv = a * cv[c] - pv
+                ang[c] = math.atan2(-pu * dv + pv * du, -pu * du - pv * dv)
+            for wm in range(2):
+                cc = _nan_argext(ang, wm == 1)
+                sg = 1.0 if wm == 0 else -1.0
+                eu = a * cu[cc] - pu
+                ev = a * cv[cc] - pv
+                A = sg * ev
+                B = -sg * eu
+                C = sg * (ev * pu - eu * pv)
+                n_in = 0
+                for i in range(n):
+                    dd[i] = A * U[i] + B * V[i] - C
+                    if dd[i] <= 0.0:
+                        n_in += 1
+                if n_in == 0:
+                    ok = False
+                    break
+                if n_in == n:
+                    continue
+                cnt = 0
+                for i in range(n):
+                    j = i + 1 if i + 1 < n else 0
+                    ins_i = dd[i] <= 0.0
+                    ins_j = dd[j] <= 0.0
+                    if ins_i:
+                        NU[cnt] = U[i]
+                        NV[cnt] = V[i]
+                        cnt += 1
+                    if ins_i != ins_j:
+                        t = dd[i] / (dd[i] - dd[j])
+                        NU[cnt] = U[i] + t * (U[j] - U[i])
+                        NV[cnt] = V[i] + t * (V[j] - V[i])
+                        cnt += 1
+                if cnt < 3:
+                    ok = False
+                    break
+                for i in range(cnt):
+                    U[i] = NU[i]
+                    V[i] = NV[i]
+                n = cnt
+        if not ok:
+            continue
+        h = c2 - pb
+        s = 0.0
+        for i in range(n):
+            j = i + 1 if i + 1 < n else 0
+            x = U[i] - pu
+            y = V[i] - pv
+            xn = U[j] - pu
+            yn = V[j] - pv
+            gz = x * yn - y * xn
+            gx = h * (y - yn)
+            gy = h * (xn - x)
+            gn = math.sqrt(gx * gx + gy * gy + gz * gz)
+            if gn > 0:
+                th = math.atan2(gn, x * xn + y * yn + h * h)
+                g = gz if wmode == 0 else (gx if wmode == 1 else gy)
+                s += th * g / gn
+        out[k] = abs(s) / (2.0 * math.pi)
+
+
+if HAVE_NUMBA:
+    _shadowed = numba.njit(cache=True, nogil=True, error_model="numpy")(_shadowed)
+
+
+def shadowed_point_view_factors(p: np.ndarray, lo2: np.ndarray, hi2: np.ndarray, b: int, u: int,
+                                v: int, c2: float, a: float, wmode: int) -> np.ndarray:
+    """Compiled :func:`ltpda_py.lpf.viewfactors._shadowed_point_view_factors`.
+
+    ``wmode`` selects the emitter normal: 0 the receiver normal, 1 / 2 its first / second
+    in-plane axis. Returns the shadowed view factors, shape ``(m,)``.
+    """
+    out = np.empty(p.shape[0])
+    _shadowed(np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(lo2, dtype=float),
+              np.ascontiguousarray(hi2, dtype=float), int(b), int(u), int(v), float(c2),
+              float(a), _CU, _CV, int(wmode), out)
+    return out
