@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         (ref_rp, ref_rm), t_ref = _cold(_both_estimates, g, exchange.DEFAULT_H, (4, 5, 6))
         (d_rp, d_rm), _ = _cold(_both_estimates, g, exchange.DEFAULT_H, exchange.DEFAULT_LEVELS)
         assert np.array_equal(d_rp.gains, rp) and np.array_equal(d_rm.gains, rm)
-        print(f"reference M = (4, 5, 6): {t_ref:.0f} s ({list(ref_rp.sizes)} sub-patches)")
+        print(f"reference M = (4, 5, 6): {t_ref:.0f} s ({[int(n) for n in ref_rp.sizes]} sub-patches)")
         for name, dflt, ref in (("radiation pressure", d_rp, ref_rp), ("radiometer", d_rm, ref_rm)):
             conv = exchange._rel(dflt.gains - ref.gains, ref.gains)
             finest = exchange._rel(ref.levels[-1] - ref.gains, ref.gains)

@@ -28,6 +28,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ltpda_py.lpf import exchange
 from ltpda_py.lpf.geometry import Geometry
 from ltpda_py.lpf.montecarlo import MonteCarloGains, radiation_pressure_gains_mc, radiometer_gains_mc
 
@@ -129,6 +130,21 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     print(f"both effects, numba: {total:.2f} s (target < 60 s); numpy (extrapolated): {total_np:.1f} s; "
           f"ratio {total_np / total:.1f}x")
     out["both numba"] = total
+    # the purpose of the check: the deterministic default gains within the statistical error
+    print()
+    print(f"against the deterministic default gains (exchange.py), {rays:.0e} rays per facet:")
+    for name, det in (("radiation pressure", exchange.radiation_pressure_gains(g)),
+                      ("radiometer", exchange.radiometer_gains(g))):
+        mc = effects[name](n_rays=rays, engine="numba")
+        cols = mc.traced
+        z = (mc.gains[:, cols] - det[:, cols]) / mc.stderr[:, cols]
+        dom = np.argmax(np.abs(det[:3, cols]), axis=0)
+        rel = [mc.gains[d, i] / det[d, i] - 1 for d, i in zip(dom, cols, strict=True)]
+        err = [mc.stderr[d, i] / abs(det[d, i]) for d, i in zip(dom, cols, strict=True)]
+        print(f"  {name}: max |MC - det| / stderr over the 36 traced entries = {np.max(np.abs(z)):.2f}; "
+              f"dominant force MC/det - 1 = {', '.join(f'{r:+.1e}' for r in rel)} "
+              f"(stderr {', '.join(f'{e:.0e}' for e in err)})")
+        out[f"{name} z vs det"] = float(np.max(np.abs(z)))
     return out
 
 

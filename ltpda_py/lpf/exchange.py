@@ -68,6 +68,12 @@ Operators and solution (numerical choices)
   ``Σ_j F_kj = 1`` then holds to ~1e-7 without any correction).  The TM momentum and moment
   per unit power of each EH patch come from closed-form point-to-face vector view factors
   integrated over the patch (:func:`~ltpda_py.lpf.viewfactors.rect_to_cube_vector_view_factors`).
+* **Compiled kernels**: the per-pair shadow geometry (classification of visible / blocked /
+  partial pairs, kink functions, shadowed point view factors) runs in numba
+  (:mod:`ltpda_py.lpf._vf_kernel`; the numpy code is the fallback and the tests compare
+  the two); the face pairs are spread over threads (``_ASSEMBLY_THREADS``) and folded onto
+  the symmetry blocks there.  Measured: both effects' default gains in ≈ 7 s on 2 cores
+  (``benchmarks/bench_lpf_gains.py``).
 * **Symmetry** (``solver="symmetric"``, default): the cavity is invariant under the three
   coordinate mirrors (group Z₂³).  Only the rows of the EH patches with all centre
   coordinates > 0 (one per orbit) are assembled, directly into the 8 symmetry-adapted
