@@ -87,7 +87,7 @@ def main() -> None:
          "PASS" if t_pipeline < 60 else "MISS"),
         ("replay of every output from the file (cold)", f"{t_replay:.2f} s", "-", "-"),
         ("force gains, both effects (symmetric solve)", f"{t_gains:.2f} s", "-", "-"),
-        ("  ... straightforward dense solve", f"{t_full:.2f} s", "-",
+        ("  ... same meshes, full dense solve", f"{t_full:.2f} s", "-",
          f"{t_full / t_gains:.1f}x faster" if np.isfinite(t_full) else "skipped"),
         ("simulation, 20000 steps (ltpda_py)", f"{t_sim * 1e3:.1f} ms", "-", "-"),
         ("  ... scipy.signal.dlsim", f"{t_dlsim * 1e3:.1f} ms", "-", f"{t_dlsim / t_sim:.1f}x faster"),
