@@ -9,7 +9,8 @@ Prints, for the default 48-facet geometry, with a cold operator cache each time:
    M = 2, 3, 4 of the 12 mm graded base mesh; wall time (operators shared by both effects).
 2. **Reference** (``--no-reference`` skips it; a few minutes): the same extrapolation from
    M = 4, 5, 6 (meshes up to 2.25× finer per axis). The convergence of the default is
-   ``max|G − G_ref| / max|G_ref|`` over the force rows and over the torque rows. The
+   ``max|G − G_ref| / max|G_ref|`` over the force rows and over the torque rows, and the
+   same in the Frobenius norm of each block. The
    agreement of the two extrapolations, and of the finest single level with both, is
    printed, so that the reference's own uncertainty is visible.
 3. **Straightforward method we started from** (``--no-baseline`` skips it): a uniform
@@ -70,7 +71,11 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         for name, dflt, ref in (("radiation pressure", d_rp, ref_rp), ("radiometer", d_rm, ref_rm)):
             conv = exchange._rel(dflt.gains - ref.gains, ref.gains)
             finest = exchange._rel(ref.levels[-1] - ref.gains, ref.gains)
-            print(f"  {name}: default vs reference: {_fmt(conv)}   (target 1e-4)")
+            d = dflt.gains - ref.gains
+            fro = (np.linalg.norm(d[:3]) / np.linalg.norm(ref.gains[:3]),
+                   np.linalg.norm(d[3:]) / np.linalg.norm(ref.gains[3:]))
+            print(f"  {name}: default vs reference, max entry error / max entry: {_fmt(conv)}; "
+                  f"Frobenius: {_fmt(fro)}   (target 1e-4)")
             print(f"    finest single level (M = 6) vs reference: {_fmt(finest)}; observed order "
                   f"{ref.order:.2f}; conservative estimate of the default: {_fmt(dflt.rel_error)}")
             out[f"{name}_forces"], out[f"{name}_torques"] = conv
