@@ -65,7 +65,7 @@ Operators and solution (numerical choices)
   :func:`~ltpda_py.lpf.viewfactors.grid_view_factors`); the EH–EH blocks are then corrected
   for the shadow of the TM (exact classification and closed-form-in-one-direction
   integration for the "prism" pairs, kink-split Gauss–Legendre for the rest; closure
-  ``Σ_j F_kj = 1`` then holds to ~1e-7 without any correction).  The TM momentum and moment
+  ``Σ_j F_kj = 1`` then holds to ~1e-5 without any correction, better on finer meshes).  The TM momentum and moment
   per unit power of each EH patch come from closed-form point-to-face vector view factors
   integrated over the patch (:func:`~ltpda_py.lpf.viewfactors.rect_to_cube_vector_view_factors`).
 * **Compiled kernels**: the per-pair shadow geometry (classification of visible / blocked /
