@@ -265,3 +265,26 @@ def test_extrapolation_against_finer_levels():
 def test_bad_inputs(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_assembly_is_independent_of_the_thread_count(monkeypatch):
+    """The face pairs run on a thread pool; results are folded in task order, so one and two
+    threads give the same gains bit for bit."""
+    mesh = build_mesh(G0, 24e-3, refine=2)
+    out = []
+    for threads in (1, 2):
+        monkeypatch.setattr(ex, "_ASSEMBLY_THREADS", threads)
+        ops = ex._symmetric_operators(mesh, 3, 2, 8)
+        out.append(ex.exchange_gains(ops, *ex._rp_params()))
+    np.testing.assert_array_equal(out[0], out[1])
+
+
+def test_spd_solve_matches_scipy_and_rejects_indefinite():
+    rng = np.random.default_rng(2)
+    a = rng.standard_normal((40, 40))
+    s = a @ a.T + 40 * np.eye(40)
+    b = rng.standard_normal(40)
+    ref = np.linalg.solve(s, b)
+    np.testing.assert_allclose(ex._spd_solve(s.copy(), b), ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+    with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+        ex._spd_solve(-s, b)
