@@ -43,6 +43,45 @@ def _npmax(x: float, y: float) -> float:
     return x if x > y else y
 
 
+def _slab(pb, c2, a):
+    """``(τ_lo, τ_hi)`` of the segment from ``x_b = pb`` to the plane ``x_b = c2`` inside the
+    slab ``|x_b| < a`` (as ``_slab_scales``)."""
+    d = c2 - pb
+    tp = (a - pb) / d
+    tm = (-a - pb) / d
+    return _npmax(_npmin(tp, tm), 0.0), _npmin(_npmax(tp, tm), 1.0)
+
+
+def _point_scales(pb, c2, a):
+    """``(s_min, s_max)`` of the shadow scales seen from ``x_b = pb`` (as the numpy kink code)."""
+    d = c2 - pb
+    tp = (a - pb) / d
+    tm = (-a - pb) / d
+    return 1.0 / _npmin(_npmax(tp, tm), 1.0), 1.0 / _npmax(_npmin(tp, tm), 0.0)
+
+
+def _bound(pc, rc, a, inf, smin, smax):
+    """Shadow extent ``(lo, hi)`` along one in-plane axis (as ``_shadow_bounds``), with the
+    discrete choices taken at the reference coordinate ``rc``."""
+    if rc > -a:
+        lo = -math.inf if inf else pc + smax * (-a - pc)
+    else:
+        lo = pc + smin * (-a - pc)
+    if rc < a:
+        hi = math.inf if inf else pc + smax * (a - pc)
+    else:
+        hi = pc + smin * (a - pc)
+    return lo, hi
+
+
+def _silhouette_angles(qu, qv, a, cu, cv, ang):
+    """Angles of the four cube-section corners seen from ``(qu, qv)``, into ``ang``."""
+    for c in range(4):
+        du = a * cu[c] - qu
+        dv = a * cv[c] - qv
+        ang[c] = math.atan2(-qu * dv + qv * du, -qu * du - qv * dv)
+
+
 def _classify(rest, n2, lo1, hi1, lo2, hi2, a, b, c2, eu, ev, u, v, out):  # pragma: no cover - compiled
     m = rest.shape[0]
     for k in range(m):
@@ -57,12 +96,7 @@ def _classify(rest, n2, lo1, hi1, lo2, hi2, a, b, c2, eu, ev, u, v, out):  # pra
             out[k] = 0
             continue
         # shadow bounding box over the emitter corners misses the receiver
-        mb = 0.5 * (lo1[i, b] + hi1[i, b])
-        d = c2 - mb
-        tp = (a - mb) / d
-        tm = (-a - mb) / d
-        tlo = _npmax(_npmin(tp, tm), 0.0)
-        thi = _npmin(_npmax(tp, tm), 1.0)
+        tlo, thi = _slab(0.5 * (lo1[i, b] + hi1[i, b]), c2, a)
         has = thi > tlo
         inf = tlo <= 0.0
         if not has:
@@ -93,24 +127,11 @@ def _classify(rest, n2, lo1, hi1, lo2, hi2, a, b, c2, eu, ev, u, v, out):  # pra
                     p1 = cv
                 else:
                     p2 = cv
-                pb = p0 if b == 0 else (p1 if b == 1 else p2)
-                dd = c2 - pb
-                tpp = (a - pb) / dd
-                tmm = (-a - pb) / dd
-                smin = 1.0 / _npmin(_npmax(tpp, tmm), 1.0)
-                smax = 1.0 / _npmax(_npmin(tpp, tmm), 0.0)
+                smin, smax = _point_scales(p0 if b == 0 else (p1 if b == 1 else p2), c2, a)
                 for which in range(2):
                     ax = u if which == 0 else v
                     pc = p0 if ax == 0 else (p1 if ax == 1 else p2)
-                    rc = mid_u if which == 0 else mid_v
-                    if rc > -a:
-                        lo = -math.inf if inf else pc + smax * (-a - pc)
-                    else:
-                        lo = pc + smin * (-a - pc)
-                    if rc < a:
-                        hi = math.inf if inf else pc + smax * (a - pc)
-                    else:
-                        hi = pc + smin * (a - pc)
+                    lo, hi = _bound(pc, mid_u if which == 0 else mid_v, a, inf, smin, smax)
                     if which == 0:
                         lo_u = _npmin(lo_u, lo)
                         hi_u = _npmax(hi_u, hi)
@@ -145,6 +166,10 @@ def _classify(rest, n2, lo1, hi1, lo2, hi2, a, b, c2, eu, ev, u, v, out):  # pra
 if HAVE_NUMBA:
     _npmin = numba.njit(cache=True, inline="always", error_model="numpy")(_npmin)
     _npmax = numba.njit(cache=True, inline="always", error_model="numpy")(_npmax)
+    _slab = numba.njit(cache=True, inline="always", error_model="numpy")(_slab)
+    _point_scales = numba.njit(cache=True, inline="always", error_model="numpy")(_point_scales)
+    _bound = numba.njit(cache=True, inline="always", error_model="numpy")(_bound)
+    _silhouette_angles = numba.njit(cache=True, inline="always", error_model="numpy")(_silhouette_angles)
     _classify = numba.njit(cache=True, nogil=True, error_model="numpy")(_classify)
 
 
@@ -200,33 +225,14 @@ def _events(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, e1, e2):  # pragma: no cov
     bhi = np.empty(2)
     for k in range(m):
         # slab scales of the reference point (discrete choices) and of the point itself
-        rb = ref[k, b]
-        d = c2 - rb
-        tp = (a - rb) / d
-        tm = (-a - rb) / d
-        tlo = _npmax(_npmin(tp, tm), 0.0)
-        thi = _npmin(_npmax(tp, tm), 1.0)
+        tlo, thi = _slab(ref[k, b], c2, a)
         has = thi > tlo
         inf = tlo <= 0.0
-        pb = p[k, b]
-        d = c2 - pb
-        tp = (a - pb) / d
-        tm = (-a - pb) / d
-        smin = 1.0 / _npmin(_npmax(tp, tm), 1.0)
-        smax = 1.0 / _npmax(_npmin(tp, tm), 0.0)
+        smin, smax = _point_scales(p[k, b], c2, a)
         col = 0
         for w in range(2):
             ax = u if w == 0 else v
-            pc = p[k, ax]
-            rc = ref[k, ax]
-            if rc > -a:
-                lo = -math.inf if inf else pc + smax * (-a - pc)
-            else:
-                lo = pc + smin * (-a - pc)
-            if rc < a:
-                hi = math.inf if inf else pc + smax * (a - pc)
-            else:
-                hi = pc + smin * (a - pc)
+            lo, hi = _bound(p[k, ax], ref[k, ax], a, inf, smin, smax)
             blo[w] = lo
             bhi[w] = hi
             for sel in range(2):
@@ -246,10 +252,7 @@ def _events(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, e1, e2):  # pragma: no cov
             for col in range(8):
                 e2[k, col] = math.nan
             continue
-        for c in range(4):
-            du = a * cu[c] - qu
-            dv = a * cv[c] - qv
-            ang[c] = math.atan2(-qu * dv + qv * du, -qu * du - qv * dv)
+        _silhouette_angles(qu, qv, a, cu, cv, ang)
         pu = p[k, u]
         pv = p[k, v]
         col = 0
@@ -298,24 +301,13 @@ def _shadowed(p, lo2, hi2, b, u, v, c2, a, cu, cv, wmode, out):  # pragma: no co
         pb = p[k, b]
         pu = p[k, u]
         pv = p[k, v]
-        d = c2 - pb
-        tp = (a - pb) / d
-        tm = (-a - pb) / d
-        tlo = _npmax(_npmin(tp, tm), 0.0)
-        thi = _npmin(_npmax(tp, tm), 1.0)
+        tlo, thi = _slab(pb, c2, a)
         has = thi > tlo
         inf = tlo <= 0.0
         smin = 1.0 / (thi if has else 1.0)
         smax = 1.0 / (1.0 if (inf or not has) else tlo)
-        # shadow bounds along u and v
-        cl = -a - pu
-        ch = a - pu
-        su0 = (-math.inf if inf else pu + smax * cl) if cl < 0 else pu + smin * cl
-        su1 = (math.inf if inf else pu + smax * ch) if ch > 0 else pu + smin * ch
-        cl = -a - pv
-        ch = a - pv
-        sv0 = (-math.inf if inf else pv + smax * cl) if cl < 0 else pv + smin * cl
-        sv1 = (math.inf if inf else pv + smax * ch) if ch > 0 else pv + smin * ch
+        su0, su1 = _bound(pu, pu, a, inf, smin, smax)
+        sv0, sv1 = _bound(pv, pv, a, inf, smin, smax)
         ru0 = _npmax(lo2[k, u], su0)
         ru1 = _npmin(hi2[k, u], su1)
         rv0 = _npmax(lo2[k, v], sv0)
@@ -327,10 +319,7 @@ def _shadowed(p, lo2, hi2, b, u, v, c2, a, cu, cv, wmode, out):  # pragma: no co
         V[0], V[1], V[2], V[3] = rv0, rv0, rv1, rv1
         ok = True
         if abs(pu) >= a or abs(pv) >= a:
-            for c in range(4):
-                du = a * cu[c] - pu
-                dv = a * cv[c] - pv
-                ang[c] = math.atan2(-pu * dv + pv * du, -pu * du - pv * dv)
+            _silhouette_angles(pu, pv, a, cu, cv, ang)
             for wm in range(2):
                 cc = _nan_argext(ang, wm == 1)
                 sg = 1.0 if wm == 0 else -1.0
