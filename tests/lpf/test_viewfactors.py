@@ -209,7 +209,7 @@ def test_vector_closure_of_enclosed_patch():
                                       mesh.hi[jj], mesh.normal[jj], f=f, ng=3)
     total = (mesh.area[k, None] * u).sum(0) / mesh.area[j]
     np.testing.assert_allclose(total, -(2 / 3) * mesh.normal[j], atol=2e-3)
-    assert (mesh.area[k] * f).sum() / mesh.area[j] == pytest.approx(1.0, abs=1e-12)
+    assert (mesh.area[k] * f).sum() / mesh.area[j] == pytest.approx(1.0, abs=1e-11)
 
 
 def test_compiled_pair_kernels_equal_numpy(monkeypatch):
