@@ -76,12 +76,6 @@ class Collection(AnalysisObject):
     def _summary(self) -> str:
         return f"members={list(self._members)}"
 
-    def plot(self, **kwargs: Any) -> Any:
-        """Plot all members that are series on one axis; returns the figure."""
-        from ..dsp.plot import plot
-
-        return plot(*self._members.values(), **kwargs)
-
     def _ipython_key_completions_(self) -> list[str]:
         return list(self._members)
 

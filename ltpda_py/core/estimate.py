@@ -54,12 +54,6 @@ class ParameterEstimate(AnalysisObject):
             raise KeyError(f"no parameter {name!r}; parameters: {list(self._names)}") from None
         return float(self._values[i]), float(np.sqrt(self._cov[i, i]))
 
-    def eval(self, x: Any = None, like: Any = None, regressors: Any = None, name: str | None = None) -> Any:
-        """The model curve at ``x`` (or on the axis of ``like``, or from ``regressors``), recorded."""
-        from ..dsp.fit import evaluate
-
-        return evaluate(self, x=x, like=like, regressors=regressors, name=name)
-
     def _summary(self) -> str:
         return ", ".join(f"{n}={v:.4g}±{e:.2g}" for n, v, e in zip(self._names, self._values, self.errors))
 

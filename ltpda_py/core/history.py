@@ -24,14 +24,11 @@ import sys
 import time
 from collections.abc import Iterator, Mapping
 from functools import cache
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .canonical import decode, dumps
-
-if TYPE_CHECKING:
-    import networkx as nx
 
 __all__ = ["Node", "History", "environment", "node_id", "FORMAT"]
 
@@ -198,39 +195,6 @@ class History:
 
     def __len__(self) -> int:
         return len(self.nodes())
-
-    def graph(self) -> nx.DiGraph:
-        """The history as a :class:`networkx.DiGraph` (edges from inputs to consumers)."""
-        from ..io.graph import history_graph
-
-        return history_graph(self)
-
-    def to_script(self, *, name: str | None = None, blob_file: str | None = None, inline_limit: int = 100_000) -> str:
-        """A stand-alone Python script that rebuilds the object bit-identically.
-
-        Parameters
-        ----------
-        name
-            Variable name of the final object in the script.
-        blob_file
-            netCDF file holding large literal arrays (defaults to the file the object was
-            loaded from, if any); arrays with at most ``inline_limit`` elements are inlined.
-        """
-        from ..io.script import history_script
-
-        return history_script(self, name=name, blob_file=blob_file or self.source, inline_limit=inline_limit)
-
-    def to_dot(self) -> str:
-        """Graphviz DOT text of the history graph."""
-        from ..io.graph import to_dot
-
-        return to_dot(self)
-
-    def to_prov(self) -> dict[str, Any]:
-        """W3C PROV-JSON document of the history."""
-        from ..io.graph import to_prov
-
-        return to_prov(self)
 
     def __repr__(self) -> str:
         sel = "" if self.selector is None else f"[{self.selector!r}]"

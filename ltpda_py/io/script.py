@@ -115,12 +115,24 @@ def history_script(hist: History, *, name: str | None = None, blob_file: str | N
                    inline_limit: int = 100_000) -> str:
     """Python source that rebuilds the object whose history is ``hist``.
 
+    Parameters
+    ----------
+    hist : History
+        The history to export.
+    name : str, optional
+        Variable name of the final object in the script.
+    blob_file : str, optional
+        netCDF file holding large literal arrays (defaults to the file the object was loaded
+        from, if any); arrays with at most ``inline_limit`` elements are inlined.
+    inline_limit : int
+        Largest literal array (elements) written into the script itself.
+
     Raises
     ------
     UnknownOperationError
         If the history uses an operation this installation does not know.
     """
-    writer = _Writer(blob_file, inline_limit)
+    writer = _Writer(blob_file or hist.source, inline_limit)
     nodes = hist.nodes()
     names: dict[str, str] = {}
     used: set[str] = {"np", "lp", "u", "Fraction"}

@@ -47,7 +47,9 @@ def fingerprints() -> dict[str, Any]:
     import eh1_heater_experiment as eh1
 
     res = eh1.run(mesh=0.024)
-    for key in ("H1", "dT_x", "F_x", "F_x_RP", "F_x_RM", "tau_z", "tau_y_RM", "TS_+X_1", "T_EH+Y_01", "a_x", "asd_a_x", "snr_a_x"):
+    keys = ("H1", "dT_x", "F_x", "F_x_RP", "F_x_RM", "tau_z", "tau_y_RM", "TS_+X_1", "T_EH+Y_01", "a_x", "asd_a_x",
+            "snr_a_x")
+    for key in keys:
         if key not in res:
             continue
         obj = res[key]

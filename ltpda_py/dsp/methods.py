@@ -1,0 +1,33 @@
+"""Methods owned by ``dsp``, attached to the analysis-object classes of ``core``.
+
+``ts.psd(...)`` is ``ltpda_py.dsp.spectral.psd(ts, ...)``, and so on: one registered operation,
+one history node. The table below is the single list of which ``dsp`` operation each method
+forwards to (see :mod:`ltpda_py.core.methods` for the mechanism and the layer rule).
+"""
+
+from __future__ import annotations
+
+from ..core.collection import Collection
+from ..core.estimate import ParameterEstimate
+from ..core.methods import attach
+from ..core.series import Series, TimeSeries
+from . import filters, fit, plot, spectral, timeops
+
+#: method name → operation, per class.
+METHODS = {
+    Series: {"plot": plot.plot, "linfit": fit.linfit, "polyfit": fit.polyfit},
+    Collection: {"plot": plot.plot},
+    ParameterEstimate: {"eval": fit.evaluate},
+    TimeSeries: {
+        **{n: getattr(spectral, n) for n in ("psd", "asd", "cpsd", "tfe", "cohere", "mscohere", "lpsd", "lasd",
+                                           "lcpsd", "ltfe", "lcohere")},
+        **{n: getattr(timeops, n) for n in ("detrend", "resample", "interpolate", "window", "differentiate",
+                                           "diff", "integrate", "delay", "timeshift", "mean", "std", "rms")},
+        "filter": filters.filter,
+        "filtfilt": filters.filtfilt,
+    },
+}
+
+for _cls, _table in METHODS.items():
+    for _name, _func in _table.items():
+        attach(_cls, _name, _func)
