@@ -10,7 +10,7 @@ replayed exactly, exported as a runnable script, and drawn.
 Unit("W")
 """
 
-from . import core, dsp, io, lpf, ssm
+from . import core, dsp, io, lpf, ssm, view
 from .core import (
     SUPPORTED_UFUNCS,
     AnalysisObject,
@@ -38,7 +38,9 @@ from .core import (
     replay_many,
 )
 from .dsp import Filter, filters, fit, join, noise, spectral, split, timeops, waveform
+from .core.histdiff import diff
 from .io import load, save
+from .view import show
 from .ssm import StateSpaceModel, assemble
 
 __version__ = "0.1.0"
@@ -49,5 +51,5 @@ __all__ = [
     "ShapeError",
     "TamperError", "TimeSeries", "UnitError", "UnknownOperationError", "XYData", "apply_ufunc", "core",
     "dsp", "io", "join", "load", "noise", "operation", "registered", "replay", "replay_many", "save",
-    "split", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
+    "split", "diff", "show", "view", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
 ]

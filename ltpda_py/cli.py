@@ -103,9 +103,15 @@ def cmd_history(args: argparse.Namespace) -> int:
     from .io.netcdf import load
 
     obj = _pick(load(args.file), args.object)
-    if args.format == "png" and not args.output:
-        raise SystemExit("ltpda history: --format png needs --output FILE.png")
-    if args.output:
+    if args.format in ("png", "svg"):
+        from .view.draw import show
+
+        if not args.output:
+            raise SystemExit(f"ltpda history: --format {args.format} needs --output FILE.{args.format}")
+        out = Path(args.output)
+        show(obj).save(out if out.suffix.lower() == f".{args.format}" else out.with_suffix(f".{args.format}"))
+        print(f"wrote {args.output}")
+    elif args.output:
         write_graph(obj.history, args.output, args.format)
         print(f"wrote {args.output}")
     elif args.format == "dot":
@@ -115,6 +121,21 @@ def cmd_history(args: argparse.Namespace) -> int:
     else:
         nx.write_graphml(obj.history.graph(), sys.stdout.buffer)
     return 0
+
+
+def cmd_diff(args: argparse.Namespace) -> int:
+    """Why two results differ: exit 0 when the histories are identical, 1 when they differ."""
+    from .core.histdiff import diff
+    from .io.netcdf import load
+
+    a = _pick(load(args.a), args.object)
+    b = _pick(load(args.b), args.object_b or args.object)
+    d = diff(a, b)
+    if args.json:
+        print(json.dumps(d.to_dict(), indent=1, default=str))
+    else:
+        print(d)
+    return 0 if d.identical else 1
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -154,9 +175,16 @@ def build_parser() -> argparse.ArgumentParser:
     h = sub.add_parser("history", help="export an object's history graph")
     h.add_argument("file")
     h.add_argument("--object")
-    h.add_argument("--format", choices=["dot", "graphml", "prov", "png"], default="dot")
+    h.add_argument("--format", choices=["dot", "graphml", "prov", "png", "svg"], default="dot")
     h.add_argument("--output", "-o")
     h.set_defaults(func=cmd_history)
+    d = sub.add_parser("diff", help="why two results differ: compare their histories (exit 1 if they differ)")
+    d.add_argument("a")
+    d.add_argument("b")
+    d.add_argument("--object", help="object to compare (in both files)")
+    d.add_argument("--object-b", help="object in the second file, if it has another name")
+    d.add_argument("--json", action="store_true", help="machine-readable output")
+    d.set_defaults(func=cmd_diff)
     i = sub.add_parser("info", help="list the objects of a file")
     i.add_argument("file")
     i.set_defaults(func=cmd_info)
