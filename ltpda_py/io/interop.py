@@ -1,0 +1,158 @@
+"""Conversions to other libraries: xarray, pandas, astropy Quantity, GWpy.
+
+Every conversion keeps the units and the axis: a unit is carried over exactly or the
+conversion refuses. The results are plain objects of the other library, outside the history;
+converting back (``lp.TimeSeries(gwpy_ts)``, ``TimeSeries.from_xarray``) makes a new literal
+leaf. One name per axis everywhere (files, xarray, pandas): ``time`` (s) for a TimeSeries,
+``f`` (Hz) for a FrequencySeries, ``x`` for XYData.
+
+GWpy has no notion of a relative time axis: a TimeSeries with an ``epoch`` maps to GPS time
+``gps(epoch) + t0``; one without an epoch maps its ``t0`` to GPS seconds unchanged (t = 0 is
+the GPS epoch, 1980-01-06 00:00:00 UTC), as GWpy does for plain numbers.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..core.collection import Collection
+from ..core.constant import Constant
+from ..core.errors import LtpdaError, ShapeError
+from ..core.estimate import ParameterEstimate
+from ..core.series import FrequencySeries, Series, TimeSeries, XYData
+from ..core.units import unit_str
+
+__all__ = ["AXIS", "to_quantity", "to_pandas", "to_gwpy", "to_dataset", "estimate_to_xarray",
+           "collection_to_xarray", "constant_to_xarray"]
+
+#: Axis (dimension) name and unit of each series type, used by every conversion.
+AXIS = {"TimeSeries": "time", "FrequencySeries": "f", "XYData": "x"}
+
+
+def _axis(obj: Series) -> tuple[str, np.ndarray, str]:
+    name = AXIS[type(obj).__name__]
+    if isinstance(obj, TimeSeries):
+        return name, obj.t, "s"
+    if isinstance(obj, FrequencySeries):
+        return name, np.array(obj.f), "Hz"
+    return name, np.array(obj.x), unit_str(obj.xunits) or "1"
+
+
+def to_quantity(obj: Series | Constant) -> Any:
+    """The values as an :class:`astropy.units.Quantity` in the object's units.
+
+    The uncertainty ``dy`` (if any) is not part of a Quantity; take ``obj.dy`` beside it.
+
+    >>> import ltpda_py as lp
+    >>> lp.TimeSeries([1.0, 2.0], fs=1.0, units="mK").to_quantity()
+    <Quantity [1., 2.] mK>
+    """
+    import astropy.units as u
+
+    return u.Quantity(np.array(obj.y), obj.units, copy=True)
+
+
+def to_pandas(obj: Series) -> Any:
+    """A :class:`pandas.Series` indexed by the axis (``time`` in s, ``f`` in Hz, or ``x``).
+
+    ``attrs`` carries ``units``, ``axis_units``, ``name`` and the history id; ``dy`` becomes a
+    second column when :func:`to_pandas` is given a series with uncertainties (a DataFrame
+    with columns ``y`` and ``dy``).
+    """
+    import pandas as pd
+
+    axis, values, axis_units = _axis(obj)
+    index = pd.Index(values, name=axis)
+    if obj.dy is None:
+        out = pd.Series(np.array(obj.y), index=index, name=obj.name or None)
+    else:
+        out = pd.DataFrame({"y": np.array(obj.y), "dy": np.array(obj.dy)}, index=index)
+    out.attrs.update(units=unit_str(obj.units) or "1", axis_units=axis_units, name=obj.name,
+                     history_id=obj.history.id if obj.history is not None else "")
+    return out
+
+
+def to_gwpy(obj: TimeSeries | FrequencySeries) -> Any:
+    """A GWpy ``TimeSeries`` or ``FrequencySeries`` with the same units and axis.
+
+    Raises
+    ------
+    ShapeError
+        For a FrequencySeries whose frequencies are not evenly spaced (GWpy needs ``f0, df``;
+        use ``to_pandas`` or ``to_xarray`` for LPSD estimates).
+    LtpdaError
+        If GWpy is not installed (``pip install ltpda_py[gwpy]``).
+    """
+    try:
+        import gwpy.frequencyseries
+        import gwpy.timeseries
+    except ImportError:  # pragma: no cover - exercised only without the extra
+        raise LtpdaError("to_gwpy needs GWpy: pip install 'ltpda_py[gwpy]'") from None
+    if isinstance(obj, TimeSeries):
+        return gwpy.timeseries.TimeSeries(np.array(obj.y), t0=gps_start(obj), sample_rate=obj.fs,
+                                          unit=obj.units, name=obj.name or None)
+    if isinstance(obj, FrequencySeries):
+        f = np.asarray(obj.f)
+        if f.size > 1:
+            df = (f[-1] - f[0]) / (f.size - 1)
+            if not np.allclose(np.diff(f), df, rtol=1e-9, atol=0):
+                raise ShapeError("obj: GWpy FrequencySeries needs evenly spaced frequencies; these are not "
+                                 "(use to_pandas() or to_xarray())")
+        else:
+            df = 1.0
+        return gwpy.frequencyseries.FrequencySeries(np.array(obj.y), f0=float(f[0]) if f.size else 0.0, df=df,
+                                                    unit=obj.units, name=obj.name or None)
+    raise ShapeError(f"obj: expected a TimeSeries or FrequencySeries, got {type(obj).__name__}")
+
+
+def gps_start(ts: TimeSeries) -> float:
+    """GPS time in s of the first sample: ``gps(epoch) + t0``, or ``t0`` without an epoch."""
+    if ts.epoch is None:
+        return float(ts.t0)
+    from astropy.time import Time
+
+    return float(Time(ts.epoch, scale="utc").gps) + float(ts.t0)
+
+
+def to_dataset(obj: Any) -> Any:
+    """Any analysis object as xarray: its own ``to_xarray`` where it has one, else the forms below."""
+    if isinstance(obj, ParameterEstimate):
+        return estimate_to_xarray(obj)
+    if isinstance(obj, Collection):
+        return collection_to_xarray(obj)
+    if hasattr(obj, "to_xarray"):
+        return obj.to_xarray()
+    raise ShapeError(f"obj: no xarray form for {type(obj).__name__}")
+
+
+def estimate_to_xarray(obj: ParameterEstimate) -> Any:
+    """A Dataset: ``value`` and ``error`` over ``param``, ``cov`` and ``corr`` over (param, param2)."""
+    import xarray as xr
+
+    names = list(obj.names)
+    err = np.array(obj.errors)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = np.array(obj.cov) / np.outer(err, err)
+    return xr.Dataset(
+        {"value": ("param", np.array(obj.values)), "error": ("param", err),
+         "cov": (("param", "param2"), np.array(obj.cov)), "corr": (("param", "param2"), corr)},
+        coords={"param": names, "param2": names, "units": ("param", [unit_str(x) or "1" for x in obj.units])},
+        attrs={"name": obj.name, "chi2": np.nan if obj.chi2 is None else float(obj.chi2),
+               "dof": -1 if obj.dof is None else int(obj.dof)})
+
+
+def collection_to_xarray(obj: Collection) -> Any:
+    """An :class:`xarray.DataTree` with one node per member (nested collections nest)."""
+    import xarray as xr
+
+    children = {}
+    for key, member in obj.items():
+        conv = to_dataset(member)
+        if isinstance(conv, xr.DataTree):
+            children[key] = conv
+        else:
+            ds = conv.to_dataset(name=member.name or "value") if isinstance(conv, xr.DataArray) else conv
+            children[key] = xr.DataTree(dataset=ds)
+    return xr.DataTree(children=children, name=obj.name or None)
