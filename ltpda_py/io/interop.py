@@ -21,11 +21,11 @@ from ..core.collection import Collection
 from ..core.constant import Constant
 from ..core.errors import LtpdaError, ShapeError
 from ..core.estimate import ParameterEstimate
-from ..core.series import FrequencySeries, Series, TimeSeries, XYData
+from ..core.series import FrequencySeries, Series, TimeSeries
 from ..core.units import unit_str
 
 __all__ = ["AXIS", "to_quantity", "to_pandas", "to_gwpy", "to_dataset", "estimate_to_xarray",
-           "collection_to_xarray", "constant_to_xarray"]
+           "collection_to_xarray", "gps_start"]
 
 #: Axis (dimension) name and unit of each series type, used by every conversion.
 AXIS = {"TimeSeries": "time", "FrequencySeries": "f", "XYData": "x"}
