@@ -153,7 +153,13 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ltpda`` command."""
+    from . import __version__
+
     p = argparse.ArgumentParser(prog="ltpda", description="Traceable LTPDA-style analysis: run, replay, inspect.")
+    p.add_argument("--version", action="version", version=f"ltpda_py {__version__}")
+    p.add_argument("-v", "--verbose", action="count", default=0,
+                   help="log progress messages (-v: info, -vv: debug)")
+    p.add_argument("-q", "--quiet", action="store_true", help="only errors: no log messages, no progress bars")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a pipeline and save its results with history")
     r.add_argument("pipeline")
@@ -191,11 +197,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _configure_output(verbose: int, quiet: bool) -> None:
+    """Logging level and progress bars from ``-v``/``-q`` (the library itself adds no handler)."""
+    import logging
+
+    from .core.progress import get_logger, set_progress
+
+    level = logging.ERROR if quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
+    logger = get_logger()
+    if not any(getattr(h, "_ltpda_cli", False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+        handler._ltpda_cli = True  # type: ignore[attr-defined]
+        logger.addHandler(handler)
+    logger.setLevel(level)
+    if quiet:
+        set_progress(False)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``ltpda`` console script."""
     from .core.errors import LtpdaError
 
     args = build_parser().parse_args(argv)
+    _configure_output(args.verbose, args.quiet)
     try:
         return int(args.func(args) or 0)
     except (LtpdaError, FileNotFoundError, TypeError, ValueError) as exc:

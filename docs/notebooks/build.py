@@ -19,11 +19,12 @@ NOTEBOOKS = {
                "on the test mass → acceleration against the LPF requirement (Gibert et al., Table 4). Every "
                "result carries its history."),
         ("code", "import sys, pathlib\nimport ltpda_py as lp\n"
-                 "root = next(p for p in [pathlib.Path.cwd(), *pathlib.Path.cwd().parents] if (p / 'pipelines').is_dir())\n"
+                 "here = pathlib.Path.cwd()\n"
+                 "root = next(p for p in [here, *here.parents] if (p / 'pipelines').is_dir())\n"
                  "sys.path.insert(0, str(root / 'pipelines'))\nimport eh1_heater_experiment as eh1"),
         ("md", "A coarse mesh (24 mm base) keeps this quick; the pipeline's default is 12 mm."),
         ("code", "res = eh1.run(mesh=0.024)\nres['F_x']"),
-        ("code", "results = lp.Collection([obj if obj.name == key else obj.with_name(key) for key, obj in res.items()])\n"
+        ("code", "results = lp.Collection([o if o.name == k else o.with_name(k) for k, o in res.items()])\n"
                  "summary = eh1.summary(results)\n"
                  "{k: summary[k] for k in ('SNR a_x (1-30 mHz)', 'heater power for SNR target [W]')}"),
         ("code", "res['a_x'].plot(title='TM acceleration along x')"),
