@@ -14,6 +14,7 @@ True
 from __future__ import annotations
 
 import functools
+import inspect
 from collections.abc import Callable
 from typing import Any
 
@@ -50,8 +51,8 @@ def attach(cls: type, name: str, func: Callable[..., Any], *, owner: str | None 
         return func(self, *args, **kwargs)
 
     path = owner or f"{func.__module__}.{func.__name__}"
-    method.__doc__ = f"Method form of :func:`{path}`: ``obj.{name}(...)`` is ``{path}(obj, ...)``.\n\n" + (
-        func.__doc__ or "")
+    method.__doc__ = (f"Method form of :func:`{path}`: ``obj.{name}(...)`` is ``{path}(obj, ...)``.\n\n"
+                      + inspect.cleandoc(func.__doc__ or ""))
     method.__qualname__ = f"{cls.__name__}.{name}"
     setattr(cls, name, method)
     _ATTACHED.setdefault(cls.__name__, {})[name] = path
