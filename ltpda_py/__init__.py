@@ -37,11 +37,11 @@ from .core import (
     replay,
     replay_many,
 )
-from .dsp import Filter, filters, fit, join, noise, spectral, split, timeops, waveform
 from .core.histdiff import diff
+from .dsp import Filter, filters, fit, join, noise, spectral, split, timeops, waveform
 from .io import load, save
-from .view import show
 from .ssm import StateSpaceModel, assemble
+from .view import show
 
 __version__ = "0.1.0"
 
@@ -51,5 +51,15 @@ __all__ = [
     "ShapeError",
     "TamperError", "TimeSeries", "UnitError", "UnknownOperationError", "XYData", "apply_ufunc", "core",
     "dsp", "io", "join", "load", "noise", "operation", "registered", "replay", "replay_many", "save",
-    "split", "diff", "show", "view", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
+    "split", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
+    "diff", "show", "view",
 ]
+
+
+def __getattr__(name: str):
+    """Optional subpackages load on first use: ``lp.repo`` (extra ``repo``), ``lp.exec``."""
+    if name in ("repo", "exec"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'ltpda_py' has no attribute {name!r}")

@@ -138,6 +138,59 @@ def cmd_diff(args: argparse.Namespace) -> int:
     return 0 if d.identical else 1
 
 
+def _repository(args: argparse.Namespace) -> Any:
+    import os
+
+    from .repo import Repository
+
+    root = args.repo or os.environ.get("LTPDA_REPO")
+    if not root:
+        raise SystemExit("ltpda repo: give --repo DIR (or set LTPDA_REPO)")
+    return Repository(root, url=args.db or os.environ.get("LTPDA_REPO_URL"))
+
+
+def _print_entries(entries: list[Any], as_json: bool) -> None:
+    if as_json:
+        print(json.dumps([e.to_dict() for e in entries], indent=1))
+        return
+    for e in entries:
+        print(f"{e.id:>6}  {e.type:<16} {e.name:<28} [{e.units}] {e.experiment:<12} "
+              f"{','.join(e.keywords):<16} {e.submitted:%Y-%m-%d %H:%M:%S}  hist={e.history_id[:12]}")
+
+
+def cmd_repo(args: argparse.Namespace) -> int:
+    """``ltpda repo submit | get | search | ls``."""
+    repo = _repository(args)
+    if args.repo_command == "submit":
+        meta = {"experiment": args.experiment, "keywords": args.keywords or "", "author": args.author,
+                "description": args.description}
+        entries = [e for f in args.files for e in repo.submit_file(f, **meta)]
+        _print_entries(entries, args.json)
+    elif args.repo_command == "get":
+        from .io.netcdf import save
+
+        obj = repo.get(args.key)
+        out = save(obj, args.output or f"{repo.entry(args.key).id}.nc")
+        print(f"wrote {out}")
+    elif args.repo_command == "search":
+        params = {}
+        for item in args.param or []:
+            key, sep, value = item.partition("=")
+            if not sep:
+                raise SystemExit(f"ltpda repo search: --param expects KEY=VALUE, got {item!r}")
+            try:
+                params[key] = float(value)
+            except ValueError:
+                params[key] = value
+        entries = repo.search(type=args.type, name=args.name, op=args.op, params=params or None,
+                              experiment=args.experiment, keyword=args.keyword, author=args.author,
+                              derived_from=args.derived_from, limit=args.limit)
+        _print_entries(entries, args.json)
+    else:
+        _print_entries(repo.ls(limit=args.limit), args.json)
+    return 0
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     from .io.netcdf import load
 
@@ -191,6 +244,31 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--object-b", help="object in the second file, if it has another name")
     d.add_argument("--json", action="store_true", help="machine-readable output")
     d.set_defaults(func=cmd_diff)
+    rp_ = sub.add_parser("repo", help="the object repository: submit, get, search, ls")
+    rp_.add_argument("--repo", help="repository folder (default: $LTPDA_REPO)")
+    rp_.add_argument("--db", help="database URL (default: SQLite in the folder; or $LTPDA_REPO_URL)")
+    rsub = rp_.add_subparsers(dest="repo_command", required=True)
+    rs = rsub.add_parser("submit", help="store the objects of one or more files with metadata")
+    rs.add_argument("files", nargs="+")
+    rs.add_argument("--experiment", default="")
+    rs.add_argument("--keywords", default="", help="comma-separated")
+    rs.add_argument("--author", default="")
+    rs.add_argument("--description", default="")
+    rs.add_argument("--json", action="store_true")
+    rg = rsub.add_parser("get", help="retrieve an object (by id, hash, history id or name) into a file")
+    rg.add_argument("key")
+    rg.add_argument("--output", "-o")
+    rq = rsub.add_parser("search", help="find objects by type, operation, parameter values, metadata")
+    for opt in ("type", "name", "op", "experiment", "keyword", "author"):
+        rq.add_argument(f"--{opt}")
+    rq.add_argument("--param", action="append", metavar="KEY=VALUE", help="parameter of a history node")
+    rq.add_argument("--derived-from", help="node id of an input: every result derived from it")
+    rq.add_argument("--limit", type=int)
+    rq.add_argument("--json", action="store_true")
+    rl = rsub.add_parser("ls", help="list the newest entries")
+    rl.add_argument("--limit", type=int)
+    rl.add_argument("--json", action="store_true")
+    rp_.set_defaults(func=cmd_repo)
     i = sub.add_parser("info", help="list the objects of a file")
     i.add_argument("file")
     i.set_defaults(func=cmd_info)

@@ -1,0 +1,139 @@
+"""The object repository on SQLite and PostgreSQL (issue 14)."""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ltpda_py as lp
+from ltpda_py.cli import main
+from ltpda_py.repo import Repository, RepositoryError
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def _objs():
+    n1 = lp.noise.white(fs=1.0, nsecs=64, sigma=1.0, seed=1, units="m", name="n1")
+    n2 = lp.noise.white(fs=1.0, nsecs=64, sigma=2.0, seed=2, units="m", name="n2")
+    p1 = n1.psd(nfft=32).with_name("p1")
+    c = lp.Constant(3.0, units="K", name="c")
+    return n1, n2, p1, c
+
+
+def test_submit_get_round_trip_and_idempotence(tmp_path, db_url):
+    repo = Repository(tmp_path / "r", url=db_url)
+    p1 = _objs()[2]
+    e = repo.submit(p1, experiment="EH1", keywords=["psd", "test"], author="me", description="d")
+    assert (e.name, e.type, e.units, e.experiment, e.keywords) == ("p1", "FrequencySeries", "m2 / Hz", "EH1",
+                                                                 ("psd", "test"))
+    assert repo.submit(p1).id == e.id and len(repo) == 1
+    back = repo.get(e.id)
+    np.testing.assert_array_equal(back.y, p1.y)
+    assert back.history.node.id == p1.history.node.id
+    assert lp.replay(back).history.node.id == p1.history.node.id
+    for key in (e.id, str(e.id), e.content_hash, "p1", p1.history.node.id, p1.history.node.id[:12]):
+        assert repo.entry(key).id == e.id
+
+
+def test_missing_and_ambiguous_keys(tmp_path, db_url):
+    repo = Repository(tmp_path / "r", url=db_url)
+    with pytest.raises(RepositoryError, match="no stored object"):
+        repo.get(99)
+    a = lp.Constant(1.0, name="same")
+    b = lp.Constant(2.0, name="same")
+    repo.submit(a)
+    repo.submit(b)
+    with pytest.raises(RepositoryError, match="matches 2 entries"):
+        repo.get("same")
+    with pytest.raises(RepositoryError, match="expected an analysis object"):
+        repo.submit(np.ones(3))
+    with pytest.raises(RepositoryError, match="keywords"):
+        repo.submit(a, keywords=["a,b"])
+
+
+def test_search_by_type_op_params_metadata_time_and_derivation(tmp_path, db_url):
+    repo = Repository(tmp_path / "r", url=db_url)
+    n1, n2, p1, c = _objs()
+    t_before = dt.datetime.now(dt.UTC) - dt.timedelta(seconds=1)
+    for obj, exp in ((n1, "A"), (n2, "B"), (p1, "A"), (c, "B")):
+        repo.submit(obj, experiment=exp, keywords=["k" + exp])
+    names = lambda es: sorted(e.name for e in es)  # noqa: E731
+    assert names(repo.search(type="TimeSeries")) == ["n1", "n2"]
+    assert names(repo.search(op="noise.white")) == ["n1", "n2", "p1"]
+    assert names(repo.search(op="noise.white", params={"sigma": 2.0})) == ["n2"]
+    assert names(repo.search(op="dsp.psd", params={"nfft": 32})) == ["p1"]
+    assert names(repo.search(params={"units": "m"})) == ["n1", "n2", "p1"]
+    assert names(repo.search(op="noise.white", params={"sigma": 3.0})) == []
+    assert names(repo.search(experiment="A")) == ["n1", "p1"]
+    assert names(repo.search(keyword="kB")) == ["c", "n2"]
+    assert names(repo.search(name="n*")) == ["n1", "n2"]
+    assert names(repo.search(since=t_before)) == ["c", "n1", "n2", "p1"]
+    assert names(repo.search(until=t_before)) == []
+    assert names(repo.search(derived_from=n1)) == ["n1", "p1"]
+    assert names(repo.search(derived_from=n1.history.node.id, type="FrequencySeries")) == ["p1"]
+    assert [e.name for e in repo.ls(limit=1)] == ["c"]
+
+
+def test_damaged_file_is_detected_on_retrieve(tmp_path, db_url):
+    repo = Repository(tmp_path / "r", url=db_url)
+    e = repo.submit(_objs()[0])
+    path = repo.root / e.path
+    raw = bytearray(path.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    path.write_bytes(bytes(raw))
+    with pytest.raises(lp.TamperError, match="damaged"):
+        repo.get(e.id)
+    path.unlink()
+    with pytest.raises(RepositoryError, match="missing"):
+        repo.get(e.id)
+
+
+SUBMITTER = """
+import sys, ltpda_py as lp
+from ltpda_py.repo import Repository
+root, url, worker = sys.argv[1], (sys.argv[2] or None), int(sys.argv[3])
+repo = Repository(root, url=url)
+for i in range(8):  # 4 objects every worker submits, 4 of its own
+    seed = i if i < 4 else 1000 * (worker + 1) + i
+    repo.submit(lp.noise.white(fs=1.0, nsecs=32, sigma=1.0, seed=seed, name=f"s{seed}"), experiment="conc")
+"""
+
+
+def test_concurrent_submitters_lose_nothing(tmp_path, db_url, run_python):
+    root = tmp_path / "r"
+    Repository(root, url=db_url)  # create the schema once
+    procs = [subprocess.Popen([sys.executable, "-c", SUBMITTER, str(root), db_url or "", str(w)],
+                              cwd=REPO_ROOT, stderr=subprocess.PIPE, text=True) for w in range(4)]
+    errs = [p.communicate(timeout=300)[1] for p in procs]
+    assert all(p.returncode == 0 for p in procs), errs
+    repo = Repository(root, url=db_url)
+    entries = repo.search(experiment="conc")
+    assert len(entries) == 4 + 4 * 4
+    assert len({e.content_hash for e in entries}) == len(entries)
+    for e in entries:
+        repo.get(e.id)  # every file present and intact
+    leftovers = [p for p in (root / "objects").rglob("*.nc") if p.name.startswith(".")]
+    assert not leftovers
+    assert len(list((root / "objects").rglob("*.nc"))) == len(entries)
+
+
+def test_cli_submit_get_search_ls(tmp_path, db_url, capsys):
+    n1, _, p1, _ = _objs()
+    lp.save(lp.Collection([n1, p1]), tmp_path / "res.nc")
+    base = ["repo", "--repo", str(tmp_path / "r")] + (["--db", db_url] if db_url else [])
+    assert main([*base, "submit", str(tmp_path / "res.nc"), "--experiment", "EH1", "--keywords", "a,b"]) == 0
+    capsys.readouterr()
+    assert main([*base, "search", "--op", "dsp.psd", "--param", "nfft=32", "--json"]) == 0
+    found = json.loads(capsys.readouterr().out)
+    assert [f["name"] for f in found] == ["p1"] and found[0]["keywords"] == ["a", "b"]
+    assert main([*base, "get", "p1", "-o", str(tmp_path / "p1.nc")]) == 0
+    np.testing.assert_array_equal(lp.load(tmp_path / "p1.nc").y, p1.y)
+    assert main([*base, "ls"]) == 0
+    assert "n1" in capsys.readouterr().out
+    assert main([*base, "get", "nothing"]) == 2
