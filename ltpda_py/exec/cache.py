@@ -1,0 +1,138 @@
+"""A content-addressed result cache: node id → the object that node made, verified on read.
+
+History node ids are content hashes of the computation, so a result stored under its node id
+is valid forever, for anyone. Entries are ordinary ltpda_py files (``lp.save``), so reading one
+verifies every hash inside it (data, metadata, history); an entry that fails verification, or
+that holds another node's result, is deleted and reported as a miss, never returned. Writes are
+atomic (temporary file + rename), so concurrent writers from several processes are safe: the
+last rename wins and every version is a complete, valid file of the same computation. The
+cache is size-bounded: after a write, the least recently used entries are evicted until the
+total is below ``max_bytes``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import Any
+
+from ..core.errors import LtpdaError
+from ..core.progress import get_logger
+from ..io.netcdf import load, save
+
+__all__ = ["ResultCache"]
+
+log = get_logger("cache")
+
+
+class ResultCache:
+    """Content-addressed store of results, keyed by history node id.
+
+    Parameters
+    ----------
+    root : str or Path
+        Folder of the cache (created if missing); may be shared by several processes.
+    max_bytes : int
+        Size bound; least recently used entries are evicted beyond it (default 10 GiB).
+    min_seconds : float
+        Serial replay and pipelines store only results that took at least this long to
+        compute (default 0.05 s): reading a verified file costs more than redoing cheap
+        arithmetic. Parallel executors store every result (the cache is their transport).
+    """
+
+    def __init__(self, root: str | os.PathLike[str], max_bytes: int = 10 * 2**30, min_seconds: float = 0.05) -> None:
+        if int(max_bytes) <= 0:
+            raise ValueError(f"max_bytes: expected a positive size in bytes, got {max_bytes!r}")
+        self.root = Path(root)
+        self.root.mkdir(parents=True, exist_ok=True)
+        self.max_bytes = int(max_bytes)
+        self.min_seconds = float(min_seconds)
+        self.hits = 0
+        self.misses = 0
+
+    def __repr__(self) -> str:
+        return f"<ResultCache {self.root} ({len(self._entries())} entries, hits {self.hits}, misses {self.misses})>"
+
+    def path(self, node_id: str) -> Path:
+        """File of the entry for ``node_id``."""
+        if not isinstance(node_id, str) or not node_id or any(c not in "0123456789abcdef" for c in node_id):
+            raise ValueError(f"node_id: expected a hexadecimal node id, got {node_id!r}")
+        key = hashlib.sha256(node_id.encode()).hexdigest()
+        return self.root / key[:2] / f"{key}.nc"
+
+    def __contains__(self, node_id: str) -> bool:
+        return self.path(node_id).is_file()
+
+    def get(self, node_id: str) -> Any | None:
+        """The cached result of node ``node_id`` (verified), or None on a miss."""
+        path = self.path(node_id)
+        if not path.is_file():
+            self.misses += 1
+            return None
+        try:
+            obj = load(path)
+            made_by = obj.history.node.id if obj.history is not None else None
+            if made_by != node_id:
+                raise LtpdaError(f"entry holds the result of node {str(made_by)[:12]}")
+        except (LtpdaError, OSError, KeyError, ValueError) as exc:
+            log.warning("cache entry %s for node %s dropped: %s", path.name[:12], node_id[:12], exc)
+            path.unlink(missing_ok=True)
+            self.misses += 1
+            return None
+        try:
+            os.utime(path)  # recently used
+        except OSError:  # pragma: no cover - a concurrent eviction; the object is already read
+            pass
+        self.hits += 1
+        return obj
+
+    def put(self, obj: Any) -> Path:
+        """Store ``obj`` under the id of the node that made it; returns the entry's file."""
+        hist = getattr(obj, "history", None)
+        if hist is None:
+            raise LtpdaError(f"obj: only analysis objects with a history are cached, got {type(obj).__name__}")
+        if hist.selector is not None:
+            raise LtpdaError("obj: cache the whole output of a multi-output node, not one member")
+        path = self.path(hist.node.id)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        save(obj, path)
+        self.evict()
+        return path
+
+    def _entries(self) -> list[Path]:
+        return [p for p in self.root.glob("??/*.nc") if not p.name.startswith(".")]
+
+    def size(self) -> int:
+        """Bytes in the cache now."""
+        total = 0
+        for p in self._entries():
+            try:
+                total += p.stat().st_size
+            except FileNotFoundError:  # evicted meanwhile by another process
+                pass
+        return total
+
+    def evict(self) -> int:
+        """Remove least recently used entries until the cache is within ``max_bytes``; returns how many."""
+        stats = []
+        for p in self._entries():
+            try:
+                st = p.stat()
+            except FileNotFoundError:
+                continue
+            stats.append((st.st_mtime, st.st_size, p))
+        total = sum(s for _, s, _ in stats)
+        removed = 0
+        for _, size, p in sorted(stats):
+            if total <= self.max_bytes:
+                break
+            p.unlink(missing_ok=True)
+            total -= size
+            removed += 1
+        return removed
+
+    def clear(self) -> None:
+        """Remove every entry."""
+        for p in self._entries():
+            p.unlink(missing_ok=True)
