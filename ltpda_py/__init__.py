@@ -10,7 +10,7 @@ replayed exactly, exported as a runnable script, and drawn.
 Unit("W")
 """
 
-from . import core, dsp, io, lpf, ssm, view
+from . import core, dsp, exec, io, lpf, ssm, view
 from .core import (
     SUPPORTED_UFUNCS,
     AnalysisObject,
@@ -52,13 +52,13 @@ __all__ = [
     "TamperError", "TimeSeries", "UnitError", "UnknownOperationError", "XYData", "apply_ufunc", "core",
     "dsp", "io", "join", "load", "noise", "operation", "registered", "replay", "replay_many", "save",
     "split", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
-    "diff", "show", "view",
+    "diff", "show", "view", "exec",
 ]
 
 
 def __getattr__(name: str):
-    """Optional subpackages load on first use: ``lp.repo`` (extra ``repo``), ``lp.exec``."""
-    if name in ("repo", "exec"):
+    """The optional repository loads on first use: ``lp.repo`` (extra ``repo``)."""
+    if name == "repo":
         import importlib
 
         return importlib.import_module(f".{name}", __name__)

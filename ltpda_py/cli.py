@@ -191,6 +191,45 @@ def cmd_repo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``ltpda sweep PIPELINE --grid k=v1,v2 | --samples N --seed S --vary k=dist:a:b --out DIR``."""
+    import ast
+
+    from .exec.executor import get_executor
+    from .exec.sweep import sweep
+    from .pipeline import parse_settings
+
+    grid = None
+    if args.grid:
+        grid = {}
+        for item in args.grid:
+            key, sep, values = item.partition("=")
+            if not sep or not values:
+                raise SystemExit(f"ltpda sweep: --grid expects KEY=V1,V2,..., got {item!r}")
+            try:
+                grid[key] = [ast.literal_eval(v.strip()) for v in values.split(",")]
+            except (ValueError, SyntaxError):
+                raise SystemExit(f"ltpda sweep: --grid {key}: values must be Python literals, got {values!r}") from None
+    vary = {}
+    for item in args.vary or []:
+        key, sep, dist = item.partition("=")
+        if not sep:
+            raise SystemExit(f"ltpda sweep: --vary expects KEY=KIND:A:B, got {item!r}")
+        vary[key] = dist
+    executor = get_executor(args.executor, args.scheduler)
+    try:
+        table = sweep(args.pipeline, grid=grid, samples=args.samples, seed=args.seed, vary=vary or None,
+                      base=parse_settings(args.set or []), keys=args.keys.split(",") if args.keys else None,
+                      out=args.out, executor=executor)
+    finally:
+        executor.close()
+    print(f"{len(table['member'].value)} members; table saved to {Path(args.out) / 'sweep.nc'}")
+    for key in table.names:
+        v = table[key].value
+        print(f"  {key:<28} mean {v.mean():.6g}  std {v.std(ddof=1) if v.size > 1 else 0.0:.3g}  [{table[key].units}]")
+    return 0
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     from .io.netcdf import load
 
@@ -269,6 +308,19 @@ def build_parser() -> argparse.ArgumentParser:
     rl.add_argument("--limit", type=int)
     rl.add_argument("--json", action="store_true")
     rp_.set_defaults(func=cmd_repo)
+    sw = sub.add_parser("sweep", help="run a pipeline over a grid or a Monte-Carlo sample of its settings")
+    sw.add_argument("pipeline")
+    sw.add_argument("--grid", action="append", metavar="KEY=V1,V2", help="grid values of a setting (repeatable)")
+    sw.add_argument("--samples", type=int, help="number of Monte-Carlo members")
+    sw.add_argument("--seed", type=int, help="seed of the Monte-Carlo draws")
+    sw.add_argument("--vary", action="append", metavar="KEY=KIND:A:B",
+                    help="distribution of a setting: normal:MEAN:SIGMA, uniform:LOW:HIGH, lognormal:MEDIAN:SIGMA_LN")
+    sw.add_argument("--set", action="append", metavar="KEY=VALUE", help="setting shared by every member")
+    sw.add_argument("--keys", help="comma-separated scalar results to tabulate (default: all scalar Constants)")
+    sw.add_argument("--executor", choices=["serial", "dask"], default="serial")
+    sw.add_argument("--scheduler", help="Dask scheduler address (tcp://host:8786); default a local cluster")
+    sw.add_argument("--out", default="sweep")
+    sw.set_defaults(func=cmd_sweep)
     i = sub.add_parser("info", help="list the objects of a file")
     i.add_argument("file")
     i.set_defaults(func=cmd_info)

@@ -23,8 +23,8 @@ from ..core.progress import get_logger, progress
 from ..core.registry import lookup, run_unrecorded
 from ..core.replay import compare, select_output
 from .cache import ResultCache
-from .transport import from_payload, to_payload
 from .executor import Executor, blas_threads, get_executor
+from .transport import from_payload, to_payload
 
 __all__ = ["replay_with", "plan"]
 

@@ -1,0 +1,250 @@
+"""Parameter sweeps and Monte-Carlo studies of pipelines.
+
+A sweep runs one pipeline for many settings — a grid (every combination of the values given
+per key) or ``samples`` seeded draws from distributions — on an executor (serial, or Dask for
+parallel members). Each member is an ordinary pipeline run: its results are saved with their
+history in ``out/member_NNNN/results.nc``. The sweep itself is an analysis object with history:
+:func:`sweep_table`, a registered operation whose inputs are the members' chosen scalar results
+(so its history reaches every member's full history) and whose parameters are the members'
+settings; it returns a Collection of columns (``member``, one per varied setting, one per
+result key), saved as ``out/sweep.nc``. ``ltpda replay out/sweep.nc`` re-creates the whole
+study from that file alone.
+
+Settings with dotted keys address nested dictionaries of a pipeline parameter:
+``optics.eps_eh=0.04`` sets ``optics={"eps_eh": 0.04}``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..core.collection import Collection
+from ..core.constant import Constant
+from ..core.errors import ShapeError, UnitError
+from ..core.progress import get_logger
+from ..core.registry import operation
+from ..core.units import unit_str
+from ..io.netcdf import load, save
+from .executor import Executor, get_executor
+
+__all__ = ["Distribution", "member_settings", "sweep", "sweep_table"]
+
+log = get_logger("sweep")
+
+_DISTRIBUTIONS = ("normal", "uniform", "lognormal")
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A distribution to draw one setting from: ``normal(mean, sigma)``, ``uniform(low, high)``,
+    ``lognormal(median, sigma_ln)``; ``Distribution.parse("normal:1e-5:2e-6")``."""
+
+    kind: str
+    a: float
+    b: float
+
+    def __post_init__(self) -> None:
+        if self.kind not in _DISTRIBUTIONS:
+            raise ValueError(f"distribution: expected one of {_DISTRIBUTIONS}, got {self.kind!r}")
+        if not (np.isfinite(self.a) and np.isfinite(self.b)):
+            raise ValueError(f"distribution {self.kind}: parameters must be finite, got {self.a}, {self.b}")
+        if self.kind in ("normal", "lognormal") and self.b <= 0:
+            raise ValueError(f"distribution {self.kind}: the width must be > 0, got {self.b}")
+        if self.kind == "uniform" and not self.b > self.a:
+            raise ValueError(f"distribution uniform: need low < high, got {self.a}, {self.b}")
+        if self.kind == "lognormal" and self.a <= 0:
+            raise ValueError(f"distribution lognormal: the median must be > 0, got {self.a}")
+
+    @classmethod
+    def parse(cls, text: str) -> Distribution:
+        """``"kind:a:b"`` → Distribution."""
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise ValueError(f"distribution: expected KIND:A:B (e.g. normal:1e-5:2e-6), got {text!r}")
+        try:
+            return cls(parts[0], float(parts[1]), float(parts[2]))
+        except ValueError as exc:
+            raise ValueError(f"distribution {text!r}: {exc}") from None
+
+    def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` draws."""
+        if self.kind == "normal":
+            return rng.normal(self.a, self.b, n)
+        if self.kind == "uniform":
+            return rng.uniform(self.a, self.b, n)
+        return self.a * np.exp(rng.normal(0.0, self.b, n))
+
+
+def _nest(flat: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        parts = key.split(".")
+        d = out
+        for p in parts[:-1]:
+            d = d.setdefault(p, {})
+            if not isinstance(d, dict):
+                raise ValueError(f"setting {key!r}: {p!r} is set to a value and used as a dictionary")
+        d[parts[-1]] = value
+    return out
+
+
+def member_settings(grid: Mapping[str, Sequence[Any]] | None = None, samples: int | None = None,
+                    seed: int | None = None, vary: Mapping[str, Distribution | str] | None = None) -> list[dict]:
+    """The flat settings of every member (dotted keys), in member order.
+
+    Exactly one of ``grid`` (every combination, last key fastest) and ``samples`` (with
+    ``vary`` and a ``seed``) must be given.
+    """
+    if (grid is None) == (samples is None):
+        raise ValueError("sweep: give either grid= or samples= (with vary= and seed=)")
+    if grid is not None:
+        if not grid or any(not isinstance(v, Sequence) or isinstance(v, str) or not len(v) for v in grid.values()):
+            raise ValueError("grid: expected {key: [value, ...]} with at least one value per key")
+        keys = list(grid)
+        return [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
+    if not isinstance(samples, int) or samples < 1:
+        raise ValueError(f"samples: expected a positive integer, got {samples!r}")
+    if seed is None or not vary:
+        raise ValueError("samples: a Monte-Carlo sweep needs seed= and vary={key: distribution}")
+    rng = np.random.default_rng(seed)
+    dists = {k: Distribution.parse(v) if isinstance(v, str) else v for k, v in vary.items()}
+    draws = {k: d.draw(rng, samples) for k, d in dists.items()}
+    return [{k: float(draws[k][i]) for k in dists} for i in range(samples)]
+
+
+def _merge(base: Mapping[str, Any], nested: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in nested.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _run_member(task: tuple[str, dict[str, Any], str]) -> dict[str, Any]:
+    """Executor task: run one member's pipeline and save it; returns where and its summary."""
+    from ..pipeline import run_pipeline
+
+    path, settings, outdir = task
+    out = run_pipeline(path, settings, outdir)
+    return {"file": str(out["file"]), "summary": json.loads(json.dumps(out["summary"], default=float))}
+
+
+@operation("exec.sweep_table", 1, public_path="lp.exec.sweep_table", multi_output=True)
+def sweep_table(objects: list, parameters: list, keys: list, name: str = "sweep", description: str = "") -> Collection:
+    """The table of a sweep as a Collection of columns, one value per member.
+
+    Parameters
+    ----------
+    objects : list of Constant
+        The members' scalar results, member-major: ``objects[i * len(keys) + j]`` is result
+        ``keys[j]`` of member ``i``.
+    parameters : list of dict
+        Each member's (flat, dotted-key) settings.
+    keys : list of str
+        Names of the result columns.
+
+    Returns
+    -------
+    Collection
+        ``member`` (index), one Constant per setting key (dimensionless numbers as given) and
+        one per result key (in the results' units, which must agree across members).
+    """
+    n = len(parameters)
+    if len(objects) != n * len(keys):
+        raise ShapeError(f"objects: expected {n} members × {len(keys)} keys = {n * len(keys)} objects, "
+                         f"got {len(objects)}")
+    cols: list[Constant] = [Constant._make(value=_frozen(np.arange(n, dtype=float)), dy=None,
+                                           units=_dimensionless(), name="member", description="member index")]
+    for key in sorted({k for p in parameters for k in p}):
+        vals = [p.get(key) for p in parameters]
+        if all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):
+            cols.append(Constant._make(value=_frozen(np.array(vals, dtype=float)), dy=None, units=_dimensionless(),
+                                       name=key, description="setting"))
+    for j, key in enumerate(keys):
+        column = [objects[i * len(keys) + j] for i in range(n)]
+        units = {unit_str(getattr(c, "units", None)) for c in column}
+        if len(units) != 1:
+            raise UnitError(f"objects: result {key!r} has different units across members: {sorted(units)}")
+        try:
+            vals = np.array([float(c) for c in column])
+        except (TypeError, ValueError):
+            raise ShapeError(f"objects: result {key!r} must be a scalar Constant in every member") from None
+        dy = [c.dy for c in column]
+        cols.append(Constant._make(value=_frozen(vals), units=column[0].units, name=key, description="result",
+                                   dy=None if any(d is None for d in dy) else _frozen(
+                                       np.array([float(np.asarray(d).reshape(())) for d in dy]))))
+    from ..core.collection import make_collection
+
+    return make_collection(cols, name=name, description=description)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def _dimensionless() -> Any:
+    import astropy.units as u
+
+    return u.dimensionless_unscaled
+
+
+def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = None, samples: int | None = None,
+          seed: int | None = None, vary: Mapping[str, Distribution | str] | None = None,
+          base: Mapping[str, Any] | None = None, keys: Sequence[str] | None = None, out: str | Path = "sweep",
+          executor: Executor | str | None = None, name: str = "sweep") -> Collection:
+    """Run a pipeline for every member of a grid or of a seeded Monte-Carlo sample.
+
+    Parameters
+    ----------
+    pipeline : str or Path
+        The pipeline file (its ``run(**params)``).
+    grid, samples, seed, vary
+        The members: see :func:`member_settings`.
+    base : dict, optional
+        Settings shared by every member (dotted keys allowed), e.g. ``{"mesh": 0.024}``.
+    keys : list of str, optional
+        Scalar Constant results to tabulate (default: every scalar Constant of member 0).
+    out : str or Path
+        Output folder: ``member_NNNN/`` per member and ``sweep.nc`` (the table, with history).
+    executor : Executor, "serial" or "dask"
+        Where members run (default serial); results are the same bits either way.
+
+    Returns
+    -------
+    Collection
+        The sweep table (see :func:`sweep_table`), also saved as ``out/sweep.nc``.
+    """
+    flat = member_settings(grid, samples, seed, vary)
+    base_nested = _nest(base or {})
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = [(str(Path(pipeline).resolve()), _merge(base_nested, _nest(s)), str(out / f"member_{i:04d}"))
+             for i, s in enumerate(flat)]
+    ex = get_executor(executor)
+    try:
+        log.info("sweep: %d members of %s on %r", len(tasks), pipeline, ex)
+        runs = ex.map(_run_member, tasks)
+    finally:
+        if ex is not executor:
+            ex.close()
+    members = [load(r["file"]) for r in runs]
+    if keys is None:
+        keys = [k for k, o in members[0].items() if isinstance(o, Constant) and np.asarray(o.value).size == 1]
+    missing = [(i, k) for i, m in enumerate(members) for k in keys if k not in m]
+    if missing:
+        raise ShapeError(f"keys: member {missing[0][0]} has no result {missing[0][1]!r}")
+    objects = [m[k] for m in members for k in keys]
+    table = sweep_table(objects, [dict(s) for s in flat], list(keys), name=name,
+                        description=f"sweep of {Path(pipeline).name}: {len(flat)} members")
+    save(table, out / "sweep.nc")
+    (out / "sweep.json").write_text(json.dumps(
+        {"pipeline": str(pipeline), "members": [{"settings": s, "file": r["file"], "summary": r["summary"]}
+                                                for s, r in zip(flat, runs)]}, indent=1, default=float))
+    return table
