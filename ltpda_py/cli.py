@@ -51,7 +51,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .pipeline import parse_settings, run_pipeline
 
     settings = parse_settings(args.set or [])
-    out = run_pipeline(args.pipeline, settings, args.out)
+    store = None
+    if args.cache:
+        from .exec.cache import ResultCache
+
+        store = ResultCache(args.cache)
+    out = run_pipeline(args.pipeline, settings, args.out, store=store)
+    if store is not None:
+        print(f"cache {args.cache}: {store.hits} results read, {store.misses} computed")
     print(f"saved {len(out['results'])} objects with history to {out['file']}")
     for fig in out["figures"]:
         print(f"figure: {fig}")
@@ -71,7 +78,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
     failures = 0
     print(f"{'object':<{width}}  {'node':<12}  result")
     try:
-        outcomes = replay_many([o for _, o in pairs], rtol=args.rtol, atol=args.atol, rerecord=args.rerecord)
+        if args.cache or args.executor != "serial" or args.scheduler:
+            from .exec import ResultCache, replay_with
+
+            outcomes = replay_with([o for _, o in pairs], rtol=args.rtol, atol=args.atol,
+                                   cache=ResultCache(args.cache) if args.cache else None,
+                                   executor="dask" if args.executor == "dask" or args.scheduler else None)
+        else:
+            outcomes = replay_many([o for _, o in pairs], rtol=args.rtol, atol=args.atol, rerecord=args.rerecord)
     except LtpdaError as exc:
         print(f"replay failed: {exc}")
         return 1
@@ -220,7 +234,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         table = sweep(args.pipeline, grid=grid, samples=args.samples, seed=args.seed, vary=vary or None,
                       base=parse_settings(args.set or []), keys=args.keys.split(",") if args.keys else None,
-                      out=args.out, executor=executor)
+                      out=args.out, executor=executor, cache=args.cache)
     finally:
         executor.close()
     print(f"{len(table['member'].value)} members; table saved to {Path(args.out) / 'sweep.nc'}")
@@ -257,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("pipeline")
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help="pipeline parameter (repeatable)")
     r.add_argument("--out", default="out", help="output folder (default: out)")
+    r.add_argument("--cache", metavar="DIR", help="result cache: read results computed before, keep new ones")
     r.set_defaults(func=cmd_run)
     rp = sub.add_parser("replay", help="re-create every object of a file from its history and compare")
     rp.add_argument("file")
@@ -264,6 +279,10 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--atol", type=float, default=0.0)
     rp.add_argument("--rerecord", action="store_true",
                     help="re-run every node through the recording wrapper and require identical node ids")
+    rp.add_argument("--cache", metavar="DIR", help="result cache: skip nodes computed before, keep new results")
+    rp.add_argument("--executor", choices=["serial", "dask"], default="serial",
+                    help="run independent branches of the history graph in parallel on Dask")
+    rp.add_argument("--scheduler", help="Dask scheduler address (tcp://host:8786); default a local cluster")
     rp.set_defaults(func=cmd_replay)
     s = sub.add_parser("script", help="print a Python script that rebuilds an object")
     s.add_argument("file")
@@ -319,6 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--keys", help="comma-separated scalar results to tabulate (default: all scalar Constants)")
     sw.add_argument("--executor", choices=["serial", "dask"], default="serial")
     sw.add_argument("--scheduler", help="Dask scheduler address (tcp://host:8786); default a local cluster")
+    sw.add_argument("--cache", metavar="DIR", help="result cache shared by the members")
     sw.add_argument("--out", default="sweep")
     sw.set_defaults(func=cmd_sweep)
     i = sub.add_parser("info", help="list the objects of a file")

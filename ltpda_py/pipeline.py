@@ -65,8 +65,12 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
     return out
 
 
-def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Path) -> dict[str, Any]:
+def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Path,
+                 store: Any = None) -> dict[str, Any]:
     """Run a pipeline and save everything it returns to ``outdir/results.nc``.
+
+    ``store`` (e.g. an :class:`ltpda_py.exec.ResultCache`) is consulted by every recorded call
+    of the run: results computed before are read instead of recomputed.
 
     Returns
     -------
@@ -81,7 +85,14 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
         raise TypeError(f"--set: unknown pipeline parameter(s) {unknown}; the pipeline takes {known}")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    results = module.run(**settings)
+    from .core.registry import set_result_store
+
+    previous = set_result_store(store) if store is not None else None
+    try:
+        results = module.run(**settings)
+    finally:
+        if store is not None:
+            set_result_store(previous)
     if not isinstance(results, Collection):
         if not isinstance(results, Mapping):
             raise TypeError("pipeline run() must return a Collection or a mapping name -> analysis object")

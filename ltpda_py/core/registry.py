@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import inspect
 import threading
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -124,11 +125,23 @@ def operation(
             for key, value in arguments.items():
                 canon[key], arguments[key] = enc.encode(value, wheres[key])
             params_json = dumps(canon)
+            store = _STORE
+            if store is not None:  # a result store (the cache of ltpda_py.exec): known results are read
+                node = Node(label, version, params_json,
+                            tuple((obj.history.node, obj.history.selector) for obj in enc.inputs), enc.blobs)
+                hit = store.lookup(node.id)
+                if hit is not None:
+                    return hit
+                start = time.perf_counter()
             _local.depth = 1
             try:
                 result = func(**arguments) if simple else func(*bound.args, **bound.kwargs)
             finally:
                 _local.depth = 0
+            if store is not None:
+                out = _attach(result, node, multi_output, label)
+                store.offer(out, time.perf_counter() - start)
+                return out
             inputs = tuple((obj.history.node, obj.history.selector) for obj in enc.inputs)
             node = Node(label, version, params_json, inputs, enc.blobs)
             return _attach(result, node, multi_output, label)
@@ -146,6 +159,23 @@ def operation(
 
 
 _MISSING = object()
+
+#: The result store consulted by every recorded call (None: none). See :func:`set_result_store`.
+_STORE: Any = None
+
+
+def set_result_store(store: Any) -> Any:
+    """Use ``store`` for every recorded call from now on (None: stop); returns the previous one.
+
+    A store has ``lookup(node_id) -> object | None`` (a verified earlier result of exactly
+    that computation) and ``offer(result, seconds)`` (may keep a result that took ``seconds``
+    to compute). Node ids are content hashes of the whole computation, so a hit is the same
+    result the call would make; :class:`ltpda_py.exec.ResultCache` is the implementation.
+    """
+    global _STORE
+    previous, _STORE = _STORE, store
+    return previous
+
 
 
 def _fast_binder(sig: inspect.Signature) -> Callable[[tuple, dict], dict | None]:

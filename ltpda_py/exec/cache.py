@@ -21,7 +21,7 @@ from ..core.errors import LtpdaError
 from ..core.progress import get_logger
 from ..io.netcdf import load, save
 
-__all__ = ["ResultCache"]
+__all__ = ["ResultCache", "using_cache"]
 
 log = get_logger("cache")
 
@@ -100,6 +100,17 @@ class ResultCache:
         self.evict()
         return path
 
+    # the result-store protocol of ltpda_py.core.registry.set_result_store -------------
+    def lookup(self, node_id: str) -> Any | None:
+        """A recorded call's earlier result, if cached (see :meth:`get`)."""
+        return self.get(node_id)
+
+    def offer(self, result: Any, seconds: float) -> None:
+        """Keep ``result`` if it took at least ``min_seconds`` (tuples and members are not kept)."""
+        if seconds >= self.min_seconds and not isinstance(result, tuple) and getattr(result, "history", None) \
+                is not None and result.history.selector is None:
+            self.put(result)
+
     def _entries(self) -> list[Path]:
         return [p for p in self.root.glob("??/*.nc") if not p.name.startswith(".")]
 
@@ -136,3 +147,31 @@ class ResultCache:
         """Remove every entry."""
         for p in self._entries():
             p.unlink(missing_ok=True)
+
+
+class using_cache:
+    """Every recorded call in the ``with`` block reads and fills ``cache``.
+
+    >>> import tempfile, ltpda_py as lp
+    >>> from ltpda_py.exec import ResultCache, using_cache
+    >>> c = ResultCache(tempfile.mkdtemp(), min_seconds=0.0)
+    >>> with using_cache(c):
+    ...     a = lp.noise.white(fs=1.0, nsecs=8, sigma=1.0, seed=1)
+    ...     b = lp.noise.white(fs=1.0, nsecs=8, sigma=1.0, seed=1)   # read from the cache
+    >>> c.hits, bool((a.y == b.y).all())
+    (1, True)
+    """
+
+    def __init__(self, cache: ResultCache | str | os.PathLike[str]) -> None:
+        self.cache = cache if isinstance(cache, ResultCache) else ResultCache(cache)
+
+    def __enter__(self) -> ResultCache:
+        from ..core.registry import set_result_store
+
+        self._previous = set_result_store(self.cache)
+        return self.cache
+
+    def __exit__(self, *exc: Any) -> None:
+        from ..core.registry import set_result_store
+
+        set_result_store(self._previous)

@@ -32,6 +32,7 @@ from ..core.progress import get_logger
 from ..core.registry import operation
 from ..core.units import unit_str
 from ..io.netcdf import load, save
+from .cache import ResultCache
 from .executor import Executor, get_executor
 
 __all__ = ["Distribution", "member_settings", "sweep", "sweep_table"]
@@ -126,12 +127,12 @@ def _merge(base: Mapping[str, Any], nested: Mapping[str, Any]) -> dict[str, Any]
     return out
 
 
-def _run_member(task: tuple[str, dict[str, Any], str]) -> dict[str, Any]:
+def _run_member(task: tuple[str, dict[str, Any], str, tuple[str, int, float] | None]) -> dict[str, Any]:
     """Executor task: run one member's pipeline and save it; returns where and its summary."""
     from ..pipeline import run_pipeline
 
-    path, settings, outdir = task
-    out = run_pipeline(path, settings, outdir)
+    path, settings, outdir, cache = task
+    out = run_pipeline(path, settings, outdir, store=ResultCache(*cache) if cache else None)
     return {"file": str(out["file"]), "summary": json.loads(json.dumps(out["summary"], default=float))}
 
 
@@ -198,7 +199,8 @@ def _dimensionless() -> Any:
 def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = None, samples: int | None = None,
           seed: int | None = None, vary: Mapping[str, Distribution | str] | None = None,
           base: Mapping[str, Any] | None = None, keys: Sequence[str] | None = None, out: str | Path = "sweep",
-          executor: Executor | str | None = None, name: str = "sweep") -> Collection:
+          executor: Executor | str | None = None, cache: ResultCache | str | Path | None = None,
+          name: str = "sweep") -> Collection:
     """Run a pipeline for every member of a grid or of a seeded Monte-Carlo sample.
 
     Parameters
@@ -215,6 +217,9 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
         Output folder: ``member_NNNN/`` per member and ``sweep.nc`` (the table, with history).
     executor : Executor, "serial" or "dask"
         Where members run (default serial); results are the same bits either way.
+    cache : ResultCache, str or Path, optional
+        Result-cache folder shared by the members (a second run of the same sweep reads
+        every expensive result from it).
 
     Returns
     -------
@@ -225,7 +230,10 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
     base_nested = _nest(base or {})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = [(str(Path(pipeline).resolve()), _merge(base_nested, _nest(s)), str(out / f"member_{i:04d}"))
+    if cache is not None and not isinstance(cache, ResultCache):
+        cache = ResultCache(cache)
+    spec = (str(cache.root.resolve()), cache.max_bytes, cache.min_seconds) if cache is not None else None
+    tasks = [(str(Path(pipeline).resolve()), _merge(base_nested, _nest(s)), str(out / f"member_{i:04d}"), spec)
              for i, s in enumerate(flat)]
     ex = get_executor(executor)
     try:
