@@ -2,7 +2,7 @@
 
 One fused pass over the candidate pairs of two face grids replaces a chain of whole-array
 numpy steps (gather the pair boxes, half-space test, shadow-bounding-box test, swept-box
-test) in :func:`ltpda_py.lpf.viewfactors._obstructed_grid_view_factors`. It computes
+test) in :func:`ltpda_py.lpf.viewfactors.grid_obstruction._obstructed_grid_view_factors`. It computes
 exactly the same predicates, in the same floating-point operations, as the numpy
 functions it stands for (``_shadow_box_misses``, ``_slab_scales``, ``_swept_box_inside``);
 ``tests/lpf/test_viewfactors.py`` checks that the categories agree pair by pair. The numpy
@@ -274,7 +274,7 @@ if HAVE_NUMBA:
 
 def shadow_events(p: np.ndarray, ref: np.ndarray, lo2: np.ndarray, hi2: np.ndarray, b: int,
                   u: int, v: int, c2: float, a: float) -> tuple[np.ndarray, np.ndarray]:
-    """Compiled :func:`ltpda_py.lpf.viewfactors._shadow_events` (same columns, same rules).
+    """Compiled :func:`ltpda_py.lpf.viewfactors.shadows._shadow_events` (same columns, same rules).
 
     Returns ``(e1, e2)``, each of shape ``(m, 8)``; see the numpy function.
     """
@@ -386,7 +386,7 @@ if HAVE_NUMBA:
 
 def shadowed_point_view_factors(p: np.ndarray, lo2: np.ndarray, hi2: np.ndarray, b: int, u: int,
                                 v: int, c2: float, a: float, wmode: int) -> np.ndarray:
-    """Compiled :func:`ltpda_py.lpf.viewfactors._shadowed_point_view_factors`.
+    """Compiled :func:`ltpda_py.lpf.viewfactors.shadows._shadowed_point_view_factors`.
 
     ``wmode`` selects the emitter normal: 0 the receiver normal, 1 / 2 its first / second
     in-plane axis. Returns the shadowed view factors, shape ``(m,)``.

@@ -16,6 +16,7 @@ from ltpda_py.lpf import exchange as ex
 from ltpda_py.lpf.exchange import (
     build_mesh,
     exchange_operators,
+    face_pairs,
     gain_estimate,
     radiation_pressure_gains,
     radiometer_gains,
@@ -273,7 +274,7 @@ def test_assembly_is_independent_of_the_thread_count(monkeypatch):
     mesh = build_mesh(G0, 24e-3, refine=2)
     out = []
     for threads in (1, 2):
-        monkeypatch.setattr(ex, "_ASSEMBLY_THREADS", threads)
+        monkeypatch.setattr(face_pairs, "_ASSEMBLY_THREADS", threads)
         ops = ex._symmetric_operators(mesh, 3, 2, 8)
         out.append(ex.exchange_gains(ops, *ex._rp_params()))
     np.testing.assert_array_equal(out[0], out[1])

@@ -220,6 +220,7 @@ def test_compiled_pair_kernels_equal_numpy(monkeypatch):
     including points on the symmetry axes (ties in the silhouette corners)."""
     from ltpda_py.lpf import _vf_kernel
     from ltpda_py.lpf import viewfactors as vf
+    from ltpda_py.lpf.viewfactors import shadows
 
     if not _vf_kernel.HAVE_NUMBA:
         pytest.skip("numba not installed")
@@ -229,9 +230,9 @@ def test_compiled_pair_kernels_equal_numpy(monkeypatch):
     for k1, k2 in pairs:
         g1, g2 = mesh.grids[k1], mesh.grids[k2]
         base = vf.grid_view_factors(g1, g2)
-        monkeypatch.setattr(vf, "_USE_KERNEL", False)
+        monkeypatch.setattr(shadows, "_USE_KERNEL", False)
         ref = vf.obstructed_grid_view_factors(g1, g2, a, base, n_prism=3, n_general=1)
-        monkeypatch.setattr(vf, "_USE_KERNEL", True)
+        monkeypatch.setattr(shadows, "_USE_KERNEL", True)
         new = vf.obstructed_grid_view_factors(g1, g2, a, base, n_prism=3, n_general=1)
         np.testing.assert_allclose(new, ref, rtol=1e-11, atol=1e-13 * base.max())
         assert np.any(new < base)  # the shadow did something
@@ -244,10 +245,10 @@ def test_compiled_pair_kernels_equal_numpy(monkeypatch):
     ref_pts[500:1000, 1] = 0.0
     lo2 = np.column_stack([rng.uniform(-0.027, 0.02, m), np.full(m, 0.0259), rng.uniform(-0.027, 0.02, m)])
     hi2 = lo2 + np.column_stack([rng.uniform(0, 5e-3, m), np.zeros(m), rng.uniform(0, 5e-3, m)])
-    monkeypatch.setattr(vf, "_USE_KERNEL", False)
-    want = vf._shadow_events(p, ref_pts, lo2, hi2, 1, 0.0259, a)
-    monkeypatch.setattr(vf, "_USE_KERNEL", True)
-    got = vf._shadow_events(p, ref_pts, lo2, hi2, 1, 0.0259, a)
+    monkeypatch.setattr(shadows, "_USE_KERNEL", False)
+    want = shadows._shadow_events(p, ref_pts, lo2, hi2, 1, 0.0259, a)
+    monkeypatch.setattr(shadows, "_USE_KERNEL", True)
+    got = shadows._shadow_events(p, ref_pts, lo2, hi2, 1, 0.0259, a)
     for w, g in zip(want, got, strict=True):
         np.testing.assert_array_equal(g, w)
         assert np.isfinite(g).mean() > 0.1

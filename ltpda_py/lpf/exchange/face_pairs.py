@@ -1,0 +1,96 @@
+"""Face-pair assembly: the view-factor blocks between every pair of faces that see each other.
+
+:func:`_face_pair_blocks` enumerates the face pairs (clipped to the parts in front of each
+other), computes each block exactly (:func:`~ltpda_py.lpf.viewfactors.grid_view_factors`,
+with the TM shadow for EH–EH pairs,
+:func:`~ltpda_py.lpf.viewfactors.obstructed_grid_view_factors`) and spreads the pairs over
+:data:`_ASSEMBLY_THREADS` threads; the result does not depend on the number of threads.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ..viewfactors import grid_view_factors, obstructed_grid_view_factors
+from .mesh import RadiosityMesh
+
+__all__: list[str] = []
+
+#: Threads used to assemble the face-pair blocks (the machine's cores, at most 4).
+_ASSEMBLY_THREADS: int = max(1, min(4, os.cpu_count() or 1))
+
+
+def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: int,
+                      skip=frozenset(), post=None):
+    """Yield ``(k1, rows, k2, cols, block)``: view factors from (a quadrant of) face ``k1``
+    to face ``k2`` for every pair of faces that see each other, except the ``(k1, k2)`` in
+    ``skip``; ``emitters`` lists ``(k1, quadrant)``.  With ``post``, yield
+    ``post(k1, rows, k2, cols, block)`` instead (computed in the worker threads)."""
+    a = mesh.geometry.half
+    grids = mesh.grids
+    tasks = []
+    for k1, quadrant in emitters:
+        g1 = grids[k1]
+        nu1, nv1 = g1.shape
+        iu0 = int(np.searchsorted(g1.bu, 0.0)) if quadrant else 0
+        iv0 = int(np.searchsorted(g1.bv, 0.0)) if quadrant else 0
+        base1 = g1._replace(bu=g1.bu[iu0:], bv=g1.bv[iv0:])
+        iu_all = np.arange(iu0, nu1)
+        iv_all = np.arange(iv0, nv1)
+        tm1 = k1 >= 6
+        for k2, g2 in enumerate(grids):
+            if k2 == k1 or (tm1 and k2 >= 6) or (k1, k2) in skip:
+                continue
+            A, B = g1.axis, g2.axis
+            c1, c2, s1, s2 = g1.plane, g2.plane, g1.nsign, g2.nsign
+            e1, ju, jv = base1, iu_all, iv_all
+            r2 = g2
+            ku = np.arange(g2.shape[0])
+            kv = np.arange(g2.shape[1])
+            if A == B:
+                if not (s1 * (c2 - c1) > 0 and s2 * (c1 - c2) > 0):
+                    continue
+            else:
+                # emitter part in front of the receiver plane and vice versa
+                b = e1.breaks(B)
+                sel = np.flatnonzero(s2 * (0.5 * (b[:-1] + b[1:]) - c2) > 0)
+                if sel.size == 0:
+                    continue
+                e1 = e1.with_breaks(B, b[sel[0] : sel[-1] + 2])
+                if B == g1.uv[0]:
+                    ju = iu_all[sel]
+                else:
+                    jv = iv_all[sel]
+                b = r2.breaks(A)
+                sel = np.flatnonzero(s1 * (0.5 * (b[:-1] + b[1:]) - c1) > 0)
+                if sel.size == 0:
+                    continue
+                r2 = r2.with_breaks(A, b[sel[0] : sel[-1] + 2])
+                if A == g2.uv[0]:
+                    ku = ku[sel]
+                else:
+                    kv = kv[sel]
+            rows = (mesh.face_start[k1] + ju[:, None] * nv1 + jv[None, :]).ravel()
+            cols = (mesh.face_start[k2] + ku[:, None] * g2.shape[1] + kv[None, :]).ravel()
+            tasks.append((k1, rows, k2, cols, e1, r2, not tm1 and k2 < 6))
+
+    def block(task):
+        k1, rows, k2, cols, e1, r2, obstructed = task
+        blk = grid_view_factors(e1, r2)
+        if obstructed:
+            blk = obstructed_grid_view_factors(e1, r2, a, blk, n_prism=n_prism,
+                                               n_general=n_general)
+        return (k1, rows, k2, cols, blk) if post is None else post(k1, rows, k2, cols, blk)
+
+    # The face pairs are independent; numpy releases the GIL in the large array
+    # operations, so two threads overlap well.  ``map`` keeps the task order, so the
+    # accumulation (and the result) is the same bit for bit with any number of workers.
+    workers = min(_ASSEMBLY_THREADS, len(tasks)) or 1
+    if workers == 1:
+        yield from map(block, tasks)
+        return
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        yield from pool.map(block, tasks)

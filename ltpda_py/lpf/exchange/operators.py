@@ -1,0 +1,220 @@
+"""Optics-independent exchange operators on a radiosity mesh (assembly and cache).
+
+:func:`exchange_operators` assembles, once per mesh, what the radiosity solve needs and
+caches it in-process: for ``solver="symmetric"`` (default) the symmetry-adapted blocks
+``M``, ``Q``, ``P`` of the EH orbit representatives, for ``solver="full"`` the dense
+view-factor matrix; in both cases the TM momentum and moment per unit power leaving each EH
+patch (:func:`~ltpda_py.lpf.viewfactors.rect_to_cube_vector_view_factors`).  The method is
+described in :mod:`ltpda_py.lpf.exchange` ("Operators and solution"); the first version's
+pairwise assembly is :mod:`.pairwise`.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from ..viewfactors import rect_to_cube_vector_view_factors
+from .face_pairs import _face_pair_blocks
+from .mesh import RadiosityMesh
+from .pairwise import pairwise_operator_arrays
+from .symmetry import _CHI_OUT, _GROUP, _char
+
+__all__ = ["ExchangeOperators", "exchange_operators"]
+
+
+# ------------------------------------------------------------------------ operators
+@dataclass(frozen=True, eq=False)
+class ExchangeOperators:
+    """Optics-independent exchange operators on a radiosity mesh.
+
+    Attributes
+    ----------
+    mesh : RadiosityMesh
+    solver : {"symmetric", "full"}
+    rows : ndarray of int
+        Sub-patches whose view-factor rows were assembled (EH orbit representatives, or
+        all sub-patches).
+    F : ndarray, shape (ns, ns) or None
+        Full view-factor matrix (``solver="full"`` only).
+    W : ndarray, shape (ns, 6) or (n_rep_eh, 6)
+        Momentum × c (N s / J · c = dimensionless) and moment × c (m) delivered to the TM
+        per unit power leaving each EH sub-patch (zero for TM patches); for the symmetric
+        solver for the EH representatives only.
+    raw_closure_error : float
+        ``max_k |Σ_j F_kj − 1|`` over the assembled rows (no correction is applied by the
+        face-grid assembly).
+    blocks : dict
+        Symmetric solver: per character ``χ``, the symmetric matrices ``M`` and ``Q`` and the
+        coupling ``P`` (EH reps × TM reps) of the module notes.
+    timings : dict
+        Seconds spent in assembly, obstruction, vector view factors and products.
+    """
+
+    mesh: RadiosityMesh
+    rows: np.ndarray
+    F: np.ndarray | None
+    W: np.ndarray
+    raw_closure_error: float = float("nan")
+    solver: str = "symmetric"
+    blocks: dict = field(default_factory=dict, repr=False)
+    timings: dict = field(default_factory=dict, repr=False)
+
+
+@functools.lru_cache(maxsize=8)
+def exchange_operators(
+    mesh: RadiosityMesh,
+    solver: Literal["symmetric", "full"] = "symmetric",
+    *,
+    assembly: Literal["grid", "pairwise"] = "grid",
+    n_prism: int = 3,
+    n_general: int = 2,
+    ng: int = 8,
+    enforce_closure: bool = False,
+) -> ExchangeOperators:
+    """Assemble the exchange operators on a radiosity mesh (cached in-process).
+
+    Parameters
+    ----------
+    mesh : RadiosityMesh
+    solver : {"symmetric", "full"}
+        Symmetry-adapted blocks from the orbit representatives (default), or the full
+        dense view-factor matrix.
+    assembly : {"grid", "pairwise"}
+        Face-pair assembly with exact obstruction (default), or the first version's
+        pair-by-pair assembly (``solver="full"`` only; for benchmarking).
+    n_prism, n_general : int
+        Gauss points per piece for partially visible EH–EH pairs (see
+        :func:`~ltpda_py.lpf.viewfactors.obstructed_grid_view_factors`).  The pieces are
+        split at the kinks of the integrand; with the defaults (3, 2) the rows close to
+        ~1e-5 (1e-3 with ``n_general=1``), and (6, 2) changes the gains by < 1e-9.
+    ng : int
+        Gauss points per axis for the TM momentum of each EH patch.
+    enforce_closure : bool
+        Pairwise assembly only: rescale the approximate obstructed view factors so that
+        closure holds (symmetric Sinkhorn iteration).
+    """
+    if solver not in ("symmetric", "full"):
+        raise ValueError(f"solver must be 'symmetric' or 'full', got {solver!r}")
+    if assembly not in ("grid", "pairwise"):
+        raise ValueError(f"assembly must be 'grid' or 'pairwise', got {assembly!r}")
+    if assembly == "pairwise":
+        if solver != "full":
+            raise ValueError("assembly='pairwise' requires solver='full'")
+        F, W, raw, seconds = pairwise_operator_arrays(mesh, ng=3, n_leaf=4,
+                                                      enforce_closure=enforce_closure)
+        return ExchangeOperators(mesh=mesh, rows=np.arange(mesh.size), F=F, W=W,
+                                 raw_closure_error=raw, solver="full",
+                                 timings={"assembly": seconds})
+    if solver == "full":
+        return _full_operators(mesh, n_prism, n_general, ng)
+    return _symmetric_operators(mesh, n_prism, n_general, ng)
+
+
+def _full_operators(mesh, n_prism, n_general, ng):
+    t0 = time.perf_counter()
+    N = mesh.size
+    F = np.zeros((N, N))
+    for _, rows, _, cols, blk in _face_pair_blocks(mesh, [(k, False) for k in range(12)],
+                                                   n_prism, n_general):
+        F[np.ix_(rows, cols)] = blk
+    t1 = time.perf_counter()
+    eh = np.flatnonzero(~mesh.is_tm)
+    u, m = rect_to_cube_vector_view_factors(mesh.lo[eh], mesh.hi[eh], mesh.normal[eh],
+                                            mesh.geometry.half, ng)
+    W = np.zeros((N, 6))
+    W[eh, :3] = u
+    W[eh, 3:] = m
+    raw = float(np.max(np.abs(F.sum(axis=1) - 1.0)))
+    F.flags.writeable = False
+    W.flags.writeable = False
+    return ExchangeOperators(mesh=mesh, rows=np.arange(N), F=F, W=W, raw_closure_error=raw,
+                             solver="full",
+                             timings={"assembly": t1 - t0, "vector": time.perf_counter() - t1})
+
+
+def _symmetric_operators(mesh, n_prism, n_general, ng):
+    t0 = time.perf_counter()
+    grids = mesh.grids
+    reps = mesh.reps
+    nre = mesh.n_rep_eh
+    nrt = len(reps) - nre
+    rep_pos = np.empty(mesh.size, dtype=np.int64)  # index of each sub-patch's representative
+    g_of = np.empty(mesh.size, dtype=np.int64)  # mirror mapping the representative onto it
+    for g in _GROUP:
+        rep_pos[mesh.mirror[g, reps]] = np.arange(len(reps))
+        g_of[mesh.mirror[g, reps]] = g
+    chis = [0, *sorted(set(_CHI_OUT))]  # χ = 0 only for the closure diagnostic
+    char = np.array([[_char(c, g) for g in _GROUP] for c in range(8)])
+    PEE = {c: np.zeros((nre, nre)) for c in chis}
+    PET = {c: np.zeros((nre, nrt)) for c in chis}
+    # rows: the EH +X, +Y, +Z quadrants.  EH–EH blocks between perpendicular walls are
+    # computed for one order only (X→Y, X→Z, Y→Z); the other follows from the symmetry of
+    # P_EE D⁻¹ (reciprocity), which halves the obstruction work.
+    emitters = [(k, True) for k in range(6) if grids[k].nsign < 0]
+    skip = {(k1, k2) for k1 in range(6) for k2 in range(6)
+            if grids[k1].axis > grids[k2].axis}
+    face_of_rep = np.searchsorted(mesh.face_start, reps, side="right") - 1
+    def reduce_block(_k1, rows, k2, cols, blk):
+        """Fold one face-pair block onto the orbit representatives, per character (runs in
+        the worker threads; the main thread only adds the folded blocks)."""
+        rpos = rep_pos[rows]
+        is_eh = k2 < 6
+        cp = rep_pos[cols] - (0 if is_eh else nre)
+        order = np.argsort(cp, kind="stable")
+        cp_sorted = cp[order]
+        starts = np.flatnonzero(np.r_[True, cp_sorted[1:] != cp_sorted[:-1]])
+        uq = cp_sorted[starts]
+        sub = blk[:, order]
+        gsorted = g_of[cols][order]
+        accs = [np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1) for c in chis]
+        return is_eh, rpos, uq, accs
+
+    for is_eh, rpos, uq, accs in _face_pair_blocks(mesh, emitters, n_prism, n_general, skip,
+                                                   post=reduce_block):
+        target = PEE if is_eh else PET
+        r0, r1 = int(rpos.min()), int(rpos.max()) + 1
+        contiguous = np.array_equal(rpos, np.arange(r0, r1))
+        for c, acc in zip(chis, accs, strict=True):
+            if contiguous:
+                target[c][r0:r1, uq] += acc
+            else:
+                target[c][np.ix_(rpos, uq)] += acc
+    t1 = time.perf_counter()
+    ehr = reps[:nre]
+    tmr = reps[nre:]
+    u, m = rect_to_cube_vector_view_factors(mesh.lo[ehr], mesh.hi[ehr], mesh.normal[ehr],
+                                            mesh.geometry.half, ng)
+    W = np.concatenate([u, m], axis=1)
+    t2 = time.perf_counter()
+    AE = mesh.area[ehr]
+    AT = mesh.area[tmr]
+    nT = mesh.normal[tmr]
+    axis_of = np.array([grids[k].axis for k in face_of_rep[:nre]])
+    lower = axis_of[:, None] > axis_of[None, :]  # entries filled from the transpose
+    blocks = {"AE": AE, "AT": AT,
+              "cT": np.concatenate([-(2.0 / 3.0) * nT,
+                                    -(2.0 / 3.0) * np.cross(mesh.centre[tmr], nT)], axis=1)}
+    rowsum = None
+    for c in chis:
+        M = PEE[c] / AE[None, :]
+        M = np.where(lower, M.T, M)
+        M = 0.5 * (M + M.T)  # same-axis blocks: average the two reciprocal estimates
+        if c == 0:
+            rowsum = (M * AE[None, :]).sum(axis=1) + PET[c].sum(axis=1)
+            continue
+        X = PET[c] / np.sqrt(AT)[None, :]
+        blocks[c] = {"M": M, "Q": X @ X.T, "P": PET[c]}
+        for arr in blocks[c].values():
+            arr.flags.writeable = False
+    t3 = time.perf_counter()
+    W.flags.writeable = False
+    return ExchangeOperators(
+        mesh=mesh, rows=ehr, F=None, W=W, raw_closure_error=float(np.max(np.abs(rowsum - 1))),
+        solver="symmetric", blocks=blocks,
+        timings={"assembly": t1 - t0, "vector": t2 - t1, "products": t3 - t2},
+    )

@@ -1,0 +1,147 @@
+"""The radiosity solve: gain matrices from the exchange operators and the surface optics.
+
+:func:`exchange_gains` is the generic linear exchange ``J = E + diag(ρ) Fᵀ J`` → ``6 × N_facets``
+gains.  The symmetric solver eliminates the TM patches, solves each symmetry block by one
+Cholesky factorisation (:func:`_spd_solve`) and uses the adjoint (one solve per output);
+the dense and the uniform-facet solves are kept for checks (see :mod:`ltpda_py.lpf.exchange`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+from .operators import ExchangeOperators
+from .symmetry import _CHI_OUT, _GROUP, _char
+
+__all__ = ["exchange_gains"]
+
+
+# ---------------------------------------------------------------------------- solve
+def exchange_gains(
+    ops: ExchangeOperators,
+    emission_per_kelvin: tuple[float, float],
+    reflectivity: tuple[float, float],
+    momentum_scale: float,
+    *,
+    uniform_facets: bool = False,
+) -> np.ndarray:
+    """Generic linear exchange → 6 × N_facets gain matrix.
+
+    Parameters
+    ----------
+    ops : ExchangeOperators
+    emission_per_kelvin : (float, float)
+        'Emitted' quantity per unit area per kelvin for (EH, TM) patches, e.g. W m⁻² K⁻¹.
+    reflectivity : (float, float)
+        Diffuse reflectivity of (EH, TM).
+    momentum_scale : float
+        Factor converting the exchanged quantity to momentum rate (1/c for radiation), s/m.
+    uniform_facets : bool
+        Assume radiosity uniform over each temperature facet (the coarse textbook method;
+        needs ``solver="full"`` operators).
+    """
+    if uniform_facets:
+        if ops.solver != "full":
+            raise ValueError("uniform_facets=True needs operators with solver='full'")
+        return momentum_scale * _uniform_facet_gains(ops, emission_per_kelvin, reflectivity)
+    if ops.solver == "full":
+        return momentum_scale * _dense_gains(ops, emission_per_kelvin, reflectivity)
+    return momentum_scale * _symmetric_gains(ops, emission_per_kelvin, reflectivity)
+
+
+def _symmetric_gains(ops, emis, rho):
+    mesh = ops.mesh
+    nre = mesh.n_rep_eh
+    ehr = mesh.reps[:nre]
+    tmr = mesh.reps[nre:]
+    nf = mesh.geometry.n_facets
+    bl = ops.blocks
+    AE, AT, cT = bl["AE"], bl["AT"], bl["cT"]
+    eE = emis[0] * AE
+    eT = emis[1] * AT
+    rows_e = np.arange(nre)
+    rows_t = np.arange(len(tmr))
+    G = np.zeros((6, nf))
+    inv8 = 1.0 / math.sqrt(8.0)
+    facE = [mesh.facet[mesh.mirror[g, ehr]] for g in _GROUP]
+    facT = [mesh.facet[mesh.mirror[g, tmr]] for g in _GROUP]
+    for o, c in enumerate(_CHI_OUT):
+        bE = np.zeros((nre, nf))
+        bT = np.zeros((len(tmr), nf))
+        for g in _GROUP:  # each row gets one facet per mirror: plain fancy-index adds
+            ch = _char(c, int(g)) * inv8
+            bE[rows_e, facE[g]] += ch * eE
+            bT[rows_t, facT[g]] += ch * eT
+        blk = bl[c]
+        S = -rho[0] * (blk["M"] + rho[1] * blk["Q"])
+        S[np.diag_indices_from(S)] += 1.0 / AE
+        cE = ops.W[:, o] + rho[1] * (blk["P"] @ cT[:, o])
+        y = _spd_solve(S, cE)
+        # x_E = S^-1 D_E^-1 (b_E + rho_EH D_E P D_T^-1 b_T)
+        rhs = bE / AE[:, None] + rho[0] * (blk["P"] @ (bT / AT[:, None]))
+        G[o] = math.sqrt(8.0) * (y @ rhs + cT[:, o] @ bT)
+    return G
+
+
+def _spd_solve(S: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve ``S y = b`` for a symmetric positive definite ``S`` (overwritten).
+
+    LAPACK ``potrf``/``potrs`` on the Fortran-ordered view ``S.T`` (equal to ``S``), which
+    saves the copy that :func:`scipy.linalg.cho_factor` makes of a C-ordered matrix.
+    """
+    c, info = scipy.linalg.lapack.dpotrf(S.T, lower=0, overwrite_a=1, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"radiosity block not positive definite (potrf info {info})")
+    y, info = scipy.linalg.lapack.dpotrs(c, b, lower=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"potrs failed (info {info})")
+    return y
+
+
+def _emission_matrix(mesh, emis):
+    nf = mesh.geometry.n_facets
+    e_s = np.where(mesh.is_tm, emis[1], emis[0]) * mesh.area
+    E = np.zeros((mesh.size, nf))
+    E[np.arange(mesh.size), mesh.facet] = e_s
+    return E
+
+
+def _force_from_radiosity(ops: ExchangeOperators, J: np.ndarray) -> np.ndarray:
+    """(6, m) momentum-rate × c and moment × c on the TM for radiosity columns J."""
+    mesh = ops.mesh
+    tm = mesh.is_tm
+    out = ops.W.T @ J
+    rec = mesh.normal[tm]
+    out[:3] -= (2.0 / 3.0) * rec.T @ J[tm]
+    out[3:] -= (2.0 / 3.0) * np.cross(mesh.centre[tm], rec).T @ J[tm]
+    return out
+
+
+def _dense_gains(ops, emis, rho):
+    mesh = ops.mesh
+    rho_s = np.where(mesh.is_tm, rho[1], rho[0])
+    ar = mesh.area
+    A = -(rho_s * ar)[:, None] * ops.F / ar[None, :]
+    A[np.diag_indices_from(A)] += 1.0
+    J = scipy.linalg.solve(A, _emission_matrix(mesh, emis), check_finite=False)
+    return _force_from_radiosity(ops, J)
+
+
+def _uniform_facet_gains(ops, emis, rho):
+    mesh = ops.mesh
+    nf = mesh.geometry.n_facets
+    rho_s = np.where(mesh.is_tm, rho[1], rho[0])
+    agg = np.zeros((nf, mesh.size))
+    agg[mesh.facet, np.arange(mesh.size)] = 1.0
+    af = agg @ mesh.area
+    # area-weighted aggregation: A_K F_KL = Σ A_k F_kl
+    Fc = (agg * mesh.area) @ ops.F @ agg.T / af[:, None]
+    rho_c = (agg @ (rho_s * mesh.area)) / af
+    Ec = agg @ _emission_matrix(mesh, emis)
+    Jc = np.linalg.solve(np.eye(nf) - rho_c[:, None] * Fc.T, Ec)
+    # spread uniformly: J_k = J_K A_k / A_K
+    J = (agg.T * (mesh.area[:, None] / af[None, :])) @ Jc
+    return _force_from_radiosity(ops, J)
