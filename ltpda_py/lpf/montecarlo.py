@@ -471,9 +471,7 @@ def radiation_pressure_gains_mc(
     MonteCarloGains
         Gains in N/K and N·m/K.
     """
-    if not (np.isfinite(T0) and T0 > 0):
-        raise ValueError(f"T0 (temperature, K) must be finite and > 0, got {T0!r}")
-    k = 4.0 * STEFAN_BOLTZMANN * T0**3
+    k = 4.0 * STEFAN_BOLTZMANN * _check_T0(T0) ** 3
     return trace_gains(
         geometry, (k * eh.emissivity, k * tm.emissivity), (eh.reflectivity, tm.reflectivity),
         1.0 / SPEED_OF_LIGHT, n_rays=n_rays, seed=seed, facets=facets, symmetry=symmetry,
@@ -508,15 +506,10 @@ def radiometer_gains_mc(
     rho_tm, rho_eh : float
         Probability of re-emission without accommodation at the TM and EH (dimensionless).
     n_rays, seed, facets, symmetry, engine
-        As in :func:`trace_gains`.
-
-    Returns
-    -------
-    MonteCarloGains
-        Gains in N/K and N·m/K.
+        As in :func:`trace_gains`; the result is a :class:`MonteCarloGains` in N/K and N·m/K
+        as for :func:`radiation_pressure_gains_mc`.
     """
-    if not (np.isfinite(T0) and T0 > 0):
-        raise ValueError(f"T0 (temperature, K) must be finite and > 0, got {T0!r}")
+    _check_T0(T0)
     if not (np.isfinite(p) and p >= 0):
         raise ValueError(f"p (pressure, Pa) must be finite and >= 0, got {p!r}")
     return trace_gains(
@@ -524,3 +517,10 @@ def radiometer_gains_mc(
         n_rays=n_rays, seed=seed, facets=facets, symmetry=symmetry,
         engine=engine,
     )
+
+
+def _check_T0(T0: float) -> float:
+    """``T0`` (K) as a float, or ValueError unless finite and > 0."""
+    if not (np.isfinite(T0) and T0 > 0):
+        raise ValueError(f"T0 (temperature, K) must be finite and > 0, got {T0!r}")
+    return float(T0)
