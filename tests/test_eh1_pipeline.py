@@ -109,3 +109,122 @@ def test_set_changes_the_result(tmp_path, results):
     # the model is linear: twice the power, twice the force
     np.testing.assert_allclose(doubled["F_x"].y, 2 * results["F_x"].y, rtol=1e-9, atol=1e-30)
     assert doubled["F_x"].history.id != results["F_x"].history.id
+
+
+# ------------------------------------------------------------------ headline numbers
+# Each of the pipeline's headline numbers (peak F_x, a_x, the SNR in 1-30 mHz, the heater power
+# for SNR 50) against an independent derivation; the source of each is stated in the test.
+TM_MASS = 1.96  # kg, PHYSICS.md ("TM: gold-platinum cube, side 46 mm, mass 1.96 kg")
+FMIN, FMAX = 1e-3, 3e-2  # Hz, PHYSICS.md: requirement band 1-30 mHz
+P0, SNR_TARGET = 0.010, 50.0  # W per active group (Table 4), design SNR (PHYSICS.md)
+
+
+def _table4_heaters() -> tuple[np.ndarray, np.ndarray]:
+    """PHYSICS.md Table 4, written with numpy: 10 mW, H1 and H2 alternately, period 2000 s,
+    duty 50 % (H1 first), 4000 s of heating in a 20000 s signal at 1 Hz."""
+    t = np.arange(20000.0)
+    on = t < 4000.0
+    first_half = (t % 2000.0) < 1000.0
+    return np.where(on & first_half, P0, 0.0), np.where(on & ~first_half, P0, 0.0)
+
+
+@pytest.fixture(scope="module")
+def independent_fx():
+    """F_x(t) = G_total[F_x, :] · T_facets(t), with the facet temperatures simulated by scipy
+    (``cont2discrete`` zero-order hold + ``dlsim``: exact for inputs constant over each 1 s
+    sample) from the plain thermal-network matrices, and the library's gain matrix on the same
+    24 mm base mesh (whose six rows are checked against the Monte-Carlo tracer in
+    tests/lpf/test_montecarlo_six_rows.py). Independent of the pipeline's heater operation,
+    port-name assembly, discretisation and simulation."""
+    from scipy import signal
+
+    from ltpda_py.lpf.forces import gain_matrix
+    from ltpda_py.lpf.geometry import Geometry
+    from ltpda_py.lpf.thermal_network import ThermalParameters, build_network
+
+    geometry = Geometry()
+    net = build_network(geometry, ThermalParameters.default(wall_thickness=0.015), include_tm_outputs=True)
+    assert net.input_names == ("H1", "H2")
+    ad, bd, cd, dd, _ = signal.cont2discrete((net.A, net.B, net.C, net.D), 1.0, method="zoh")
+    _, y, _ = signal.dlsim((ad, bd, cd, dd, 1.0), np.column_stack(_table4_heaters()))
+    cols = [net.output_names.index(f"T_{n}") for n in geometry.facets().names]
+    return y[:, cols] @ gain_matrix("total", mesh=0.024)[0]
+
+
+def _hand_snr(a: np.ndarray, dt: float = 1.0) -> float:
+    """Matched-filter SNR written out from PHYSICS.md/docs: SNR² = 4 Σ_k |X_k|² / S(f_k) Δf over
+    the DFT bins with 1 mHz <= f_k <= 30 mHz, X_k = dt · Σ_n a_n e^{-2πi kn/N}, Δf = 1/(N dt),
+    S(f) = (3e-14 [1 + (f / 3 mHz)²])² (m s⁻²)² / Hz. The DFT is evaluated as an explicit
+    sum (no FFT, no library code) on the bins of the band only, 50 bins at a time."""
+    n = a.size
+    k = np.arange(int(np.ceil(FMIN * n * dt)), int(np.floor(FMAX * n * dt)) + 1)
+    f = k / (n * dt)
+    assert f[0] == pytest.approx(FMIN) and f[-1] == pytest.approx(FMAX)
+    X = np.concatenate([dt * (np.exp(-2j * np.pi * np.outer(kk, np.arange(n)) / n) @ a)
+                        for kk in np.array_split(k, max(1, k.size // 50))])
+    S = (3e-14 * (1.0 + (f / 3e-3) ** 2)) ** 2
+    return float(np.sqrt(4.0 * np.sum(np.abs(X) ** 2 / S) / (n * dt)))
+
+
+def test_headline_peak_force_x(results, independent_fx):
+    """Peak |F_x| equals the gain matrix times independently simulated facet temperatures
+    (rounding only: different summation orders), over the whole series."""
+    fx = results["F_x"].y
+    peak = float(np.max(np.abs(fx)))
+    assert peak == pytest.approx(float(np.max(np.abs(independent_fx))), rel=1e-9)
+    np.testing.assert_allclose(fx, independent_fx, rtol=0, atol=1e-9 * peak)
+
+
+def test_headline_peak_force_x_lumped_estimate(independent_fx):
+    """Lumped order-of-magnitude check of F_x without any view factor: infinite parallel grey
+    plates (PHYSICS.md Eq. 2 with the multi-reflection factor ε_w (1 + ρ_TM) / (1 − ρ_w ρ_TM)
+    = 1.4348, plus Eq. 3 for the radiometer, A = the 46 mm TM face) times the face-mean
+    ΔT_x of the independently simulated temperatures. In the real cavity part of the flux
+    leaves sideways through the 4 mm gaps and reaches the TM obliquely, so the infinite-plate
+    value is an upper bound; the stated tolerance is a factor [0.4, 1.0] of it (a wrong mass,
+    unit or sign of the gains lies far outside)."""
+    from scipy import signal
+    from scipy.constants import c, sigma
+
+    from ltpda_py.lpf.geometry import Geometry
+    from ltpda_py.lpf.thermal_network import ThermalParameters, build_network
+
+    geometry = Geometry()
+    net = build_network(geometry, ThermalParameters.default(wall_thickness=0.015), include_tm_outputs=True)
+    ad, bd, cd, dd, _ = signal.cont2discrete((net.A, net.B, net.C, net.D), 1.0, method="zoh")
+    _, y, _ = signal.dlsim((ad, bd, cd, dd, 1.0), np.column_stack(_table4_heaters()))
+    mean = {w: y[:, [net.output_names.index(f"T_{n}") for n in geometry.facets().names
+                     if n.startswith(f"EH{w}_")]].mean(axis=1) for w in ("+X", "-X")}
+    dtx = mean["+X"] - mean["-X"]
+    area, t0 = 0.046**2, 293.0
+    k_rp = (8.0 / 3.0) * sigma * t0**3 * area / c * 0.05 * (1 + 0.98) / (1 - 0.95 * 0.98)
+    k_rm = 1e-5 * area / (4.0 * t0)
+    assert k_rp == pytest.approx(1.4348 * 2.6846e-11, rel=1e-4)  # PHYSICS.md's numbers
+    assert k_rm == pytest.approx(1.8055e-11, rel=1e-4)
+    lumped = (k_rp + k_rm) * np.max(np.abs(dtx))
+    ratio = float(np.max(np.abs(independent_fx))) / lumped
+    assert 0.4 < ratio < 1.0, ratio
+    # heating +X pushes the TM towards -X: F_x and ΔT_x have opposite signs at the peak
+    i = int(np.argmax(np.abs(dtx)))
+    assert independent_fx[i] * dtx[i] < 0
+
+
+def test_headline_acceleration_is_force_over_mass(results):
+    """a_x = F_x / m exactly (Newton), with m = 1.96 kg from PHYSICS.md."""
+    np.testing.assert_allclose(results["a_x"].y, results["F_x"].y / TM_MASS, rtol=1e-15, atol=0)
+
+
+def test_headline_snr_hand_computed_matched_filter(results, independent_fx):
+    """The SNR against a matched filter written out with numpy (see :func:`_hand_snr`) on
+    a_x = F_x / 1.96 kg; agrees to rounding (FFT vs explicit DFT)."""
+    want = _hand_snr(independent_fx / TM_MASS)
+    assert float(results["snr_a_x"].value) == pytest.approx(want, rel=1e-9)
+    assert 10 < want < 1000  # PHYSICS.md: the design target is SNR ≈ 50, so the same order
+
+
+def test_headline_power_for_target_snr(results, independent_fx):
+    """The chain is linear in the heater power (heat → temperature → force → acceleration), so
+    SNR ∝ P and P(SNR = 50) = P0 · 50 / SNR(P0), with SNR(P0) the hand-computed value."""
+    want = P0 * SNR_TARGET / _hand_snr(independent_fx / TM_MASS)
+    assert float(results["P_for_snr"].value) == pytest.approx(want, rel=1e-9)
+    assert results["P_for_snr"].units.is_equivalent("W")
