@@ -2,8 +2,16 @@
 
 Registered operations (replayable): :func:`heater_inputs`, :func:`thermal_model`,
 :func:`thermal_transfer_functions`, :func:`force_block`, :func:`requirement_asd`, :func:`snr`.
-The numerical modules (:mod:`.geometry`, :mod:`.viewfactors`, :mod:`.exchange`,
-:mod:`.montecarlo`, :mod:`.thermal_network`, :mod:`.experiment`) work on plain arrays.
+The numerical modules work on plain arrays, one concept per file (table: ``docs/lpf.md``):
+
+* :mod:`.geometry` — TM/EH geometry, facet table, surface optics;
+* :mod:`.viewfactors` (package) — closed-form, obstructed, vector/moment view factors;
+* :mod:`.exchange` (package) — radiosity mesh, operators, solve, Richardson extrapolation,
+  the gain matrices of both effects;
+* :mod:`.montecarlo` — the independent Monte-Carlo check of the gains;
+* :mod:`.thermal_network` (package) — thermal parameters, network, frequency responses;
+* :mod:`.experiment` — heater schedules (Table 4);
+* :mod:`.forces`, :mod:`.thermal_model`, :mod:`.requirement` — the registered operations.
 """
 
 from . import forces, requirement
