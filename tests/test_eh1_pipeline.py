@@ -1,7 +1,9 @@
 """The EH1 heater experiment pipeline end to end, through the `ltpda` command.
 
 Asserts the paper's qualitative temperature observations and conclusions on the pipeline's
-own outputs, that every output replays bit-exactly from the file, and that --set works.
+own outputs, that every output replays bit-exactly from the file, and that --set works; and
+each headline number (peak F_x, a_x, the SNR in 1-30 mHz, the heater power for SNR 50)
+against an independent derivation whose source is stated in its test.
 """
 
 from __future__ import annotations

@@ -14,13 +14,28 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ..viewfactors import grid_view_factors, obstructed_grid_view_factors
+from ..viewfactors import FaceGrid, grid_view_factors, obstructed_grid_view_factors
 from .mesh import RadiosityMesh
 
 __all__: list[str] = []
 
 #: Threads used to assemble the face-pair blocks (the machine's cores, at most 4).
 _ASSEMBLY_THREADS: int = max(1, min(4, os.cpu_count() or 1))
+
+
+def _in_front_part(grid: FaceGrid, iu: np.ndarray, iv: np.ndarray, axis: int, plane: float,
+                   sign: float) -> tuple[FaceGrid, np.ndarray, np.ndarray] | None:
+    """The patches of ``grid`` (patch indices ``iu``, ``iv`` along its two in-plane axes) whose
+    centres lie in front of the plane ``x[axis] = plane`` seen from the side ``sign``: the
+    clipped grid and its indices, or None if there are none.  ``axis`` is in the grid's plane."""
+    b = grid.breaks(axis)
+    sel = np.flatnonzero(sign * (0.5 * (b[:-1] + b[1:]) - plane) > 0)
+    if sel.size == 0:
+        return None
+    clipped = grid.with_breaks(axis, b[sel[0] : sel[-1] + 2])
+    if axis == grid.uv[0]:
+        return clipped, iu[sel], iv
+    return clipped, iu, iv[sel]
 
 
 def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: int,
@@ -55,24 +70,11 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
                     continue
             else:
                 # emitter part in front of the receiver plane and vice versa
-                b = e1.breaks(B)
-                sel = np.flatnonzero(s2 * (0.5 * (b[:-1] + b[1:]) - c2) > 0)
-                if sel.size == 0:
+                front = _in_front_part(e1, ju, jv, B, c2, s2)
+                back = None if front is None else _in_front_part(r2, ku, kv, A, c1, s1)
+                if back is None:
                     continue
-                e1 = e1.with_breaks(B, b[sel[0] : sel[-1] + 2])
-                if B == g1.uv[0]:
-                    ju = iu_all[sel]
-                else:
-                    jv = iv_all[sel]
-                b = r2.breaks(A)
-                sel = np.flatnonzero(s1 * (0.5 * (b[:-1] + b[1:]) - c1) > 0)
-                if sel.size == 0:
-                    continue
-                r2 = r2.with_breaks(A, b[sel[0] : sel[-1] + 2])
-                if A == g2.uv[0]:
-                    ku = ku[sel]
-                else:
-                    kv = kv[sel]
+                (e1, ju, jv), (r2, ku, kv) = front, back
             rows = (mesh.face_start[k1] + ju[:, None] * nv1 + jv[None, :]).ravel()
             cols = (mesh.face_start[k2] + ku[:, None] * g2.shape[1] + kv[None, :]).ravel()
             tasks.append((k1, rows, k2, cols, e1, r2, not tm1 and k2 < 6))

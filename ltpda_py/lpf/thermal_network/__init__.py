@@ -83,6 +83,7 @@ Where each part lives
 
 from __future__ import annotations
 
+from .network import ArrayLikeFloat as ArrayLikeFloat
 from .network import ThermalNetwork, build_network
 from .parameters import STEFAN_BOLTZMANN, HeaterSpec, SensorSpec, ThermalParameters
 from .responses import TransferFunctionSamples, sample_transfer_functions
