@@ -131,26 +131,33 @@ def _table4_heaters() -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.fixture(scope="module")
-def independent_fx():
-    """F_x(t) = G_total[F_x, :] · T_facets(t), with the facet temperatures simulated by scipy
-    (``cont2discrete`` zero-order hold + ``dlsim``: exact for inputs constant over each 1 s
-    sample) from the plain thermal-network matrices, and the library's gain matrix on the same
-    24 mm base mesh (whose six rows are checked against the Monte-Carlo tracer in
-    tests/lpf/test_montecarlo_six_rows.py). Independent of the pipeline's heater operation,
-    port-name assembly, discretisation and simulation."""
+def independent_temperatures():
+    """Facet temperatures (K above T0, one column per facet in geometry order) simulated by
+    scipy (``cont2discrete`` zero-order hold + ``dlsim``: exact for inputs constant over each
+    1 s sample) from the plain thermal-network matrices and the numpy Table-4 heaters.
+    Independent of the pipeline's heater operation, port-name assembly, discretisation and
+    simulation."""
     from scipy import signal
 
-    from ltpda_py.lpf.forces import gain_matrix
     from ltpda_py.lpf.geometry import Geometry
     from ltpda_py.lpf.thermal_network import ThermalParameters, build_network
 
-    geometry = Geometry()
-    net = build_network(geometry, ThermalParameters.default(wall_thickness=0.015), include_tm_outputs=True)
+    names = Geometry().facets().names
+    net = build_network(Geometry(), ThermalParameters.default(wall_thickness=0.015), include_tm_outputs=True)
     assert net.input_names == ("H1", "H2")
     ad, bd, cd, dd, _ = signal.cont2discrete((net.A, net.B, net.C, net.D), 1.0, method="zoh")
     _, y, _ = signal.dlsim((ad, bd, cd, dd, 1.0), np.column_stack(_table4_heaters()))
-    cols = [net.output_names.index(f"T_{n}") for n in geometry.facets().names]
-    return y[:, cols] @ gain_matrix("total", mesh=0.024)[0]
+    return names, y[:, [net.output_names.index(f"T_{n}") for n in names]]
+
+
+@pytest.fixture(scope="module")
+def independent_fx(independent_temperatures):
+    """F_x(t) = G_total[F_x, :] · T_facets(t): the independently simulated temperatures times
+    the library's gain matrix on the same 24 mm base mesh (whose six rows are checked against
+    the Monte-Carlo tracer in tests/lpf/test_montecarlo_six_rows.py)."""
+    from ltpda_py.lpf.forces import gain_matrix
+
+    return independent_temperatures[1] @ gain_matrix("total", mesh=0.024)[0]
 
 
 def _hand_snr(a: np.ndarray, dt: float = 1.0) -> float:
@@ -177,26 +184,19 @@ def test_headline_peak_force_x(results, independent_fx):
     np.testing.assert_allclose(fx, independent_fx, rtol=0, atol=1e-9 * peak)
 
 
-def test_headline_peak_force_x_lumped_estimate(independent_fx):
+def test_headline_peak_force_x_lumped_estimate(independent_temperatures, independent_fx):
     """Lumped order-of-magnitude check of F_x without any view factor: infinite parallel grey
     plates (PHYSICS.md Eq. 2 with the multi-reflection factor ε_w (1 + ρ_TM) / (1 − ρ_w ρ_TM)
     = 1.4348, plus Eq. 3 for the radiometer, A = the 46 mm TM face) times the face-mean
     ΔT_x of the independently simulated temperatures. In the real cavity part of the flux
-    leaves sideways through the 4 mm gaps and reaches the TM obliquely, so the infinite-plate
-    value is an upper bound; the stated tolerance is a factor [0.4, 1.0] of it (a wrong mass,
-    unit or sign of the gains lies far outside)."""
-    from scipy import signal
+    leaves sideways through the 4 mm gaps and reaches the TM obliquely, so the force is
+    expected below the infinite-plate value (measured 0.63 of it); the stated tolerance is a
+    factor [0.4, 1.0] (a wrong mass, unit or sign of the gains lies far outside)."""
     from scipy.constants import c, sigma
 
-    from ltpda_py.lpf.geometry import Geometry
-    from ltpda_py.lpf.thermal_network import ThermalParameters, build_network
-
-    geometry = Geometry()
-    net = build_network(geometry, ThermalParameters.default(wall_thickness=0.015), include_tm_outputs=True)
-    ad, bd, cd, dd, _ = signal.cont2discrete((net.A, net.B, net.C, net.D), 1.0, method="zoh")
-    _, y, _ = signal.dlsim((ad, bd, cd, dd, 1.0), np.column_stack(_table4_heaters()))
-    mean = {w: y[:, [net.output_names.index(f"T_{n}") for n in geometry.facets().names
-                     if n.startswith(f"EH{w}_")]].mean(axis=1) for w in ("+X", "-X")}
+    names, temps = independent_temperatures
+    mean = {w: temps[:, [i for i, n in enumerate(names) if n.startswith(f"EH{w}_")]].mean(axis=1)
+            for w in ("+X", "-X")}
     dtx = mean["+X"] - mean["-X"]
     area, t0 = 0.046**2, 293.0
     k_rp = (8.0 / 3.0) * sigma * t0**3 * area / c * 0.05 * (1 + 0.98) / (1 - 0.95 * 0.98)
