@@ -10,7 +10,7 @@ replayed exactly, exported as a runnable script, and drawn.
 Unit("W")
 """
 
-from . import core, dsp, io, lpf, ssm
+from . import core, dsp, io, lpf, matfile, ssm
 from .core import (
     SUPPORTED_UFUNCS,
     AnalysisObject,
@@ -39,6 +39,7 @@ from .core import (
 )
 from .dsp import Filter, filters, fit, join, noise, spectral, split, timeops, waveform
 from .io import load, save
+from .matfile import read_ltpda
 from .ssm import StateSpaceModel, assemble
 
 __version__ = "0.1.0"
@@ -50,4 +51,5 @@ __all__ = [
     "TamperError", "TimeSeries", "UnitError", "UnknownOperationError", "XYData", "apply_ufunc", "core",
     "dsp", "io", "join", "load", "noise", "operation", "registered", "replay", "replay_many", "save",
     "split", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
+    "matfile", "read_ltpda",
 ]

@@ -130,6 +130,30 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_convert(args: argparse.Namespace) -> int:
+    """``ltpda convert IN.mat OUT.nc``: an LTPDA MAT-file as one of our netCDF files."""
+    from .io.netcdf import save
+    from .matfile import read_ltpda
+
+    symbolic = json.loads(args.symbolic) if args.symbolic else None
+    obj = read_ltpda(args.input, symbolic=symbolic)
+    if isinstance(obj, (dict, list)):
+        raise SystemExit(f"ltpda convert: {args.input} holds only LTPDA plists (parameters), no analysis objects")
+    save(obj, args.output)
+    print(f"wrote {args.output}: {type(obj).__name__} {obj.name!r} from {args.input}")
+    return 0
+
+
+def cmd_info_any(args: argparse.Namespace) -> int:
+    """``ltpda info``: LTPDA MAT-files (``.mat``) are described by :func:`ltpda_py.matfile.describe`."""
+    if str(args.file).lower().endswith(".mat"):
+        from .matfile import describe
+
+        print(describe(args.file))
+        return 0
+    return cmd_info(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ltpda`` command."""
     p = argparse.ArgumentParser(prog="ltpda", description="Traceable LTPDA-style analysis: run, replay, inspect.")
@@ -159,7 +183,13 @@ def build_parser() -> argparse.ArgumentParser:
     h.set_defaults(func=cmd_history)
     i = sub.add_parser("info", help="list the objects of a file")
     i.add_argument("file")
-    i.set_defaults(func=cmd_info)
+    i.set_defaults(func=cmd_info_any)
+    cv = sub.add_parser("convert", help="convert an LTPDA MAT-file into a netCDF file with history")
+    cv.add_argument("input")
+    cv.add_argument("output")
+    cv.add_argument("--symbolic", metavar="JSON",
+                    help='expressions for symbolic ssm matrices, e.g. \'{"A": [["0", "1"], ["-K/M", "-DAMP/M"]]}\'')
+    cv.set_defaults(func=cmd_convert)
     return p
 
 

@@ -140,7 +140,7 @@ def _member_key(conv: Any, var_where: str, used: set[str]) -> str:
     return key
 
 
-@operation(OP_NAME, 1, public_path="lp.read_ltpda", multi_output=True,
+@operation(OP_NAME, 1, public_path="lp.matfile.read_mat", multi_output=True,
            normalize={"path": _path_arg, "sha256": _sha_arg, "symbolic": _symbolic_arg, "params": _params_arg})
 def read_mat(path: str, sha256: str, symbolic: Any = None, params: Any = None) -> Any:
     """The recorded import (use :func:`read_ltpda`, which computes ``sha256``)."""
