@@ -24,6 +24,9 @@ description). The conversion
 
 from __future__ import annotations
 
+import base64
+import re
+import zlib
 from collections.abc import Mapping
 from typing import Any
 
@@ -47,6 +50,30 @@ _CELLS = {"A": ("amats", "states", "states"), "B": ("bmats", "states", "inputs")
 
 class SymbolicMatrixError(LtpdaError, ValueError):
     """An LTPDA model whose symbolic (MATLAB ``sym``) matrices were not supplied as expressions."""
+
+
+_IDENT = re.compile(rb"\x14\x00\x00\x00\x00\x00\x00\x00\x02\x00\x00\x00(.)\x00\x00\x00(.)", re.S)
+
+
+def sym_identifiers(blk: Any) -> tuple[str, list[str]]:
+    """(serialisation text, identifier names found in it) of a decoded MATLAB ``sym``.
+
+    The MuPAD binary is only scanned for its identifier records (a diagnostic for error
+    messages); it is never interpreted or evaluated.
+    """
+    text = ""
+    try:
+        text = _mat.text(_mat.props(blk).get("s"))
+        found = re.search(r'fromString\("([A-Za-z0-9+/=]+)"\)', text)
+        raw = zlib.decompress(base64.b64decode(found.group(1))) if found else b""
+    except (TypeError, ValueError, zlib.error):
+        return text, []
+    names = []
+    for m in _IDENT.finditer(raw):
+        n = m.group(1)[0]
+        if m.group(2)[0] == n:
+            names.append(raw[m.end():m.end() + n].decode("latin-1"))
+    return text, names
 
 
 def _blocks(value: Any, where: str) -> list[dict[str, Any]]:
@@ -94,7 +121,8 @@ def ssm_parts(obj: Any, where: str) -> dict[str, Any]:
                 blk = grid[i, j]
                 label = f"{blocks[rows][i]['name']} x {blocks[cols][j]['name']}"
                 if _mat.opaque(blk) and _mat.classname(blk) == "sym":
-                    symbolic.setdefault(mname, []).append(label)
+                    text, idents = sym_identifiers(blk)
+                    symbolic.setdefault(mname, {})[label] = {"serialisation": text, "identifiers": idents}
                     full[r0:r0 + ri, c0:c0 + cj] = None
                 elif _mat.opaque(blk):
                     raise ShapeError(f"{w}: {cell} block {label} is a {_mat.classname(blk)!r} object, "
@@ -138,12 +166,16 @@ def _supplied(parts: dict[str, Any], symbolic: Mapping[str, Any] | None, values:
     missing = [m for m in parts["symbolic_blocks"] if m not in symbolic]
     if missing:
         blocks = "; ".join(f"{m} (blocks {', '.join(parts['symbolic_blocks'][m])})" for m in missing)
+        known = set(parts["values"])
+        seen = sorted({i for m in missing for b in parts["symbolic_blocks"][m].values() for i in b["identifiers"]
+                       if i in known})
         shapes = ", ".join(f"{m!r}: {_template(parts['matrices'][m])}" for m in missing)
         raise SymbolicMatrixError(
             f"{w}: {blocks} {'is a' if len(missing) == 1 else 'are'} MATLAB symbolic matri"
             f"{'x' if len(missing) == 1 else 'ces'} in the parameters {', '.join(parts['symbolic_params']) or '-'} "
             f"(numeric parameters: {', '.join(parts['numeric_params']) or '-'}). LTPDA saved "
-            "them as a MuPAD kernel serialisation, which is not decoded. Supply them as expressions: "
+            f"them as a MuPAD kernel serialisation, which is not decoded (it names the parameters "
+            f"{', '.join(seen) or '-'}). Supply them as expressions: "
             f"lp.read_ltpda(path, symbolic={{{shapes}}}) (see docs/ltpda-import.md)")
     for mname, full in parts["matrices"].items():
         if mname not in symbolic:

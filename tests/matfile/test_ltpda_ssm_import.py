@@ -31,7 +31,7 @@ def test_symbolic_a_is_refused_naming_matrix_and_parameters():
         lp.read_ltpda(OSC)
     msg = str(err.value)
     for word in ("harmonic_osc.mat", "HARMONIC_OSC_1D", "A (blocks", "K", "DAMP", "numeric parameters: M",
-                 "symbolic="):
+                 "symbolic=", "it names the parameters DAMP, K"):
         assert word in msg
 
 
@@ -59,6 +59,9 @@ def test_oscillator_ports_units_params():
     assert info["symbolic_params"] == ["K", "DAMP"] and info["numeric_params"] == ["M"]
     assert {p["key"]: p["units"] for p in info["parameters"]}["M"] == "kg"
     assert [b["name"] for b in info["blocks"]["inputs"]] == ["COMMAND", "NOISE"]
+    sym = info["symbolic_blocks"]["A"]["HARMONIC_OSC_1D x HARMONIC_OSC_1D"]
+    assert sym["serialisation"] == str(r["amats"][0, 0].properties["s"][0])  # kept verbatim
+    assert {"K", "DAMP", "_mult"} <= set(sym["identifiers"]) and "M" not in sym["identifiers"]
     assert [s["method"] for s in info["history"]["steps"]] == ["ssm", "setParameters"]
     assert info["history"]["steps"][1]["plist"] == {"NAMES": {"$cell": [[1, 2], ["DAMP", "K"]]},
                                                    "VALUES": {"$matrix": [[1, 2], [0.1, 0.1]]}}
