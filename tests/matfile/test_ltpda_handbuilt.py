@@ -10,9 +10,12 @@ import astropy.units as u
 import ltpda_build as B
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import ltpda_py as lp
 from ltpda_py.core.errors import FileFormatError, ShapeError, UnitError
+from ltpda_py.matfile._units import BASE_UNITS, PREFIXES, ltpda_unit
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "ltpda"
 rng = np.random.default_rng(7)
@@ -66,6 +69,21 @@ def test_tsdata_with_explicit_time_axis_and_dy(tmp_path):
     uneven[5] += 0.01
     with pytest.raises(ShapeError, match="not evenly sampled"):
         lp.read_ltpda(B.save(tmp_path / "u.mat", objs=B.ao(B.tsdata(y, 4.0, x=uneven.reshape(-1, 1)), "x")))
+
+
+def test_ltpda3_axis_layout(tmp_path):
+    def vec(data, units):
+        return B.matio.utils.MatlabOpaque({"data": data, "ddata": B.EMPTY, "units": units, "name": B.s("")},
+                                          "ltpda_vector")
+
+    nm = B.unit(["m"], [1.0])
+    nm.properties["vals"] = np.array([[-9]], dtype=np.int8)  # LTPDA 3.x: the prefix as an int8 power of ten
+    y = rng.normal(size=8)
+    ts3 = B.matio.utils.MatlabOpaque({"xaxis": vec(B.EMPTY, B.unit(["s"], [1.0])), "yaxis": vec(y.reshape(-1, 1), nm),
+                                      "t0": B.time(0.0), "toffset": np.array([[500.0]]), "fs": np.array([[2.0]]),
+                                      "nsecs": np.array([[4.0]])}, "tsdata")
+    ts = lp.read_ltpda(B.save(tmp_path / "v3.mat", objs=B.ao(ts3, "v3")))
+    assert ts.y.tobytes() == y.tobytes() and ts.t0 == 0.5 and ts.fs == 2.0 and ts.units == u.nm
 
 
 def test_units_refused_or_exact(tmp_path):
@@ -152,3 +170,19 @@ def test_foreign_content_is_refused(tmp_path):
         lp.read_ltpda(tmp_path / "v73.mat")
     with pytest.raises(FileFormatError, match="no such file"):
         lp.read_ltpda(tmp_path / "missing.mat")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["m", "s", "K", "A", "W", "V", "Hz", "N"]), st.sampled_from(sorted(PREFIXES)),
+                          st.sampled_from([-2.0, -1.5, -1.0, -0.5, 0.5, 1.0, 2.0, 3.0])), min_size=1, max_size=4))
+def test_unit_conversion_matches_the_si_definition(factors):
+    names, powers, exps = zip(*factors)
+    got = ltpda_unit({"strs": list(names), "exps": list(exps), "vals": [float(f"1e{p}") for p in powers]}, "u")
+    # oracle: SI scale and dimensions built from the definitions, without astropy's prefixed names
+    want = u.dimensionless_unscaled
+    for n, p, e in factors:
+        want = want * u.CompositeUnit(10.0**p, [u.Unit(BASE_UNITS[n])], [1]) ** Fraction(e).limit_denominator(4)
+    assert got.physical_type == want.physical_type
+    assert got.decompose().scale == pytest.approx(want.decompose().scale, rel=1e-12)
+    assert dict(zip(got.decompose().bases, got.decompose().powers)) == dict(
+        zip(want.decompose().bases, want.decompose().powers))
