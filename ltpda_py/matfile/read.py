@@ -154,12 +154,25 @@ def read_mat(path: str, sha256: str, symbolic: Any = None, params: Any = None) -
     infos = [info for _, _, info in converted]
     _local.infos = infos
     if len(converted) == 1:
+        _no_nesting(converted[0][0], converted[0][1], top=True)
         return converted[0][1]
+    for where, conv, _ in converted:
+        _no_nesting(where, conv, top=False)
     from ..core.collection import make_collection
 
     used: set[str] = set()
     members = {_member_key(conv, where, used): conv for where, conv, _ in converted}
     return make_collection(members, name=Path(path).stem)
+
+
+def _no_nesting(where: str, obj: Any, top: bool) -> None:
+    """Import outputs are the top object or its members: collections may not nest below that."""
+    from ..core.collection import Collection
+
+    inner = list(obj.values()) if (top and isinstance(obj, Collection)) else [obj]
+    if any(isinstance(m, Collection) for m in inner) and (top or isinstance(obj, Collection)):
+        raise FileFormatError(f"{where}: nested collections (a collection inside a collection, or a collection "
+                              "beside other objects in one file) are not supported; save them in separate files")
 
 
 def _provenance(mf_path: str, sha: str, infos: list[dict[str, Any]]) -> dict[str, Any]:

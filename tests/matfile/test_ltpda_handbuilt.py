@@ -130,6 +130,11 @@ def test_collection_and_several_variables(tmp_path):
     assert float(back) == 2.0
     infos = two.history.node.provenance["ltpda_objects"]
     assert [i["uuid"] for i in infos] == ["ua", "uc"]
+    nested = B.collection([B.collection([a], ["a"]), c], ["inner", "c"])
+    with pytest.raises(FileFormatError, match="nested collections"):
+        lp.read_ltpda(B.save(tmp_path / "nested.mat", objs=nested))
+    with pytest.raises(FileFormatError, match="nested collections"):
+        lp.read_ltpda(B.save(tmp_path / "mixed.mat", x=B.collection([a], ["a"]), y=c))
 
 
 def test_plist_is_plain_parameters(tmp_path):
