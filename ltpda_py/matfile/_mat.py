@@ -8,8 +8,8 @@
    included, into plain data: :class:`matio.utils.MatlabOpaque` (class name + property dict),
    numpy arrays, object arrays for cells. Nothing in a MAT-file is executed: function handles
    and MuPAD strings stay data, and this package never evaluates them.
-4. Decoded files are cached by hash (a few entries), so fitting loops that rebuild a model from
-   the same file do not decode it again.
+4. Decoded files up to 32 MiB are cached by hash (eight entries), so fitting loops that rebuild
+   a model from the same file do not decode it again.
 
 mat-io's own exceptions (truncated or corrupt data) become :class:`FileFormatError` naming
 the file.
@@ -34,6 +34,7 @@ __all__ = ["MatFile", "read_matfile", "file_sha256", "opaque", "objects", "text"
 
 _CACHE: OrderedDict[str, dict[str, Any]] = OrderedDict()
 _CACHE_SIZE = 8
+_CACHE_MAX_BYTES = 32 << 20  # larger files are decoded each time, not kept in memory
 
 
 class MatFile:
@@ -102,9 +103,10 @@ def read_matfile(path: str | os.PathLike[str], expect_sha256: str | None = None)
     if cached is None:
         _check_header(data, path)
         cached = _decode(data, path)
-        _CACHE[sha] = cached
-        while len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
+        if len(data) <= _CACHE_MAX_BYTES:
+            _CACHE[sha] = cached
+            while len(_CACHE) > _CACHE_SIZE:
+                _CACHE.popitem(last=False)
     else:
         _CACHE.move_to_end(sha)
     return MatFile(path, sha, cached)
