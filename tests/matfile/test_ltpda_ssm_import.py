@@ -115,7 +115,7 @@ def test_simulation_reproduces_ltpdas_stored_output():
     zoh = lp.matfile.ltpda_simulate(m.discretize(0.1), {"COMMAND.force": force, "NOISE.readout": noise})
     assert np.max(np.abs(zoh["HARMONIC_OSC_1D.position"].y - out.y)) > 1e-2 * np.max(np.abs(out.y))
     # and the strict simulate refuses LTPDA's unitless, time-shifted inputs instead of guessing
-    with pytest.raises(Exception, match="t0|epoch|convertible"):
+    with pytest.raises(ShapeError, match="t0 = 0.0 s, but inputs\\['COMMAND.force'\\] starts at t0 = -1000.0"):
         md.simulate({"COMMAND.force": force, "NOISE.readout": noise})
     again = lp.replay(y)
     assert again.y.tobytes() == y.y.tobytes()
