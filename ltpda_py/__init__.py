@@ -10,7 +10,7 @@ replayed exactly, exported as a runnable script, and drawn.
 Unit("W")
 """
 
-from . import core, dsp, exec, io, lpf, ssm, view
+from . import core, dsp, exec, io, lpf, matfile, ssm, view
 from .core import (
     SUPPORTED_UFUNCS,
     AnalysisObject,
@@ -40,6 +40,7 @@ from .core import (
 from .core.histdiff import diff
 from .dsp import Filter, filters, fit, join, noise, spectral, split, timeops, waveform
 from .io import load, save
+from .matfile import read_ltpda
 from .ssm import StateSpaceModel, assemble
 from .view import show
 
@@ -53,6 +54,7 @@ __all__ = [
     "dsp", "io", "join", "load", "noise", "operation", "registered", "replay", "replay_many", "save",
     "split", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
     "diff", "show", "view", "exec",
+    "matfile", "read_ltpda",
 ]
 
 
