@@ -26,9 +26,12 @@ from types import ModuleType
 from typing import Any
 
 from .core.collection import Collection
+from .core.progress import get_logger
 from .io.netcdf import save
 
 __all__ = ["load_pipeline", "parse_settings", "run_pipeline"]
+
+log = get_logger("pipeline")
 
 
 def load_pipeline(path: str | Path) -> ModuleType:
@@ -88,6 +91,7 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
     from .core.registry import set_result_store
 
     previous = set_result_store(store) if store is not None else None
+    log.info("pipeline %s: running with %s", Path(path).name, settings or "its defaults")
     try:
         results = module.run(**settings)
     finally:
@@ -102,6 +106,7 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
         for key, obj in results.items():
             objs.append(obj if obj.name == key else obj.with_name(key))
         results = _collection(objs, name=Path(path).stem)
+    log.info("pipeline %s: saving %d objects to %s", Path(path).name, len(results), outdir / "results.nc")
     file = save(results, outdir / "results.nc")
     figures = list(module.figures(results, outdir)) if callable(getattr(module, "figures", None)) else []
     summary = module.summary(results) if callable(getattr(module, "summary", None)) else {}

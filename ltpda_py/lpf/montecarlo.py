@@ -72,6 +72,7 @@ import numpy as np
 from scipy.constants import c as SPEED_OF_LIGHT
 from scipy.constants import sigma as STEFAN_BOLTZMANN
 
+from ..core.progress import progress
 from .geometry import FacetTable, Geometry, SurfaceOptics
 
 _TM_OPTICS = SurfaceOptics(0.02, 0.98)  # paper Table 2 (kept local: no import of exchange)
@@ -290,7 +291,7 @@ def _sums_numpy(
     sums1 = np.zeros((traced.size, 6))
     sums2 = np.zeros((traced.size, 6))
     hits_total = 0
-    for r, i in enumerate(traced):
+    for r, i in progress(list(enumerate(traced)), desc="Monte Carlo (numpy)", unit="facet"):
         is_tm = table.surface[i] == "TM"
         rng = np.random.default_rng([seed, int(i)])
         done = 0

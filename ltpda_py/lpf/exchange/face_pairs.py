@@ -14,6 +14,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from ...core.progress import progress
 from ..viewfactors import FaceGrid, grid_view_factors, obstructed_grid_view_factors
 from .mesh import RadiosityMesh
 
@@ -92,7 +93,7 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
     # accumulation (and the result) is the same bit for bit with any number of workers.
     workers = min(_ASSEMBLY_THREADS, len(tasks)) or 1
     if workers == 1:
-        yield from map(block, tasks)
+        yield from progress(map(block, tasks), total=len(tasks), desc="view factors", unit="face pair")
         return
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        yield from pool.map(block, tasks)
+        yield from progress(pool.map(block, tasks), total=len(tasks), desc="view factors", unit="face pair")
