@@ -6,30 +6,16 @@ registered, history-recording operation (``ssm.<name>``); exported scripts call 
 ``lp.ssm.<name>``. The numerical kernels live in the private ``_*`` modules.
 """
 
+from .analysis import dcgain, is_stable, poles, zeros
 from .assemble import assemble
 from .fit import fit
+from .interconnect import append, feedback, parallel, select, series
 from .interop import from_control, from_scipy, to_control, to_scipy
 from .model import StateSpaceModel
-from .ops import (
-    append,
-    balred,
-    bode,
-    dcgain,
-    discretize,
-    feedback,
-    frequency_response,
-    impulse,
-    is_stable,
-    minreal,
-    parallel,
-    poles,
-    select,
-    series,
-    simulate,
-    step,
-    to_continuous,
-    zeros,
-)
+from .reduction import balred, minreal
+from .responses import bode, frequency_response, impulse, step
+from .simulation import simulate
+from .timebase import discretize, to_continuous
 
 __all__ = [
     "StateSpaceModel",

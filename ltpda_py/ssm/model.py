@@ -166,27 +166,27 @@ class StateSpaceModel(AnalysisObject):
     # --- thin methods: the logic (and the recorded operation) is in ltpda_py.ssm ----------
     def discretize(self, dt: float, method: str = "zoh") -> StateSpaceModel:
         """Discretised model (:func:`ltpda_py.ssm.discretize`; zero-order hold by default)."""
-        from .ops import discretize
+        from .timebase import discretize
 
         return discretize(self, dt, method)
 
     def to_continuous(self, method: str = "zoh") -> StateSpaceModel:
         """Continuous equivalent of a discrete model (:func:`ltpda_py.ssm.to_continuous`)."""
-        from .ops import to_continuous
+        from .timebase import to_continuous
 
         return to_continuous(self, method)
 
     def simulate(self, inputs: Any, x0: Any = None, zero_missing: bool = False, states: bool = False,
                  name: str = "") -> Any:
         """Collection of output TimeSeries for input series by port name (:func:`ltpda_py.ssm.simulate`)."""
-        from .ops import simulate
+        from .simulation import simulate
 
         return simulate(self, inputs, x0=x0, zero_missing=zero_missing, states=states, name=name)
 
     def frequency_response(self, f: Any, inputs: Any = None, outputs: Any = None) -> Any:
         """Collection of complex FrequencySeries ``"<output>/<input>"``
         (:func:`ltpda_py.ssm.frequency_response`)."""
-        from .ops import frequency_response
+        from .responses import frequency_response
 
         return frequency_response(self, f, inputs=inputs, outputs=outputs)
 
@@ -195,56 +195,56 @@ class StateSpaceModel(AnalysisObject):
     def step(self, nsecs: float | None = None, fs: float | None = None, t: Any = None, inputs: Any = None,
              outputs: Any = None) -> Any:
         """Step responses (:func:`ltpda_py.ssm.step`)."""
-        from .ops import step
+        from .responses import step
 
         return step(self, nsecs=nsecs, fs=fs, t=t, inputs=inputs, outputs=outputs)
 
     def impulse(self, nsecs: float | None = None, fs: float | None = None, t: Any = None, inputs: Any = None,
                 outputs: Any = None) -> Any:
         """Impulse responses (:func:`ltpda_py.ssm.impulse`)."""
-        from .ops import impulse
+        from .responses import impulse
 
         return impulse(self, nsecs=nsecs, fs=fs, t=t, inputs=inputs, outputs=outputs)
 
     def select(self, inputs: Any = None, outputs: Any = None) -> StateSpaceModel:
         """Sub-model between the named ports (:func:`ltpda_py.ssm.select`)."""
-        from .ops import select
+        from .interconnect import select
 
         return select(self, inputs=inputs, outputs=outputs)
 
     def poles(self) -> Any:
         """Poles as a complex Constant (:func:`ltpda_py.ssm.poles`)."""
-        from .ops import poles
+        from .analysis import poles
 
         return poles(self)
 
     def zeros(self) -> Any:
         """Transmission zeros as a complex Constant (:func:`ltpda_py.ssm.zeros`)."""
-        from .ops import zeros
+        from .analysis import zeros
 
         return zeros(self)
 
     def dcgain(self) -> Any:
         """DC gains per (output, input) pair (:func:`ltpda_py.ssm.dcgain`)."""
-        from .ops import dcgain
+        from .analysis import dcgain
 
         return dcgain(self)
 
     def is_stable(self) -> bool:
         """True when asymptotically stable (:func:`ltpda_py.ssm.is_stable`; not recorded)."""
-        from .ops import is_stable
+        from .analysis import is_stable
 
         return is_stable(self)
 
     def minreal(self, tol: float = 1e-9) -> StateSpaceModel:
         """Minimal realisation (:func:`ltpda_py.ssm.minreal`)."""
-        from .ops import minreal
+        from .reduction import minreal
 
         return minreal(self, tol)
 
     def balred(self, order: int | None = None, tol: float | None = None) -> StateSpaceModel:
         """Balanced truncation (:func:`ltpda_py.ssm.balred`)."""
-        from .ops import balred
+        from .reduction import balred
 
         return balred(self, order=order, tol=tol)
 

@@ -1,0 +1,116 @@
+"""Structural queries of a model: stability, poles, transmission zeros and DC gain.
+
+* Poles: the eigenvalues :math:`\\lambda_i` of :math:`A`. Continuous: values of the Laplace
+  variable :math:`s` in ``rad / s``; discrete: dimensionless values of :math:`z`.
+* Invariant (transmission) zeros: the values :math:`s_0` at which the Rosenbrock system
+  matrix
+
+  .. math::
+
+      P(s) = \\begin{bmatrix} A - sI & B \\\\ C & D \\end{bmatrix}
+
+  loses rank below its normal rank (see :func:`ltpda_py.ssm._zeros.invariant_zeros`).
+* DC gain: :math:`G(0) = D - C A^{-1} B` (continuous) or :math:`G(1) = C (I-A)^{-1} B + D`
+  (discrete), in ``unit(output) / unit(input)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..core.collection import Collection, make_collection
+from ..core.constant import Constant
+from ..core.registry import operation
+from ..core.units import DIMENSIONLESS, parse_unit, unit_div
+from . import _analysis
+from ._results import frozen, qualified
+from ._validate import (
+    check_model,
+    kernel_errors,
+    label,
+)
+from .model import StateSpaceModel
+
+__all__ = ["is_stable", "poles", "zeros", "dcgain"]
+
+
+_RAD_PER_S = parse_unit("rad / s")
+
+
+# --------------------------------------------------------------------------- queries
+def is_stable(model: StateSpaceModel) -> bool:
+    """Asymptotic stability: all poles with Re < 0 (continuous) or inside the unit circle
+    (discrete). A plain bool (not recorded)."""
+    check_model(model)
+    return _analysis.is_stable(model.A, model.dt)
+
+
+def _root_units(model: StateSpaceModel) -> Any:
+    return DIMENSIONLESS if model.dt is not None else _RAD_PER_S
+
+
+@operation("ssm.poles", 1, public_path="lp.ssm.poles")
+def poles(model: StateSpaceModel) -> Constant:
+    """Poles (eigenvalues of ``A``) as a complex :class:`~ltpda_py.Constant`.
+
+    Sorted by real, then imaginary part. Continuous: values of :math:`s` in ``rad / s``
+    (a pole :math:`-\\sigma \\pm i\\omega` decays at rate σ and oscillates at ω/2π Hz);
+    discrete: dimensionless values of :math:`z`.
+    """
+    check_model(model)
+    lam = _analysis.poles(model.A)
+    return Constant._make(
+        value=frozen(lam),
+        dy=None,
+        units=_root_units(model),
+        name=qualified("poles", model),
+        description=f"poles of {label(model)}",
+    )
+
+
+@operation("ssm.zeros", 1, public_path="lp.ssm.zeros")
+def zeros(model: StateSpaceModel) -> Constant:
+    """Transmission zeros as a complex :class:`~ltpda_py.Constant` (units as :func:`poles`).
+
+    The finite generalised eigenvalues of the Rosenbrock pencil (exact for square models;
+    non-square ones are compressed, see :func:`ltpda_py.ssm._analysis.transmission_zeros`).
+    """
+    check_model(model)
+    with kernel_errors(f"zeros({label(model)})"):
+        z = _analysis.transmission_zeros(model.A, model.B, model.C, model.D)
+    return Constant._make(
+        value=frozen(z),
+        dy=None,
+        units=_root_units(model),
+        name=qualified("zeros", model),
+        description=f"transmission zeros of {label(model)}",
+    )
+
+
+@operation("ssm.dcgain", 1, public_path="lp.ssm.dcgain", multi_output=True)
+def dcgain(model: StateSpaceModel) -> Collection:
+    """Zero-frequency gains: a Collection of Constants ``"<output>/<input>"`` in output/input units.
+
+    Continuous: :math:`G(0) = D - C A^{-1} B`; discrete: :math:`G(z=1)`.
+
+    Raises
+    ------
+    ShapeError
+        The model has a pole at :math:`s = 0` (:math:`z = 1`): the gain is infinite.
+    """
+    check_model(model)
+    with kernel_errors(f"dcgain({label(model)})"):
+        G = _analysis.dc_gain(model.A, model.B, model.C, model.D, model.dt)
+    members = {}
+    for i, o in enumerate(model.outputs):
+        for j, nm in enumerate(model.inputs):
+            members[f"{o}/{nm}"] = Constant._make(
+                value=frozen(np.array(G[i, j])),
+                dy=None,
+                units=unit_div(model.output_units[i], model.input_units[j]),
+                name=f"{o}/{nm}",
+                description=f"DC gain from {nm} to {o}",
+            )
+    return make_collection(members, name=qualified("dcgain", model))
