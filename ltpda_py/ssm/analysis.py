@@ -16,8 +16,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from ..core.collection import Collection, make_collection
@@ -26,11 +24,7 @@ from ..core.registry import operation
 from ..core.units import DIMENSIONLESS, parse_unit, unit_div
 from . import _analysis
 from ._results import frozen, qualified
-from ._validate import (
-    check_model,
-    kernel_errors,
-    label,
-)
+from ._validate import check_model, kernel_errors, label
 from .model import StateSpaceModel
 
 __all__ = ["is_stable", "poles", "zeros", "dcgain"]
@@ -47,8 +41,16 @@ def is_stable(model: StateSpaceModel) -> bool:
     return _analysis.is_stable(model.A, model.dt)
 
 
-def _root_units(model: StateSpaceModel) -> Any:
-    return DIMENSIONLESS if model.dt is not None else _RAD_PER_S
+def _roots(model: StateSpaceModel, values: np.ndarray, what: str, description: str) -> Constant:
+    """Poles or zeros as a complex Constant: ``rad / s`` (continuous, values of :math:`s`)
+    or dimensionless (discrete, values of :math:`z`)."""
+    return Constant._make(
+        value=frozen(values),
+        dy=None,
+        units=DIMENSIONLESS if model.dt is not None else _RAD_PER_S,
+        name=qualified(what, model),
+        description=description,
+    )
 
 
 @operation("ssm.poles", 1, public_path="lp.ssm.poles")
@@ -61,13 +63,7 @@ def poles(model: StateSpaceModel) -> Constant:
     """
     check_model(model)
     lam = _analysis.poles(model.A)
-    return Constant._make(
-        value=frozen(lam),
-        dy=None,
-        units=_root_units(model),
-        name=qualified("poles", model),
-        description=f"poles of {label(model)}",
-    )
+    return _roots(model, lam, "poles", f"poles of {label(model)}")
 
 
 @operation("ssm.zeros", 1, public_path="lp.ssm.zeros")
@@ -80,13 +76,7 @@ def zeros(model: StateSpaceModel) -> Constant:
     check_model(model)
     with kernel_errors(f"zeros({label(model)})"):
         z = _analysis.transmission_zeros(model.A, model.B, model.C, model.D)
-    return Constant._make(
-        value=frozen(z),
-        dy=None,
-        units=_root_units(model),
-        name=qualified("zeros", model),
-        description=f"transmission zeros of {label(model)}",
-    )
+    return _roots(model, z, "zeros", f"transmission zeros of {label(model)}")
 
 
 @operation("ssm.dcgain", 1, public_path="lp.ssm.dcgain", multi_output=True)

@@ -28,6 +28,18 @@ __all__ = ["from_control", "from_scipy", "to_control", "to_scipy"]
 _KEYS = ("A", "B", "C", "D")
 
 
+#: normalisers of the port arguments shared by :func:`from_scipy` and :func:`from_control`
+_PORT_ARGS = {
+    "inputs": as_names,
+    "outputs": as_names,
+    "states": as_names,
+    "input_units": _canonical_units,
+    "output_units": _canonical_units,
+    "state_units": _canonical_units,
+    "name": name_arg,
+}
+
+
 def to_scipy(model: StateSpaceModel) -> Any:
     """The model as :class:`scipy.signal.StateSpace` (continuous, or discrete with ``dt``).
 
@@ -43,10 +55,7 @@ def to_scipy(model: StateSpaceModel) -> Any:
 def _plain(value: Mapping[str, Any], argument: str) -> dict[str, Any]:
     missing = [k for k in _KEYS if k not in value]
     if missing:
-        raise ShapeError(
-            f"{argument}: expected a system or a dict with keys A, B, C, D (and dt); missing "
-            f"{missing}"
-        )
+        raise ShapeError(f"{argument}: expected a system or a dict with keys A, B, C, D (and dt); missing {missing}")
     unknown = sorted(set(value) - {*_KEYS, "dt", "inputs", "outputs", "states"})
     if unknown:
         raise ShapeError(f"{argument}: unknown keys {unknown}")
@@ -59,11 +68,7 @@ def _plain(value: Mapping[str, Any], argument: str) -> dict[str, Any]:
         out[k] = arr
     dt = value.get("dt")
     if dt is not None:
-        if (
-            isinstance(dt, bool)
-            or not isinstance(dt, (int, float, np.integer, np.floating))
-            or not dt > 0
-        ):
+        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)) or not dt > 0:
             raise ShapeError(f"{argument}['dt']: expected a sample time > 0 s or None, got {dt!r}")
         dt = float(dt)
     out["dt"] = dt
@@ -106,16 +111,7 @@ def _shape_fix(sys: dict[str, Any]) -> tuple[np.ndarray, ...]:
     "ssm.from_scipy",
     1,
     public_path="lp.ssm.from_scipy",
-    normalize={
-        "sys": _scipy_sys,
-        "inputs": as_names,
-        "outputs": as_names,
-        "states": as_names,
-        "input_units": _canonical_units,
-        "output_units": _canonical_units,
-        "state_units": _canonical_units,
-        "name": name_arg,
-    },
+    normalize={"sys": _scipy_sys, **_PORT_ARGS},
 )
 def from_scipy(
     sys: Any,
@@ -205,14 +201,11 @@ def _control_sys(value: Any) -> dict[str, Any]:
     if isinstance(value, control.TransferFunction):
         value = control.ss(value)
     if not isinstance(value, control.StateSpace):
-        raise TypeError(
-            f"sys: expected a control.StateSpace or TransferFunction, got {type(value).__name__}"
-        )
+        raise TypeError(f"sys: expected a control.StateSpace or TransferFunction, got {type(value).__name__}")
     dt = value.dt
     if dt is True:
         raise ShapeError(
-            "sys: the python-control system is discrete with an unspecified sample time (dt=True); "
-            "give it a numeric dt"
+            "sys: the python-control system is discrete with an unspecified sample time (dt=True); give it a numeric dt"
         )
     dt = None if (dt is None or dt == 0) else float(dt)
     return _plain(
@@ -234,16 +227,7 @@ def _control_sys(value: Any) -> dict[str, Any]:
     "ssm.from_control",
     1,
     public_path="lp.ssm.from_control",
-    normalize={
-        "sys": _control_sys,
-        "inputs": as_names,
-        "outputs": as_names,
-        "states": as_names,
-        "input_units": _canonical_units,
-        "output_units": _canonical_units,
-        "state_units": _canonical_units,
-        "name": name_arg,
-    },
+    normalize={"sys": _control_sys, **_PORT_ARGS},
 )
 def from_control(
     sys: Any,

@@ -26,12 +26,7 @@ from ..core.registry import operation
 from ..core.units import DIMENSIONLESS
 from . import _analysis
 from ._results import rebuild
-from ._validate import (
-    check_model,
-    kernel_errors,
-    label,
-    optional_positive,
-)
+from ._validate import check_model, kernel_errors, label, optional_positive
 from .model import StateSpaceModel
 
 __all__ = ["minreal", "balred"]

@@ -16,6 +16,7 @@ per (output, input) pair, named ``"<output>/<input>"``, outputs outer, inputs in
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -98,12 +99,9 @@ def frequency_response(
         raise TypeError(f"f: expected an array of frequencies in Hz or a FrequencySeries, got {type(f).__name__}")
     if freq.size and (freq[0] < 0 or (freq.size > 1 and not np.all(np.diff(freq) > 0))):
         raise ShapeError("f: frequencies must be >= 0 Hz and strictly increasing")
-    ii = port_indices(model, port_list(inputs, "inputs"), "input")
-    oi = port_indices(model, port_list(outputs, "outputs"), "output")
+    ii, oi, abcd = _sub_model(model, inputs, outputs)
     with kernel_errors(f"frequency_response({label(model)})"):
-        H = _analysis.frequency_response(
-            model.A, model.B[:, ii], model.C[oi, :], model.D[np.ix_(oi, ii)], freq, model.dt
-        )
+        H = _analysis.frequency_response(*abcd, freq, model.dt)
     fr = frozen(np.array(freq, dtype=np.float64))
     fs = None if model.dt is None else 1.0 / model.dt
     members = {}
@@ -188,18 +186,48 @@ def _response_collection(
     return make_collection(members, name=qualified(kind, model))
 
 
+_TIME_RESPONSE_ARGS = {
+    "nsecs": optional_positive("nsecs"),
+    "fs": optional_positive("fs"),
+    "t": float_array("t"),
+    "inputs": as_names,
+    "outputs": as_names,
+}
+
+
+def _sub_model(model: StateSpaceModel, inputs: Any, outputs: Any) -> tuple[list[int], list[int], tuple]:
+    """Indices of the chosen ports and the matrices ``(A, B, C, D)`` between them."""
+    ii = port_indices(model, port_list(inputs, "inputs"), "input")
+    oi = port_indices(model, port_list(outputs, "outputs"), "output")
+    return ii, oi, (model.A, model.B[:, ii], model.C[oi, :], model.D[np.ix_(oi, ii)])
+
+
+def _time_response(
+    model: StateSpaceModel,
+    kernel: Callable[..., np.ndarray],
+    kind: str,
+    unit_extra: Any,
+    nsecs: float | None,
+    fs: float | None,
+    t: Any,
+    inputs: Any,
+    outputs: Any,
+) -> Collection:
+    """``kernel(A, B, C, D, grid, dt)`` (step or impulse) between the chosen ports, as a
+    Collection of TimeSeries (:func:`_response_collection`)."""
+    grid, rate = _time_axis(model, nsecs, fs, t)
+    ii, oi, abcd = _sub_model(model, inputs, outputs)
+    with kernel_errors(f"{kind}({label(model)})"):
+        Y = kernel(*abcd, grid, model.dt)
+    return _response_collection(model, Y, ii, oi, rate, kind, unit_extra)
+
+
 @operation(
     "ssm.step",
     1,
     public_path="lp.ssm.step",
     multi_output=True,
-    normalize={
-        "nsecs": optional_positive("nsecs"),
-        "fs": optional_positive("fs"),
-        "t": float_array("t"),
-        "inputs": as_names,
-        "outputs": as_names,
-    },
+    normalize=_TIME_RESPONSE_ARGS,
 )
 def step(
     model: StateSpaceModel,
@@ -232,12 +260,7 @@ def step(
         step is exact).
     """
     check_model(model)
-    grid, rate = _time_axis(model, nsecs, fs, t)
-    ii = port_indices(model, port_list(inputs, "inputs"), "input")
-    oi = port_indices(model, port_list(outputs, "outputs"), "output")
-    with kernel_errors(f"step({label(model)})"):
-        Y = _analysis.step_response(model.A, model.B[:, ii], model.C[oi, :], model.D[np.ix_(oi, ii)], grid, model.dt)
-    return _response_collection(model, Y, ii, oi, rate, "step", None)
+    return _time_response(model, _analysis.step_response, "step", None, nsecs, fs, t, inputs, outputs)
 
 
 @operation(
@@ -245,13 +268,7 @@ def step(
     1,
     public_path="lp.ssm.impulse",
     multi_output=True,
-    normalize={
-        "nsecs": optional_positive("nsecs"),
-        "fs": optional_positive("fs"),
-        "t": float_array("t"),
-        "inputs": as_names,
-        "outputs": as_names,
-    },
+    normalize=_TIME_RESPONSE_ARGS,
 )
 def impulse(
     model: StateSpaceModel,
@@ -269,9 +286,5 @@ def impulse(
     :math:`h_k = C A^{k-1} B`) in ``unit(output) / unit(input)``.
     """
     check_model(model)
-    grid, rate = _time_axis(model, nsecs, fs, t)
-    ii = port_indices(model, port_list(inputs, "inputs"), "input")
-    oi = port_indices(model, port_list(outputs, "outputs"), "output")
-    with kernel_errors(f"impulse({label(model)})"):
-        Y = _analysis.impulse_response(model.A, model.B[:, ii], model.C[oi, :], model.D[np.ix_(oi, ii)], grid, model.dt)
-    return _response_collection(model, Y, ii, oi, rate, "impulse", _SECOND if model.dt is None else None)
+    extra = _SECOND if model.dt is None else None
+    return _time_response(model, _analysis.impulse_response, "impulse", extra, nsecs, fs, t, inputs, outputs)

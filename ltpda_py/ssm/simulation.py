@@ -12,7 +12,7 @@ which is exact up to rounding and checks itself against the plain recursion.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,13 +24,7 @@ from ..core.registry import operation
 from ..core.series import TimeSeries
 from ..core.units import conversion_factor
 from . import _simulate
-from ._validate import (
-    check_model,
-    float_array,
-    kernel_errors,
-    label,
-    ustr,
-)
+from ._validate import check_model, float_array, kernel_errors, label, ustr
 from .model import StateSpaceModel
 
 __all__ = ["simulate"]
@@ -92,6 +86,29 @@ def _rows(M: np.ndarray, chunk: int = 2048) -> np.ndarray:
             out[:, k : k + chunk] = M[:, k : k + chunk]
     out.setflags(write=False)
     return out
+
+
+def _series(
+    rows: np.ndarray,
+    names: Sequence[str],
+    units: Sequence[Any],
+    descriptions: Sequence[str],
+    axis: dict[str, Any],
+    default_description: Callable[[str], str],
+) -> dict[str, TimeSeries]:
+    """One TimeSeries per row of ``rows`` (read-only), named ``names[k]``, on the time ``axis``
+    (``fs``, ``t0``, ``epoch``) of the inputs."""
+    return {
+        nm: TimeSeries._make(
+            y=rows[k],
+            dy=None,
+            units=units[k],
+            name=nm,
+            description=descriptions[k] or default_description(nm),
+            **axis,
+        )
+        for k, nm in enumerate(names)
+    }
 
 
 def _x0_arg(value: Any) -> Any:
@@ -243,31 +260,20 @@ def simulate(
     with kernel_errors(f"simulate({label(model)})"):
         result = _simulate.simulate(model.A, model.B, model.C, model.D, U, s0, bool(states))
     Y, X = result if states else (result, None)
-    members: dict[str, TimeSeries] = {}
-    Yc = _rows(Y)
-    for i, o in enumerate(model.outputs):
-        members[o] = TimeSeries._make(
-            y=Yc[i],
-            dy=None,
-            fs=fs,
-            t0=t0,
-            units=model.output_units[i],
-            epoch=epoch,
-            name=o,
-            description=model.output_descriptions[i] or f"output {o} of {label(model)}",
-        )
+    ref_axis = {"fs": fs, "t0": t0, "epoch": epoch}
+    members = _series(
+        _rows(Y),
+        model.outputs,
+        model.output_units,
+        model.output_descriptions,
+        ref_axis,
+        lambda o: f"output {o} of {label(model)}",
+    )
     if X is not None:
-        Xc = _rows(X)
-        for k, s in enumerate(model.states):
-            key = f"x:{s}"
-            members[key] = TimeSeries._make(
-                y=Xc[k],
-                dy=None,
-                fs=fs,
-                t0=t0,
-                units=model.state_units[k],
-                epoch=epoch,
-                name=key,
-                description=model.state_descriptions[k] or f"state {s}",
+        names = [f"x:{s}" for s in model.states]
+        members.update(
+            _series(
+                _rows(X), names, model.state_units, model.state_descriptions, ref_axis, lambda key: f"state {key[2:]}"
             )
+        )
     return make_collection(members, name=name or model.name or "simulation")

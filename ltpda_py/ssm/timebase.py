@@ -23,12 +23,7 @@ from ..core.normalize import positive_float
 from ..core.registry import operation
 from . import _discretize
 from ._results import rebuild
-from ._validate import (
-    check_model,
-    kernel_errors,
-    label,
-    method_arg,
-)
+from ._validate import check_model, kernel_errors, label, method_arg
 from .model import StateSpaceModel
 
 __all__ = ["discretize", "to_continuous"]
