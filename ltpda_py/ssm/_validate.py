@@ -182,20 +182,47 @@ def kernel_errors(where: str) -> Iterator[None]:
 
 
 def unique_state_names(models: Sequence[StateSpaceModel]) -> list[str]:
-    """Stacked state names; names occurring in several blocks become ``<block>.<state>``."""
+    """Stacked state names of ``models``, made unique deterministically.
+
+    Three rules, each tried only when the one before leaves duplicates:
+
+    1. a name occurring in several blocks becomes ``<block name>.<state>`` (``block<i>``
+       for an unnamed block ``i``);
+    2. the same with ``block<i>`` for every block (blocks with equal names);
+    3. every state of a block involved in a collision becomes ``block<i>.<state>``, and the
+       set of such blocks grows until no name collides. A generated name can otherwise
+       equal a name that an earlier composition already prefixed (``block1.x1`` of a
+       cascade and ``x1`` of block 1); with every block prefixed the names are unique,
+       because ``block<i>.`` fixes ``i`` and a block's own names are unique.
+
+    Rules 1 and 2 are the naming of earlier versions, so compositions that were valid then
+    keep their state names.
+    """
     counts: dict[str, int] = {}
     for m in models:
         for s in m.states:
             counts[s] = counts.get(s, 0) + 1
-    out: list[str] = []
-    for i, m in enumerate(models):
-        prefix = m.name or f"block{i}"
-        out.extend(f"{prefix}.{s}" if counts[s] > 1 else s for s in m.states)
-    if len(set(out)) != len(out):  # same block names too: fall back to the block index
-        out = []
+    for rule in ("name", "index"):
+        out: list[str] = []
         for i, m in enumerate(models):
-            out.extend(f"block{i}.{s}" if counts[s] > 1 else s for s in m.states)
-    return out
+            prefix = (m.name if rule == "name" else "") or f"block{i}"
+            out.extend(f"{prefix}.{s}" if counts[s] > 1 else s for s in m.states)
+        if len(set(out)) == len(out):
+            return out
+    prefixed: set[int] = set()
+    while True:
+        owner: dict[str, int] = {}
+        clash: set[int] = set()
+        for i, m in enumerate(models):
+            for s in m.states:
+                nm = f"block{i}.{s}" if (i in prefixed or counts[s] > 1) else s
+                if nm in owner:
+                    clash.update((owner[nm], i))
+                owner[nm] = i
+        if not clash:
+            return list(owner)
+        # a clash among prefixed blocks cannot happen (see above); prefix all if it did
+        prefixed = prefixed | clash if not clash <= prefixed else set(range(len(models)))
 
 
 def merged_params(models: Sequence[StateSpaceModel]) -> dict[str, float]:

@@ -221,6 +221,48 @@ def test_parallel_matches_by_name():
         lp.ssm.parallel(a, b.select(outputs=["y0"]))
 
 
+
+@pytest.mark.parametrize("compose", ["series", "parallel"])
+def test_chained_compositions_of_unnamed_models_get_unique_state_names(compose, tmp_path):
+    # issue 12, defect 2: the fourth link raised "duplicate state names" (a generated
+    # prefix "block1.x1" met the "block1.x1" an earlier link had made)
+    poles = [1.0, 2.0, 3.0, 5.0, 7.0, 11.0]
+    links = [
+        lp.StateSpaceModel([[-a]], [[1.0]], [[a]], [[0.0]], inputs=["u"], outputs=["u"])
+        for a in poles
+    ]
+    chain = links[0]
+    for link in links[1:]:
+        chain = getattr(lp.ssm, compose)(chain, link)
+    assert chain.n_states == len(poles) and len(set(chain.states)) == len(poles)
+    for f in (0.0, 0.07, 0.4):
+        s = 2j * np.pi * f
+        terms = [a / (s + a) for a in poles]  # each link: a / (s + a)
+        want = np.prod(terms) if compose == "series" else np.sum(terms)
+        np.testing.assert_allclose(_tf(chain, s)[0, 0], want, rtol=1e-12)
+    again = links[0]
+    for link in links[1:]:
+        again = getattr(lp.ssm, compose)(again, link)
+    assert again.states == chain.states  # deterministic
+    assert again.history.node.id == chain.history.node.id
+    lp.save(chain, tmp_path / "chain.nc")
+    back = lp.load(tmp_path / "chain.nc")
+    assert back.states == chain.states
+    np.testing.assert_array_equal(lp.replay(back).A, chain.A)
+
+
+def test_valid_compositions_keep_their_state_names():
+    # the naming that worked before the fix of defect 2 is unchanged: shared names are
+    # qualified by the block name, or by the block index when the names are equal too
+    a = _rand_model(seed=1, n=2, m=1, p=1, inputs=["u"], outputs=["u"], output_units="W")
+    b = _rand_model(seed=2, n=2, m=1, p=1, inputs=["u"], outputs=["u"], output_units="W")
+    assert lp.ssm.series(a, b).states == ("rand1.x1", "rand1.x2", "rand2.x1", "rand2.x2")
+    assert lp.ssm.parallel(a, a).states == ("block0.x1", "block0.x2", "block1.x1", "block1.x2")
+    g = lp.StateSpaceModel([[-1.0]], [[1.0]], [[1.0]], [[0.0]], inputs=["u"], outputs=["u"])
+    two = lp.ssm.series(g, g)
+    assert two.states == ("block0.x1", "block1.x1")
+    assert lp.ssm.series(two, g).states == ("block0.x1", "block1.x1", "x1")
+
 def test_feedback_equals_closed_loop_formula():
     # G(s) = 2/(s+1) (W -> K), H = 0.5 W/K: closed loop G/(1 + G H) = 2/(s + 2)
     g = lp.StateSpaceModel(
@@ -435,3 +477,37 @@ def test_step_and_impulse_of_first_order_system():
         md.step(nsecs=10.0, fs=1.0)
     with pytest.raises(ShapeError, match="exactly one of nsecs"):
         m.step()
+
+
+def test_unique_state_names_property():
+    # whatever the block names and state names (including ones that look generated), the
+    # stacked names are unique, one per state, and each ends with its original state name
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from ltpda_py.ssm._validate import unique_state_names
+
+    atoms = st.sampled_from(["x1", "x2", "block0.x1", "block1.x1", "a.x1", "block0.block1.x1"])
+    block = st.tuples(st.sampled_from(["", "a", "block0", "b"]), st.sets(atoms, min_size=1, max_size=3))
+
+    @settings(max_examples=200, deadline=None)
+    @given(st.lists(block, min_size=1, max_size=5))
+    def check(spec):
+        models = [
+            lp.StateSpaceModel(
+                -np.eye(len(states)),
+                np.zeros((len(states), 0)),
+                np.zeros((0, len(states))),
+                np.zeros((0, 0)),
+                states=sorted(states),
+                name=name,
+            )
+            for name, states in spec
+        ]
+        out = unique_state_names(models)
+        originals = [s for m in models for s in m.states]
+        assert len(out) == len(originals) and len(set(out)) == len(out)
+        assert all(o == s or o.endswith("." + s) for o, s in zip(out, originals))
+        assert unique_state_names(models) == out
+
+    check()
