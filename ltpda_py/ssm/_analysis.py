@@ -14,6 +14,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._discretize import discretize, validate_dt, validate_matrix, validate_ss
 from ._simulate import simulate
+from ._zeros import invariant_zeros
+
+#: the invariant (transmission) zeros; see :mod:`ltpda_py.ssm._zeros`
+transmission_zeros = invariant_zeros
 
 __all__ = [
     "balanced_truncation",
@@ -35,7 +39,7 @@ def _dt(dt: float | None) -> float | None:
     return None if dt is None else validate_dt(dt)
 
 
-# --------------------------------------------------------------------------- poles & zeros
+# --------------------------------------------------------------------------- poles
 def poles(A: ArrayLike) -> NDArray[np.complex128]:
     """Poles: the eigenvalues of ``A`` (sorted by real part, then imaginary part)."""
     A_ = validate_matrix("A", A, (None, None), "(n_states, n_states)")
@@ -43,69 +47,6 @@ def poles(A: ArrayLike) -> NDArray[np.complex128]:
         raise ValueError(f"A: expected a square array (n_states, n_states), got {A_.shape}")
     lam = np.linalg.eigvals(A_).astype(complex)
     return lam[np.lexsort((lam.imag, lam.real))]
-
-
-def _pencil_zeros(A: NDArray, B: NDArray, C: NDArray, D: NDArray) -> NDArray[np.complex128]:
-    n, m = B.shape
-    p = C.shape[0]
-    M = np.block([[A, B], [C, D]])
-    N = np.zeros((n + p, n + m))
-    N[:n, :n] = np.eye(n)
-    ab = sla.eig(M, N, right=False, homogeneous_eigvals=True)
-    alpha, beta = ab[0], ab[1]
-    scale = np.maximum(np.abs(alpha), np.abs(beta))
-    ok = (scale > 0) & (np.abs(beta) > 1e-9 * scale) & np.isfinite(alpha)
-    # alpha = beta = 0 marks a singular pencil (non-minimal directions), not a zero
-    ok &= scale > 1e3 * np.finfo(float).eps * max(1.0, np.max(np.abs(M)))
-    return alpha[ok] / beta[ok]
-
-
-def transmission_zeros(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike) -> NDArray:
-    """Transmission (invariant) zeros from the Rosenbrock system matrix.
-
-    The zeros are the finite generalised eigenvalues :math:`s` of the pencil
-
-    .. math::
-
-        \\begin{bmatrix} A & B \\\\ C & D \\end{bmatrix} - s
-        \\begin{bmatrix} I & 0 \\\\ 0 & 0 \\end{bmatrix},
-
-    at which the system matrix loses rank (:func:`scipy.linalg.eig`, QZ algorithm). For a
-    square system (``p == m``) this is exact. A non-square system is compressed to square
-    ones with two fixed pseudo-random combinations of its outputs (``p > m``) or inputs
-    (``p < m``); the zeros are those common to both compressions. Generic non-square
-    systems have no zeros.
-
-    Returns
-    -------
-    ndarray of complex
-        Finite zeros, sorted by real then imaginary part (the same convention for
-        discrete models, where they are values of :math:`z`).
-    """
-    A_, B_, C_, D_ = validate_ss(A, B, C, D)
-    m = B_.shape[1]
-    p = C_.shape[0]
-    if p == m:
-        z = _pencil_zeros(A_, B_, C_, D_)
-    else:
-        rng = np.random.default_rng(12345)  # fixed: results are deterministic
-        k = min(p, m)
-        sets = []
-        for _ in range(2):
-            if p > m:
-                W = np.linalg.qr(rng.standard_normal((p, k)))[0].T
-                sets.append(_pencil_zeros(A_, B_, W @ C_, W @ D_))
-            else:
-                V = np.linalg.qr(rng.standard_normal((m, k)))[0]
-                sets.append(_pencil_zeros(A_, B_ @ V, C_, D_ @ V))
-        z1, z2 = sets
-        tol = 1e-6 * max(1.0, float(np.max(np.abs(A_), initial=0.0)))
-        z = np.array(
-            [a for a in z1 if z2.size and np.min(np.abs(z2 - a)) <= tol * max(1, abs(a))],
-            dtype=complex,
-        )
-    z = np.asarray(z, dtype=complex)
-    return z[np.lexsort((z.imag, z.real))]
 
 
 def is_stable(A: ArrayLike, dt: float | None = None) -> bool:

@@ -22,7 +22,7 @@ from ..core.collection import Collection, make_collection
 from ..core.constant import Constant
 from ..core.registry import operation
 from ..core.units import DIMENSIONLESS, parse_unit, unit_div
-from . import _analysis
+from . import _analysis, _zeros
 from ._results import frozen, qualified
 from ._validate import check_model, kernel_errors, label
 from .model import StateSpaceModel
@@ -66,16 +66,47 @@ def poles(model: StateSpaceModel) -> Constant:
     return _roots(model, lam, "poles", f"poles of {label(model)}")
 
 
-@operation("ssm.zeros", 1, public_path="lp.ssm.zeros")
+@operation("ssm.zeros", 2, public_path="lp.ssm.zeros")
 def zeros(model: StateSpaceModel) -> Constant:
-    """Transmission zeros as a complex :class:`~ltpda_py.Constant` (units as :func:`poles`).
+    """Invariant (transmission) zeros as a complex :class:`~ltpda_py.Constant`.
 
-    The finite generalised eigenvalues of the Rosenbrock pencil (exact for square models;
-    non-square ones are compressed, see :func:`ltpda_py.ssm._analysis.transmission_zeros`).
+    The values :math:`s_0` (continuous, in ``rad / s``) or :math:`z_0` (discrete,
+    dimensionless) at which the system matrix
+
+    .. math::
+
+        P(s) = \\begin{bmatrix} A - sI & B \\\\ C & D \\end{bmatrix}
+
+    has a rank below its normal rank, for square and non-square models alike
+    (Emami-Naeini/Van Dooren deflation, :func:`ltpda_py.ssm._zeros.invariant_zeros`). For a
+    minimal model these are the zeros of the transfer matrix; a mode that is uncontrollable
+    (unobservable) is a zero only where it makes :math:`P` lose rank, e.g. in a square
+    model, but not when it stays observable (controllable) in a tall (wide) one.
+
+    Returns
+    -------
+    Constant
+        Sorted by real, then imaginary part; empty when there are none.
+
+    Notes
+    -----
+    Version 2. Version 1 compressed a non-square model to square ones and reported a
+    spurious zero at a mode that is uncontrollable but observable (issue 12); it stays
+    registered (:func:`zeros_v1`) so that files written with it replay.
     """
     check_model(model)
     with kernel_errors(f"zeros({label(model)})"):
-        z = _analysis.transmission_zeros(model.A, model.B, model.C, model.D)
+        z = _zeros.invariant_zeros(model.A, model.B, model.C, model.D)
+    return _roots(model, z, "zeros", f"transmission zeros of {label(model)}")
+
+
+@operation("ssm.zeros", 1, public_path="lp.ssm.analysis.zeros_v1")
+def zeros_v1(model: StateSpaceModel) -> Constant:
+    """Version 1 of :func:`zeros`, kept only to replay files that recorded it (do not use:
+    wrong for non-square models with uncontrollable or unobservable modes)."""
+    check_model(model)
+    with kernel_errors(f"zeros({label(model)})"):
+        z = _zeros.transmission_zeros_v1(model.A, model.B, model.C, model.D)
     return _roots(model, z, "zeros", f"transmission zeros of {label(model)}")
 
 
