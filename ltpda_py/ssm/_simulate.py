@@ -53,10 +53,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._discretize import validate_matrix, validate_ss
+from ._threads import WorkerChoice, max_workers, run_tasks, single_threaded_blas
 
 __all__ = ["simulate"]
 
 Method = Literal["auto", "lifted", "loop"]
+Workers = Literal["auto", "blas"] | int
 
 #: relative tolerance of the lifted-vs-sequential consistency check
 _CHECK_RTOL = 1e-11
@@ -65,6 +67,14 @@ _CHECK_BLOCKS = 64
 #: recursion length below which the doubling scan uses a plain loop (fewer, larger BLAS
 #: calls matter on a loaded machine: every multi-threaded call can stall on scheduling)
 _SCAN_LEAF = 256
+#: block rows per task of the parallel products (a shape-only rule: the bits never depend
+#: on the number of workers)
+_ROWS = 1024
+#: ``workers="auto"`` splits the products into tasks from this many blocks on (shorter
+#: records keep the plain BLAS calls, and with them their results from before issue 15)
+_POOL_MIN_BLOCKS = 4 * _ROWS
+#: measured number of workers per problem shape
+_WORKERS = WorkerChoice()
 
 
 @dataclass(frozen=True)
@@ -101,6 +111,7 @@ def simulate(
     *,
     method: Method = "auto",
     block_length: int | None = None,
+    workers: Workers = "auto",
 ) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Simulate :math:`x_{k+1} = A_d x_k + B_d u_k,\\; y_k = C_d x_k + D_d u_k`.
 
@@ -120,6 +131,15 @@ def simulate(
         with fallback to the loop if the check fails.
     block_length : int, optional
         Lifting block length; chosen from the dimensions by default.
+    workers : "auto", int or "blas"
+        Threads of the lifted method. ``"auto"`` (default): the number that was fastest for
+        this problem shape, measured on earlier calls (:class:`~ltpda_py.ssm._threads.WorkerChoice`);
+        an int: that many. The BLAS is held at one thread and the work is cut into tasks by
+        shape alone, so the result is bit-identical for every number of workers (and does
+        not depend on the machine's load). ``"blas"``: no task split; the BLAS runs with
+        its own default threads (the behaviour before issue 15; its bits depend on the BLAS
+        thread count). ``"auto"`` takes ``"blas"`` for records of fewer than
+        ``_POOL_MIN_BLOCKS`` (4096) lifting blocks, which keeps their results as before.
 
     Returns
     -------
@@ -143,7 +163,7 @@ def simulate(
     [[0.0, 1.0, 1.5, 1.75]]
     """
     y, x, _ = simulate_detailed(
-        Ad, Bd, Cd, Dd, u, x0, return_states, method=method, block_length=block_length
+        Ad, Bd, Cd, Dd, u, x0, return_states, method=method, block_length=block_length, workers=workers
     )
     return (y, x) if return_states else y
 
@@ -159,6 +179,7 @@ def simulate_detailed(
     *,
     method: Method = "auto",
     block_length: int | None = None,
+    workers: Workers = "auto",
 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None, SimulationInfo]:
     """As :func:`simulate`, but always returns ``(y, x_or_None, SimulationInfo)``."""
     A, B, C, D = validate_ss(Ad, Bd, Cd, Dd)
@@ -184,6 +205,10 @@ def simulate_detailed(
         not isinstance(block_length, int | np.integer) or block_length < 1
     ):
         raise ValueError(f"block_length: expected a positive integer, got {block_length!r}")
+    if workers not in ("auto", "blas") and (
+        isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1
+    ):
+        raise ValueError(f"workers: expected 'auto', 'blas' or a positive integer, got {workers!r}")
 
     if n == 0:
         y = (U.T @ D.T).T
@@ -196,7 +221,14 @@ def simulate_detailed(
         y, x = _simulate_loop(A, B, C, D, U, s0, return_states)
         return y, x, SimulationInfo("loop", 1, float("nan"), False)
 
-    y, x, S, Ublk = _simulate_lifted(A, B, C, D, U, s0, L, return_states)
+    P = -(-N // L)
+    if workers == "blas" or (workers == "auto" and P < _POOL_MIN_BLOCKS):
+        y, x, S, Ublk = _simulate_lifted(A, B, C, D, U, s0, L, return_states, None)
+    else:
+        key = (n, m, p, L, P // _ROWS, return_states)
+        w = _WORKERS.pick(key) if workers == "auto" else min(int(workers), max_workers())
+        with _WORKERS.timed(key, w), single_threaded_blas():
+            y, x, S, Ublk = _simulate_lifted(A, B, C, D, U, s0, L, return_states, w)
     if method == "lifted":
         return y, x, SimulationInfo("lifted", L, float("nan"), False)
     err = _check_lifted(A, B, C, D, Ublk, S, y, x, L, N)
@@ -364,7 +396,9 @@ def _scan_levels(P: int) -> int:
     return levels
 
 
-def _scan(Fs: list[tuple[NDArray, NDArray]], W: NDArray, s0: NDArray, level: int = 0) -> NDArray:
+def _scan(
+    Fs: list[tuple[NDArray, NDArray]], W: NDArray, s0: NDArray, level: int = 0, workers: int | None = None
+) -> NDArray:
     """Solve :math:`s_{b+1} = F s_b + w_b` (row form) for ``b = 0..P-1`` by recursive doubling.
 
     ``Fs[k]`` must be :math:`F^{2^k}` as a double-double pair. Returns ``S`` of shape
@@ -388,11 +422,11 @@ def _scan(Fs: list[tuple[NDArray, NDArray]], W: NDArray, s0: NDArray, level: int
         return S
     Q = P // 2
     W_even = W[0 : 2 * Q : 2]
-    W2 = W_even @ Ft
+    W2 = _times(W_even, Ft, workers)
     W2 += W[1 : 2 * Q : 2]
-    S_even = _scan(Fs, W2, s0, level + 1)  # s_0, s_2, ..., s_{2Q}
+    S_even = _scan(Fs, W2, s0, level + 1, workers)  # s_0, s_2, ..., s_{2Q}
     S[0 : 2 * Q + 1 : 2] = S_even
-    odd = S_even[:Q] @ Ft
+    odd = _times(S_even[:Q], Ft, workers)
     odd += W_even
     S[1 : 2 * Q : 2] = odd
     if P % 2:
@@ -409,7 +443,11 @@ def _simulate_lifted(
     s0: NDArray,
     L: int,
     want_x: bool,
+    workers: int | None = None,
 ) -> tuple[NDArray, NDArray | None, NDArray, NDArray]:
+    """The lifted algorithm (module notes). ``workers=None``: plain BLAS calls (the BLAS
+    threads as configured); an int: the large products as row-chunk tasks on that many
+    workers (:func:`~ltpda_py.ssm._threads.run_tasks`; call with a one-thread BLAS)."""
     n, m = B.shape
     p = C.shape[0]
     N = U.shape[1]
@@ -424,15 +462,46 @@ def _simulate_lifted(
         flat = np.zeros((P * L, m))
         flat[:N] = U.T
         Ublk[...] = flat.reshape(P, L * m)
-    W = Ublk @ K  # (P, n): w_b^T
-    S = _scan(_accurate_powers(A, L, _scan_levels(P)), W, s0)  # (P+1, n)
+    if workers is None:
+        W = Ublk @ K  # (P, n): w_b^T
+        powers = _accurate_powers(A, L, _scan_levels(P))
+    else:  # the powers (a chain of small products) alongside the row chunks of W
+        W = np.empty((P, n))
+        box: list = []
+        tasks = [lambda: box.append(_accurate_powers(A, L, _scan_levels(P)))]
+        run_tasks(tasks + [_product(Ublk, K, W, rows) for rows in _row_chunks(P)], workers)
+        powers = box[0]
+    S = _scan(powers, W, s0, workers=workers)  # (P+1, n)
     Z[:, :n] = S[:P]
-    Y = _output_major(Z, G, p, L, P)[:, :N]
-    X = _output_major(Z, Gx, n, L, P)[:, :N] if want_x else None
+    Y = _output_major(Z, G, p, L, P, workers)[:, :N]
+    X = _output_major(Z, Gx, n, L, P, workers)[:, :N] if want_x else None
     return Y, X, S, Ublk
 
 
-def _output_major(Z: NDArray, G: NDArray, p: int, L: int, P: int) -> NDArray:
+def _times(X: NDArray, Y: NDArray, workers: int | None) -> NDArray:
+    """``X @ Y``; with ``workers``, in row-chunk tasks when ``X`` has several chunks."""
+    if workers is None or X.shape[0] <= _ROWS:
+        return X @ Y
+    out = np.empty((X.shape[0], Y.shape[1]))
+    run_tasks([_product(X, Y, out, rows) for rows in _row_chunks(X.shape[0])], workers)
+    return out
+
+
+def _row_chunks(P: int) -> list[slice]:
+    """Fixed row slices of ``_ROWS`` block rows (the task split of the parallel products)."""
+    return [slice(r, min(r + _ROWS, P)) for r in range(0, P, _ROWS)]
+
+
+def _product(X: NDArray, Y: NDArray, out: NDArray, rows: slice):
+    """Task: ``out[rows] = X[rows] @ Y``."""
+
+    def task() -> None:
+        np.matmul(X[rows], Y, out=out[rows])
+
+    return task
+
+
+def _output_major(Z: NDArray, G: NDArray, p: int, L: int, P: int, workers: int | None = None) -> NDArray:
     """``Z @ G`` laid out channel-major: row ``i`` is channel ``i`` over time, contiguous.
 
     Columns of ``G`` are ordered ``j * p + i`` (step ``j`` of the block, channel ``i``), so
@@ -442,8 +511,13 @@ def _output_major(Z: NDArray, G: NDArray, p: int, L: int, P: int) -> NDArray:
     """
     out = np.empty((p, P * L))
     Gc = np.ascontiguousarray(G.reshape(G.shape[0], L, p).transpose(2, 0, 1))  # (p, n+Lm, L)
-    for i in range(p):
-        np.matmul(Z, Gc[i], out=out[i].reshape(P, L))
+    if workers is None:
+        for i in range(p):
+            np.matmul(Z, Gc[i], out=out[i].reshape(P, L))
+        return out
+    # chunk-major order: consecutive tasks reuse the same rows of Z while they are in cache
+    tasks = [_product(Z, Gc[i], out[i].reshape(P, L), rows) for rows in _row_chunks(P) for i in range(p)]
+    run_tasks(tasks, workers)
     return out
 
 
