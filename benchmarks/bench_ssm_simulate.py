@@ -10,14 +10,25 @@ output, the history node). Every method runs in the same process; times are the 
 few repeats and peak memory is measured separately with :mod:`tracemalloc` (numpy reports
 its buffers).
 
+Two phases, each timing every method side by side: "quiet" (nothing started by the
+benchmark; the load average of the shared machine is printed) and "loaded" (the benchmark
+starts a busy-looping process pinned to one CPU, the "other core", and stops it after the
+phase). "ltpda_py simulate (blas)" is the kernel as before issue 15 (the BLAS with its own
+threads), "ltpda_py simulate" the default (BLAS held at one thread, shape-only task split,
+workers chosen by measurement). Correctness: every method agrees with dlsim to 1e-10 of each
+output's range, and the default result is bit-identical for 1 and 2 workers.
+
 Run from the repository root: ``PYTHONPATH=. python benchmarks/bench_ssm_simulate.py``
-(options ``--steps N --repeats R --no-control``), or after ``pip install -e .``.
+(options ``--steps N --repeats R --no-control --phases quiet,loaded``), or after
+``pip install -e .``.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import subprocess
+import sys
 import time
 import tracemalloc
 from collections.abc import Callable
@@ -67,15 +78,6 @@ def benchmark_input(n_in: int, n_steps: int, seed: int = 7) -> np.ndarray:
     return np.vstack([square * (k + 1) + 0.1 * rng.standard_normal(n_steps) for k in range(n_in)])
 
 
-def best_time(fn: Callable[[], object], repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def peak_memory(fn: Callable[[], object]) -> int:
     tracemalloc.start()
     try:
@@ -85,38 +87,65 @@ def peak_memory(fn: Callable[[], object]) -> int:
         tracemalloc.stop()
 
 
+def start_busy_core() -> subprocess.Popen | None:
+    """A busy-looping process pinned to the last CPU this process may use (None on one CPU)."""
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if len(cpus) < 2:
+        return None
+    code = f"import os; os.sched_setaffinity(0, {{{cpus[-1]}}})\nwhile True: pass"
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    time.sleep(0.5)  # let it start spinning
+    return proc
+
+
+def stop(proc: subprocess.Popen | None) -> None:
+    if proc is not None:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def run_phase(name: str, runs: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """Best-of-``repeats`` time of every method, interleaved (one repeat of each in turn)."""
+    for fn in runs.values():  # warm-up (the worker choice measures on its first calls)
+        fn()
+    times = dict.fromkeys(runs, np.inf)
+    for _ in range(repeats):
+        for key, fn in runs.items():
+            t0 = time.perf_counter()
+            fn()
+            times[key] = min(times[key], time.perf_counter() - t0)
+    return times
+
+
 def main(argv: list[str] | None = None) -> dict[str, float]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=200_000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-control", action="store_true", help="skip python-control")
+    ap.add_argument("--phases", default="quiet,loaded", help="comma-separated: quiet, loaded")
     args = ap.parse_args(argv)
 
     Ad, Bd, Cd, Dd = benchmark_model()
     u = benchmark_input(Bd.shape[1], args.steps)
     rho = np.max(np.abs(np.linalg.eigvals(Ad)))
-    print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
     print(
         f"model: n={Ad.shape[0]} m={Bd.shape[1]} p={Cd.shape[0]} steps={args.steps} "
-        f"spectral radius={rho:.8f}"
+        f"spectral radius={rho:.8f}; {os.cpu_count()} CPUs (shared machine)"
     )
 
     system = (Ad, Bd, Cd, Dd, 1.0)
     import ltpda_py as lp
 
-    model = lp.StateSpaceModel(
-        Ad, Bd, Cd, Dd, dt=1.0, inputs=["H1", "H2"], input_units="W", output_units="K"
-    )
-    series = {
-        nm: lp.TimeSeries(u[k], fs=1.0, units="W", name=nm) for k, nm in enumerate(model.inputs)
-    }
+    model = lp.StateSpaceModel(Ad, Bd, Cd, Dd, dt=1.0, inputs=["H1", "H2"], input_units="W", output_units="K")
+    series = {nm: lp.TimeSeries(u[k], fs=1.0, units="W", name=nm) for k, nm in enumerate(model.inputs)}
 
     def simulate_ao():
         return model.simulate(series)  # recorded operation: checks, units, 30 TimeSeries, one node
 
-    runs: dict[str, Callable[[], np.ndarray]] = {
+    runs: dict[str, Callable[[], object]] = {
         "ltpda_py simulate": lambda: simulate(Ad, Bd, Cd, Dd, u),
         "ltpda_py AO simulate": simulate_ao,
+        "ltpda_py simulate (blas)": lambda: simulate(Ad, Bd, Cd, Dd, u, workers="blas"),
         "scipy dlsim": lambda: sig.dlsim(system, u.T)[1].T,
     }
     if not args.no_control:
@@ -125,35 +154,43 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         sys_c = control.ss(Ad, Bd, Cd, Dd, 1.0)
         runs["control forced_response"] = lambda: control.forced_response(sys_c, inputs=u).outputs
 
+    # correctness, outside every timing
     _, _, info = simulate_detailed(Ad, Bd, Cd, Dd, u)
     print(
         f"simulate: method={info.method} L={info.block_length} "
         f"check error={info.check_error:.2e} fallback={info.fell_back}"
     )
-
     results = {name: fn() for name, fn in runs.items()}
-    # the AO result is a Collection of TimeSeries; stacked here, outside every timing
     results["ltpda_py AO simulate"] = np.vstack([ts.y for ts in results["ltpda_py AO simulate"]])
     ref = results["scipy dlsim"]
     scale = np.max(np.abs(ref), axis=1, keepdims=True)
-    times, mems = {}, {}
-    for name, fn in runs.items():
-        times[name] = best_time(fn, args.repeats)  # same repeats for every method
-        mems[name] = peak_memory(fn)
-    ours = times["ltpda_py simulate"]
-    print(
-        f"{'method':26s} {'time [s]':>10s} {'speed-up':>9s} {'peak mem [MB]':>14s} "
-        f"{'max rel diff':>13s}"
-    )
-    out = {}
-    for name in runs:
-        diff = float(np.max(np.abs(np.asarray(results[name]) - ref) / scale))
+    diffs = {name: float(np.max(np.abs(np.asarray(r) - ref) / scale)) for name, r in results.items()}
+    assert max(diffs.values()) < 1e-10, diffs
+    one, two = (simulate(Ad, Bd, Cd, Dd, u, workers=w) for w in (1, 2))
+    assert np.array_equal(one, two) and np.array_equal(one, results["ltpda_py simulate"])
+    print("correct: all within 1e-10 of dlsim; default bit-identical for 1 and 2 workers")
+    mems = {name: peak_memory(fn) for name, fn in runs.items()}
+
+    out: dict[str, float] = {"max_rel_diff": diffs["ltpda_py simulate"]}
+    for phase in args.phases.split(","):
+        busy = start_busy_core() if phase == "loaded" else None
+        try:
+            load = os.getloadavg()[0]
+            times = run_phase(phase, runs, args.repeats)
+        finally:
+            stop(busy)
+        ours = times["ltpda_py simulate"]
         print(
-            f"{name:26s} {times[name]:10.4f} {times[name] / ours:8.1f}x "
-            f"{mems[name] / 2**20:14.1f} {diff:13.2e}"
+            f"\n[{phase}] load average {load:.2f}"
+            + (" + a busy process pinned to the other core" if busy is not None else "")
         )
-        out[name] = times[name]
-    out["max_rel_diff"] = float(np.max(np.abs(results["ltpda_py simulate"] - ref) / scale))
+        print(f"{'method':26s} {'time [s]':>10s} {'vs ours':>8s} {'peak mem [MB]':>14s} {'max rel diff':>13s}")
+        for name in runs:
+            print(
+                f"{name:26s} {times[name]:10.4f} {times[name] / ours:7.1f}x "
+                f"{mems[name] / 2**20:14.1f} {diffs[name]:13.2e}"
+            )
+            out[f"{phase}:{name}"] = times[name]
     return out
 
 
