@@ -45,6 +45,22 @@ def _rand_model(seed=0, n=4, m=2, p=3, **kw):
     )
 
 
+def _siso(a, b, c, d, inp, out, input_units, output_units, **kw):
+    """First-order block c b / (s - a) + d from port ``inp`` to port ``out``."""
+    return lp.StateSpaceModel(
+        [[a]], [[b]], [[c]], [[d]], inputs=[inp], outputs=[out], input_units=input_units,
+        output_units=output_units, **kw
+    )
+
+
+def _gain(d, inp, out, input_units, output_units, **kw):
+    """Static gain block (no states) from port ``inp`` to port ``out``."""
+    return lp.StateSpaceModel(
+        np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[d]], states=[], inputs=[inp],
+        outputs=[out], input_units=input_units, output_units=output_units, **kw
+    )
+
+
 def _second_order(w0=2 * np.pi * 0.1, zeta=0.05, gain=3.0):
     """H(s) = gain w0^2 / (s^2 + 2 zeta w0 s + w0^2): input force in N, output position in m."""
     A = [[0.0, 1.0], [-(w0**2), -2 * zeta * w0]]
@@ -157,44 +173,15 @@ def test_append_is_block_diagonal():
 
 
 def test_series_by_name_with_unit_conversion():
-    g1 = lp.StateSpaceModel(
-        [[-1.0]],
-        [[1.0]],
-        [[2.0]],
-        [[0.0]],
-        inputs=["P"],
-        outputs=["T"],
-        input_units="W",
-        output_units="mK",
-        name="g1",
-    )
-    g2 = lp.StateSpaceModel(
-        [[-3.0]],
-        [[1.0]],
-        [[1.0]],
-        [[0.5]],
-        inputs=["T"],
-        outputs=["F"],
-        input_units="K",
-        output_units="N",
-        name="g2",
-    )
+    g1 = _siso(-1.0, 1.0, 2.0, 0.0, "P", "T", "W", "mK", name="g1")
+    g2 = _siso(-3.0, 1.0, 1.0, 0.5, "T", "F", "K", "N", name="g2")
     s = lp.ssm.series(g1, g2)
     assert s.inputs == ("P",) and s.outputs == ("F",) and s.n_states == 2
     for f in (0.0, 0.05, 0.3):
         z = 2j * np.pi * f
         want = (1.0 / (z + 3.0) + 0.5) * 1e-3 * (2.0 / (z + 1.0))  # mK -> K factor 1e-3
         np.testing.assert_allclose(_tf(s, z)[0, 0], want, rtol=1e-13)
-    g3 = lp.StateSpaceModel(
-        [[-3.0]],
-        [[1.0]],
-        [[1.0]],
-        [[0.0]],
-        inputs=["temp"],
-        outputs=["F"],
-        input_units="K",
-        output_units="N",
-    )
+    g3 = _siso(-3.0, 1.0, 1.0, 0.0, "temp", "F", "K", "N")
     assert lp.ssm.series(g1, g3, connections={"temp": "T"}).n_states == 2
     with pytest.raises(KeyError, match="has no output 'temp'; its outputs are: T"):
         lp.ssm.series(g1, g3)
@@ -263,31 +250,11 @@ def test_valid_compositions_keep_their_state_names():
     assert two.states == ("block0.x1", "block1.x1")
     assert lp.ssm.series(two, g).states == ("block0.x1", "block1.x1", "x1")
 
+
 def test_feedback_equals_closed_loop_formula():
     # G(s) = 2/(s+1) (W -> K), H = 0.5 W/K: closed loop G/(1 + G H) = 2/(s + 2)
-    g = lp.StateSpaceModel(
-        [[-1.0]],
-        [[2.0]],
-        [[1.0]],
-        [[0.0]],
-        inputs=["P"],
-        outputs=["T"],
-        input_units="W",
-        output_units="K",
-        name="g",
-    )
-    h = lp.StateSpaceModel(
-        np.zeros((0, 0)),
-        np.zeros((0, 1)),
-        np.zeros((1, 0)),
-        [[0.5]],
-        states=[],
-        inputs=["T"],
-        outputs=["P"],
-        input_units="K",
-        output_units="W",
-        name="h",
-    )
+    g = _siso(-1.0, 2.0, 1.0, 0.0, "P", "T", "W", "K", name="g")
+    h = _gain(0.5, "T", "P", "K", "W", name="h")
     cl = lp.ssm.feedback(g, h)
     for f in (0.0, 0.1, 1.0):
         z = 2j * np.pi * f
@@ -310,17 +277,7 @@ def test_feedback_equals_closed_loop_formula():
         KeyError, match=r"input 'X'.*is not an output of model 'g'; its outputs are: T"
     ):
         lp.ssm.feedback(g, stray)
-    wrong_units = lp.StateSpaceModel(
-        np.zeros((0, 0)),
-        np.zeros((0, 1)),
-        np.zeros((1, 0)),
-        [[0.5]],
-        states=[],
-        inputs=["T"],
-        outputs=["P"],
-        input_units="K",
-        output_units="N",
-    )
+    wrong_units = _gain(0.5, "T", "P", "K", "N")
     with pytest.raises(
         UnitError,
         match=r"output 'P' of controller is in \[N\] but input 'P' of model 'g' \(plant\) is in "
