@@ -38,16 +38,35 @@ def max_workers() -> int:
     return max(1, min(n, 8))
 
 
+_holders = 0
+_limit = None
+
+
 @contextmanager
 def single_threaded_blas() -> Iterator[None]:
-    """Hold every loaded BLAS at one thread inside the block (process-wide; restored after)."""
-    global _controller
-    if _controller is None:
-        from threadpoolctl import ThreadpoolController
+    """Hold every loaded BLAS at one thread inside the block (process-wide; restored after).
 
-        _controller = ThreadpoolController()
-    with _controller.limit(limits=1, user_api="blas"):
+    Re-entrant and safe across threads: the first caller sets the limit and the last one to
+    leave restores the previous thread counts (nested, unsynchronised limits could
+    otherwise restore in the wrong order and leave the BLAS at one thread).
+    """
+    global _controller, _holders, _limit
+    with _lock:
+        if _holders == 0:
+            if _controller is None:
+                from threadpoolctl import ThreadpoolController
+
+                _controller = ThreadpoolController()
+            _limit = _controller.limit(limits=1, user_api="blas")
+        _holders += 1
+    try:
         yield
+    finally:
+        with _lock:
+            _holders -= 1
+            if _holders == 0 and _limit is not None:
+                _limit.restore_original_limits()
+                _limit = None
 
 
 def _executor() -> ThreadPoolExecutor:

@@ -115,3 +115,27 @@ def test_worker_choice_tries_each_then_follows_the_faster(monkeypatch):
         wc.record("k", 2, 0.01)
         wc.record("k", 1, 0.1)
     assert [wc.pick("k") for _ in range(3)].count(2) >= 2
+
+
+def test_blas_threads_restored_after_concurrent_simulations():
+    import threading
+
+    from threadpoolctl import threadpool_info
+
+    before = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    A, B, C, D = _model(n=5, m=1, p=2)
+    u = np.random.default_rng(3).standard_normal((1, 16 * 4100))
+    ref = simulate(A, B, C, D, u, block_length=16, workers=2)
+    outs = [None] * 4
+
+    def run(k):
+        outs[k] = simulate(A, B, C, D, u, block_length=16, workers=1 + k % 2)
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for y in outs:
+        np.testing.assert_array_equal(y, ref)
+    assert [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"] == before
