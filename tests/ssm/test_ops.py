@@ -468,3 +468,16 @@ def test_unique_state_names_property():
         assert unique_state_names(models) == out
 
     check()
+
+
+def test_pre_split_import_path_still_works():
+    # issue 10 split ops.py by concept; the old module re-exports the same operations
+    import ltpda_py.ssm.ops as ops
+
+    names = {"append", "balred", "bode", "dcgain", "discretize", "feedback", "frequency_response", "impulse",
+             "is_stable", "minreal", "parallel", "poles", "select", "series", "simulate", "step",
+             "to_continuous", "zeros"}
+    assert set(ops.__all__) == names
+    for nm in names:
+        assert getattr(ops, nm) is getattr(lp.ssm, nm)
+    assert callable(ops._rebuild) and callable(ops._frozen) and callable(ops._qualified)
