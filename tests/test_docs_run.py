@@ -1,7 +1,8 @@
 """Every ``python`` code block of README.md and docs/*.md runs, in order, per file (issue 13).
 
 Blocks of one file share a namespace (as a reader types them one after the other) and run in
-a fresh temporary folder. A block fenced as ```` ```python no-run ```` is shown, not run: use
+a fresh temporary folder (where ``tests/`` and ``pipelines/`` of the repository are linked, so
+examples can name the test data and pipelines by relative path). A block fenced as ```` ```python no-run ```` is shown, not run: use
 that only for fragments that cannot run on their own (a signature, a placeholder).
 """
 
@@ -30,6 +31,8 @@ def blocks(path: Path) -> list[tuple[int, str]]:
 
 @pytest.mark.parametrize("path", [p for p in FILES if blocks(p)], ids=lambda p: p.name)
 def test_code_blocks_run_in_order(path, tmp_path, monkeypatch):
+    for shared in ("tests", "pipelines"):  # examples read the test data and pipelines by relative path
+        (tmp_path / shared).symlink_to(REPO / shared)
     monkeypatch.chdir(tmp_path)
     monkeypatch.syspath_prepend(str(REPO / "pipelines"))
     namespace: dict = {"__name__": "__docs__"}

@@ -149,7 +149,8 @@ def operation(
         path = public_path or _default_path(func)
         spec = OpSpec(name, version, func, wrapper, sig, path, multi_output, norm)
         versions = _REGISTRY.setdefault(name, {})
-        if version in versions and versions[version].impl.__qualname__ != func.__qualname__:
+        if version in versions and (versions[version].impl.__qualname__, versions[version].impl.__module__) != (
+                func.__qualname__, func.__module__):
             raise RuntimeError(f"operation {name} v{version} registered twice")
         versions[version] = spec
         wrapper.__ltpda_op__ = spec  # type: ignore[attr-defined]
