@@ -1,0 +1,11 @@
+"""Generic estimators of ltpda_py (issue 11): the public names in one place.
+
+``lp.analysis.estimators.<name>`` is the path that exported scripts call. See
+``docs/estimators.md`` for each estimator, its LTPDA counterpart, assumptions and how its
+uncertainty is computed and tested.
+"""
+
+from ._estimate import correlation, evaluate
+from .xfit import xfit
+
+__all__ = ["correlation", "evaluate", "xfit"]
