@@ -35,7 +35,7 @@ from . import _expression
 
 __all__ = ["LIKELIHOODS", "axis_of", "correlation", "covariance", "evaluate", "finish"]
 
-#: model kind -> builder(estimate_model_dict, data objects) -> log-likelihood(theta) (for MCMC).
+#: model kind -> builder(estimate, data objects) -> log-likelihood(theta) (for MCMC).
 LIKELIHOODS: dict[str, Callable[..., Callable[[np.ndarray], float]]] = {}
 
 

@@ -6,6 +6,7 @@ uncertainty is computed and tested.
 """
 
 from ._estimate import correlation, evaluate
+from .linlsq import linlsqsvd
 from .xfit import xfit
 
-__all__ = ["correlation", "evaluate", "xfit"]
+__all__ = ["correlation", "evaluate", "linlsqsvd", "xfit"]

@@ -227,8 +227,9 @@ def xfit(data: Series, model: str, p0: dict[str, float], units: dict[str, str] |
                             name=name or f"xfit({data.name})")
 
 
-def _likelihood(model: dict[str, Any], data: list[Any]) -> Any:
+def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
     """log L(p) = -χ²(p)/2 of an xfit (unweighted data: σ = the fit's noise scale)."""
+    model = estimate.model
     if len(data) != 1:
         raise ShapeError(f"data: an xfit likelihood needs the one fitted series, got {len(data)} objects")
     x, y, dy, _, _ = data_arrays(data[0])
