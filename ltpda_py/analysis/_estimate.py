@@ -142,9 +142,18 @@ def expression_of(estimate: ParameterEstimate, argument: str = "estimate") -> _e
         raise ShapeError(f"{argument}: estimate {estimate.name!r} has no model expression (kind "
                          f"{model.get('kind')!r}); expected one made by xfit, fdfit or whiten")
     expr = _expression.parse(model["expr"], model["variable"])
-    if tuple(expr.params) != tuple(estimate.names):
-        raise ShapeError(f"{argument}: parameters {list(estimate.names)} do not match the model's {list(expr.params)}")
+    fixed = model.get("fixed") or {}
+    free = tuple(p for p in expr.params if p not in fixed)
+    if free != tuple(estimate.names):
+        raise ShapeError(f"{argument}: parameters {list(estimate.names)} do not match the model's free "
+                         f"parameters {list(free)}")
     return expr
+
+
+def bound_model(estimate: ParameterEstimate) -> Callable[..., Any]:
+    """``f(p, x, jacobian=False)`` of an expression-model estimate (fixed parameters applied)."""
+    expr = expression_of(estimate)
+    return expr.bind(tuple(estimate.names), dict(estimate.model.get("fixed") or {}))
 
 
 @operation("analysis.evaluate", 1, public_path="lp.analysis.estimators.evaluate")
@@ -171,17 +180,17 @@ def evaluate(estimate: ParameterEstimate, like: Series, name: str | None = None)
     """
     if not isinstance(estimate, ParameterEstimate):
         raise TypeError(f"estimate: expected a ParameterEstimate, got {type(estimate).__name__}")
-    expr = expression_of(estimate)
+    f = bound_model(estimate)
     x, xu, _ = axis_of(like, "like")
     model = estimate.model
     if xu != parse_unit(model["xunits"]):
         raise UnitError(f"like: its axis is in [{unit_str(xu) or '1'}], the model's in [{model['xunits'] or '1'}]")
-    values = dict(zip(estimate.names, estimate.values))
-    y, jac = expr.evaluate(values, x, jacobian=True)
-    jr = np.real(jac).reshape(len(values), -1)
+    y, jac = f(estimate.values, x, True)
+    k = len(estimate.names)
+    jr = np.real(jac).reshape(k, -1)
     var = np.einsum("in,ij,jn->n", jr, estimate.cov, jr)
     if np.iscomplexobj(jac):
-        ji = np.imag(jac).reshape(len(values), -1)
+        ji = np.imag(jac).reshape(k, -1)
         var = var + np.einsum("in,ij,jn->n", ji, estimate.cov, ji)
     dy = frozen(np.sqrt(np.maximum(var, 0.0)).reshape(x.shape))
     yv = frozen(np.ascontiguousarray(y))

@@ -103,6 +103,20 @@ class Expression:
                 jac = jac + np.broadcast_to(d, jac.shape)
             return np.array(v), jac
 
+    def bind(self, free: tuple[str, ...], fixed: dict[str, float]) -> Any:
+        """``f(p, x, jacobian=False)`` of the free parameter vector ``p`` (order ``free``),
+        the other parameters held at ``fixed``; Jacobian rows follow ``free``."""
+        rows = [self.params.index(name) for name in free]
+
+        def call(p: np.ndarray, x: np.ndarray, jacobian: bool = False) -> Any:
+            values = {**fixed, **dict(zip(free, p))}
+            if not jacobian:
+                return self.evaluate(values, x)
+            v, jac = self.evaluate(values, x, jacobian=True)
+            return v, jac[rows]
+
+        return call
+
     # ---------------------------------------------------------------- units
     def units(self, param_units: dict[str, u.UnitBase], axis_unit: u.UnitBase) -> u.UnitBase:
         """The unit of the expression, or a :class:`UnitError` naming the offending term."""

@@ -6,7 +6,8 @@ uncertainty is computed and tested.
 """
 
 from ._estimate import correlation, evaluate
+from .fdfit import fdfit, relative_errors, window_variance_factor
 from .linlsq import linlsqsvd
 from .xfit import xfit
 
-__all__ = ["correlation", "evaluate", "linlsqsvd", "xfit"]
+__all__ = ["correlation", "evaluate", "fdfit", "linlsqsvd", "relative_errors", "window_variance_factor", "xfit"]

@@ -32,23 +32,33 @@ from ..core.series import Series
 from ..core.units import unit_str
 from . import _estimate, _expression
 
-__all__ = ["xfit", "p0_arg", "units_map_arg", "bounds_arg", "solve", "data_arrays"]
+__all__ = ["xfit", "p0_arg", "fixed_arg", "units_map_arg", "bounds_arg", "check_p0", "solve", "data_arrays"]
 
 _METHODS = ("trf", "lm")
 
 
-def p0_arg(value: Any) -> dict[str, float]:
-    """Start values: a mapping of parameter name to a finite number."""
-    if not isinstance(value, dict) or not value:
-        raise ShapeError(f"p0: expected a dict of start values {{name: number}}, got {value!r}")
-    out = {}
-    for key, v in value.items():
-        if not isinstance(key, str):
-            raise ShapeError(f"p0: parameter names must be strings, got {key!r}")
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
-            raise ShapeError(f"p0[{key!r}]: expected a finite number, got {v!r}")
-        out[key] = float(v)
-    return out
+def _values_arg(argument: str, allow_empty: bool = False):
+    def check(value: Any) -> dict[str, float] | None:
+        if allow_empty and (value is None or value == {}):
+            return None
+        if not isinstance(value, dict) or not value:
+            raise ShapeError(f"{argument}: expected a dict {{name: number}}, got {value!r}")
+        out = {}
+        for key, v in value.items():
+            if not isinstance(key, str):
+                raise ShapeError(f"{argument}: parameter names must be strings, got {key!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+                raise ShapeError(f"{argument}[{key!r}]: expected a finite number, got {v!r}")
+            out[key] = float(v)
+        return out
+
+    return check
+
+
+#: Start values: a mapping of parameter name to a finite number.
+p0_arg = _values_arg("p0")
+#: Fixed parameters: None or a mapping of parameter name to a finite number.
+fixed_arg = _values_arg("fixed", allow_empty=True)
 
 
 def units_map_arg(value: Any) -> dict[str, str] | None:
@@ -96,24 +106,32 @@ def _tol_arg(argument: str):
     return check
 
 
-def check_p0(expr: _expression.Expression, p0: dict[str, float], bounds: dict | None) -> tuple[np.ndarray, ...]:
-    """Start vector and bound vectors in the order of ``expr.params``."""
-    missing = [p for p in expr.params if p not in p0]
-    extra = sorted(set(p0) - set(expr.params))
+def check_p0(expr: _expression.Expression, p0: dict[str, float], bounds: dict | None,
+             fixed: dict[str, float] | None = None) -> tuple[Any, ...]:
+    """Free names, start vector and bound vectors (order of ``expr.params`` without ``fixed``)."""
+    fixed = fixed or {}
+    both = sorted(set(p0) & set(fixed))
+    if both:
+        raise ShapeError(f"p0, fixed: parameter(s) {both} are given as both free and fixed")
+    missing = [p for p in expr.params if p not in p0 and p not in fixed]
+    extra = sorted((set(p0) | set(fixed)) - set(expr.params))
     if missing or extra:
         raise ShapeError(f"p0: the model {expr.text!r} has parameters {list(expr.params)}; "
-                         f"missing {missing}, unknown {extra}")
+                         f"missing {missing}, unknown {extra} (give each in p0 or in fixed)")
+    free = tuple(p for p in expr.params if p not in fixed)
+    if not free:
+        raise ShapeError("p0: no free parameter to fit")
     bounds = bounds or {}
-    unknown = sorted(set(bounds) - set(expr.params))
+    unknown = sorted(set(bounds) - set(free))
     if unknown:
-        raise ShapeError(f"bounds: no parameter {unknown} in the model; parameters: {list(expr.params)}")
-    lo = np.array([-np.inf if bounds.get(p, [None])[0] is None else bounds[p][0] for p in expr.params])
-    hi = np.array([np.inf if bounds.get(p, [None, None])[1] is None else bounds[p][1] for p in expr.params])
-    x0 = np.array([p0[p] for p in expr.params])
-    outside = [p for p, v, a, b in zip(expr.params, x0, lo, hi) if not a < v < b]
+        raise ShapeError(f"bounds: no free parameter {unknown} in the model; free parameters: {list(free)}")
+    lo = np.array([-np.inf if bounds.get(p, [None])[0] is None else bounds[p][0] for p in free])
+    hi = np.array([np.inf if bounds.get(p, [None, None])[1] is None else bounds[p][1] for p in free])
+    x0 = np.array([p0[p] for p in free])
+    outside = [p for p, v, a, b in zip(free, x0, lo, hi) if not a < v < b]
     if outside:
         raise ShapeError(f"p0: start values of {outside} lie outside (or on) their bounds")
-    return x0, lo, hi
+    return free, x0, lo, hi
 
 
 def data_arrays(data: Any, argument: str = "data", *, allow_complex: bool = False) -> tuple[np.ndarray, ...]:
@@ -149,9 +167,10 @@ def solve(resid: Any, jac: Any, x0: np.ndarray, lo: np.ndarray, hi: np.ndarray, 
 
 @operation("analysis.xfit", 1, public_path="lp.analysis.estimators.xfit",
            normalize={"p0": p0_arg, "units": units_map_arg, "bounds": bounds_arg, "method": _method_arg,
-                      "ftol": _tol_arg("ftol"), "xtol": _tol_arg("xtol"), "name": name_arg})
+                      "fixed": fixed_arg, "ftol": _tol_arg("ftol"), "xtol": _tol_arg("xtol"), "name": name_arg})
 def xfit(data: Series, model: str, p0: dict[str, float], units: dict[str, str] | None = None,
-         bounds: dict[str, list[float | None]] | None = None, method: str = "trf", ftol: float = 1e-10,
+         bounds: dict[str, list[float | None]] | None = None, fixed: dict[str, float] | None = None,
+         method: str = "trf", ftol: float = 1e-10,
          xtol: float = 1e-10, max_nfev: int | None = None, name: str = "") -> ParameterEstimate:
     """Nonlinear least-squares fit of ``model`` to ``data`` (LTPDA ``ao/xfit``).
 
@@ -169,6 +188,8 @@ def xfit(data: Series, model: str, p0: dict[str, float], units: dict[str, str] |
         Unit of each parameter (default dimensionless); the model must come out in [y].
     bounds : dict, optional
         ``{name: [lower, upper]}`` (None for no bound); needs ``method="trf"``.
+    fixed : dict, optional
+        Parameters held at given values (in their ``units``), not fitted.
     method : {"trf", "lm"}
         Trust-region reflective or Levenberg-Marquardt (:func:`scipy.optimize.least_squares`).
     ftol, xtol : float
@@ -197,33 +218,31 @@ def xfit(data: Series, model: str, p0: dict[str, float], units: dict[str, str] |
     x, y, dy, xu, var = data_arrays(data)
     expr = _expression.parse(model, var)
     pu = _expression.check_units(expr, units or {}, xu, data.units)
-    x0, lo, hi = check_p0(expr, p0, bounds)
-    n, k = y.size, len(expr.params)
+    free, x0, lo, hi = check_p0(expr, p0, bounds, fixed)
+    n, k = y.size, len(free)
     if n < k or (dy is None and n == k):
         noise = "" if dy is not None else " and a noise level"
         raise ShapeError(f"data: {n} points cannot determine {k} parameters{noise}")
     w = np.ones(n) if dy is None else 1.0 / dy
-
-    def values(p: np.ndarray) -> dict[str, float]:
-        return dict(zip(expr.params, p))
+    f = expr.bind(free, fixed or {})
 
     def resid(p: np.ndarray) -> np.ndarray:
-        return (y - expr.evaluate(values(p), x)) * w
+        return (y - f(p, x)) * w
 
     def jac(p: np.ndarray) -> np.ndarray:
-        return -(expr.evaluate(values(p), x, jacobian=True)[1] * w).T
+        return -(f(p, x, True)[1] * w).T
 
     res = solve(resid, jac, x0, lo, hi, method, ftol, xtol, max_nfev)
     r = resid(res.x)
     chi2 = float(r @ r)
     dof = n - k
     scale = 1.0 if dy is not None else chi2 / dof
-    cov, diag = _estimate.covariance(jac(res.x), expr.params, scale=scale)
-    at_bound = [p for p, v, a, b in zip(expr.params, res.x, lo, hi) if v <= a or v >= b]
+    cov, diag = _estimate.covariance(jac(res.x), free, scale=scale)
+    at_bound = [p for p, v, a, b in zip(free, res.x, lo, hi) if v <= a or v >= b]
     extra = {"weighted": dy is not None, "nfev": int(res.nfev), "condition": diag["condition"],
-             "at_bound": at_bound, "noise_scale": math.sqrt(scale)}
+             "at_bound": at_bound, "noise_scale": math.sqrt(scale), "fixed": dict(fixed or {})}
     meta = _estimate.expr_model(expr, var, xu, data.units, "xfit", **extra)
-    return _estimate.finish(res.x, cov, expr.params, [pu[p] for p in expr.params], chi2=chi2, dof=dof, model=meta,
+    return _estimate.finish(res.x, cov, free, [pu[p] for p in free], chi2=chi2, dof=dof, model=meta,
                             name=name or f"xfit({data.name})")
 
 
@@ -233,11 +252,11 @@ def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
     if len(data) != 1:
         raise ShapeError(f"data: an xfit likelihood needs the one fitted series, got {len(data)} objects")
     x, y, dy, _, _ = data_arrays(data[0])
-    expr = _expression.parse(model["expr"], model["variable"])
+    f = _estimate.bound_model(estimate)
     w = 1.0 / (dy if dy is not None else np.full(y.size, model["noise_scale"]))
 
     def loglike(p: np.ndarray) -> float:
-        r = (y - expr.evaluate(dict(zip(expr.params, p)), x)) * w
+        r = (y - f(p, x)) * w
         return -0.5 * float(r @ r)
 
     return loglike
