@@ -7,10 +7,13 @@ uncertainty is computed and tested.
 
 from ._estimate import correlation, evaluate
 from .fdfit import fdfit, relative_errors, window_variance_factor
+from .fisher import fisher, fisher_matrix
 from .linlsq import linlsqsvd
 from .noise_projection import noise_projection
 from .whiten import minimum_phase_taps, whiten1D, whitening_filter
 from .xfit import xfit
 
-__all__ = ["correlation", "evaluate", "fdfit", "linlsqsvd", "relative_errors", "window_variance_factor",
-           "minimum_phase_taps", "noise_projection", "whiten1D", "whitening_filter", "xfit"]
+__all__ = [
+    "xfit", "linlsqsvd", "fdfit", "whiten1D", "whitening_filter", "noise_projection", "fisher",
+    "evaluate", "correlation", "relative_errors", "window_variance_factor", "fisher_matrix", "minimum_phase_taps",
+]
