@@ -35,7 +35,8 @@ from . import _expression
 
 __all__ = ["LIKELIHOODS", "axis_of", "correlation", "covariance", "evaluate", "finish"]
 
-#: model kind -> builder(estimate, data objects) -> log-likelihood(theta) (for MCMC).
+#: model kind -> builder(estimate, data objects) -> vectorised log-likelihood: an (m, k) array of
+#: parameter rows to an (m,) array (for MCMC).
 LIKELIHOODS: dict[str, Callable[..., Callable[[np.ndarray], float]]] = {}
 
 

@@ -91,13 +91,17 @@ class Expression:
         :attr:`params`.
         """
         x = np.asarray(x, dtype=np.float64)
+        if not jacobian:  # parameters may be arrays (e.g. (m, 1) for m parameter vectors at once)
+            env = {name: np.asarray(values[name], dtype=np.float64) for name in self.params}
+            with np.errstate(all="ignore"):
+                v, _ = _eval(self._tree, env, x, {}, 0)
+                shape = np.broadcast_shapes(np.shape(v), x.shape, *(np.shape(a) for a in env.values()))
+                return np.array(np.broadcast_to(v, shape))
         env = {name: np.float64(values[name]) for name in self.params}
-        index = {name: i for i, name in enumerate(self.params)} if jacobian else {}
+        index = {name: i for i, name in enumerate(self.params)}
         with np.errstate(all="ignore"):
             v, d = _eval(self._tree, env, x, index, len(self.params))
             v = np.broadcast_to(np.asarray(v), x.shape)
-            if not jacobian:
-                return np.array(v)
             jac = np.zeros((len(self.params),) + x.shape, dtype=np.result_type(v, np.float64))
             if d is not None:
                 jac = jac + np.broadcast_to(d, jac.shape)
@@ -105,10 +109,15 @@ class Expression:
 
     def bind(self, free: tuple[str, ...], fixed: dict[str, float]) -> Any:
         """``f(p, x, jacobian=False)`` of the free parameter vector ``p`` (order ``free``),
-        the other parameters held at ``fixed``; Jacobian rows follow ``free``."""
+        the other parameters held at ``fixed``; Jacobian rows follow ``free``. A 2-D ``p``
+        (one parameter vector per row) gives one model row per vector."""
         rows = [self.params.index(name) for name in free]
 
         def call(p: np.ndarray, x: np.ndarray, jacobian: bool = False) -> Any:
+            p = np.asarray(p, dtype=np.float64)
+            if p.ndim == 2:  # a batch of parameter vectors (rows): result (m, n), no Jacobian
+                values = {**fixed, **{name: p[:, i : i + 1] for i, name in enumerate(free)}}
+                return self.evaluate(values, x)
             values = {**fixed, **dict(zip(free, p))}
             if not jacobian:
                 return self.evaluate(values, x)

@@ -234,8 +234,9 @@ def fdfit(data: FrequencySeries, model: str, p0: dict[str, float], units: dict[s
 
 
 def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
-    """Log-likelihood of a frequency-domain fit: Whittle (Gamma) for a model-weighted PSD fit,
-    Gaussian with the data's errors otherwise; divided by ``variance_factor``."""
+    """Vectorised log-likelihood (parameter rows P) of a frequency-domain fit: Whittle (Gamma)
+    for a model-weighted PSD fit, Gaussian with the data's errors otherwise; divided by
+    ``variance_factor``."""
     model = estimate.model
     if len(data) != 1 or not isinstance(data[0], FrequencySeries):
         raise ShapeError("data: an fdfit likelihood needs the one fitted FrequencySeries")
@@ -248,27 +249,28 @@ def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
     if is_complex:
         sig = np.asarray(spec.dy)[keep] / math.sqrt(2.0)
 
-        def loglike(p: np.ndarray) -> float:
+        def loglike(p: np.ndarray) -> np.ndarray:
             d = (y - g(p, f)) / sig
-            return -0.5 * float(np.sum(d.real**2 + d.imag**2)) / vf
+            return -0.5 * np.sum(d.real**2 + d.imag**2, axis=-1) / vf
 
         return loglike
     rel = relative_errors(spec)[keep]
     if model["weights"] == "data":
         sig = rel * y
 
-        def loglike(p: np.ndarray) -> float:
+        def loglike(p: np.ndarray) -> np.ndarray:
             d = (y - g(p, f)) / sig
-            return -0.5 * float(d @ d) / vf
+            return -0.5 * np.sum(d * d, axis=-1) / vf
 
         return loglike
     kk = 1.0 / rel**2
 
-    def loglike(p: np.ndarray) -> float:
+    def loglike(p: np.ndarray) -> np.ndarray:
         s = np.real(g(p, f))
-        if np.any(s <= 0) or not np.all(np.isfinite(s)):
-            return -math.inf
-        return -float(np.sum(kk * (np.log(s) + y / s))) / vf
+        with np.errstate(all="ignore"):
+            out = -np.sum(kk * (np.log(s) + y / s), axis=-1) / vf
+        bad = np.any(~(s > 0), axis=-1) | ~np.all(np.isfinite(s), axis=-1)
+        return np.where(bad, -np.inf, out)
 
     return loglike
 

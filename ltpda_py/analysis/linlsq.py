@@ -158,8 +158,9 @@ def linlsqsvd(y: Series, regressors: list[Series], constant: bool = False, names
 
 
 def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
-    """log L(p) = -χ²/2 of a linear fit (also of :func:`ltpda_py.dsp.fit.lscov`); ``data`` is
-    ``[y, *regressors]``; unweighted fits use σ² = χ²/ν of the fit."""
+    """Vectorised log L(P) = -χ²/2 (parameter rows P) of a linear fit (also of
+    :func:`ltpda_py.dsp.fit.lscov`); ``data`` is ``[y, *regressors]``; unweighted fits use
+    σ² = χ²/ν of the fit."""
     model = estimate.model
     n_reg = int(model["n_regressors"])
     if len(data) != n_reg + 1:
@@ -172,9 +173,9 @@ def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
     sigma = math.sqrt(estimate.chi2 / estimate.dof) if dy is None else 1.0
     w = 1.0 / (dy if dy is not None else np.full(yv.size, sigma))
 
-    def loglike(p: np.ndarray) -> float:
-        r = (yv - a @ p) * w
-        return -0.5 * float(r @ r)
+    def loglike(p: np.ndarray) -> np.ndarray:
+        r = (yv - p @ a.T) * w
+        return -0.5 * np.sum(r * r, axis=-1)
 
     return loglike
 

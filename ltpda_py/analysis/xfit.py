@@ -247,17 +247,20 @@ def xfit(data: Series, model: str, p0: dict[str, float], units: dict[str, str] |
 
 
 def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
-    """log L(p) = -χ²(p)/2 of an xfit (unweighted data: σ = the fit's noise scale)."""
+    """Vectorised log L(P) = -χ²/2 of an xfit for parameter rows P (unweighted data: σ = the
+    fit's noise scale)."""
     model = estimate.model
     if len(data) != 1:
         raise ShapeError(f"data: an xfit likelihood needs the one fitted series, got {len(data)} objects")
     x, y, dy, _, _ = data_arrays(data[0])
+    if dy is None and model.get("weighted"):
+        raise ShapeError("data: the fit was weighted by dy, but this series has no dy")
     f = _estimate.bound_model(estimate)
     w = 1.0 / (dy if dy is not None else np.full(y.size, model["noise_scale"]))
 
-    def loglike(p: np.ndarray) -> float:
+    def loglike(p: np.ndarray) -> np.ndarray:
         r = (y - f(p, x)) * w
-        return -0.5 * float(r @ r)
+        return -0.5 * np.sum(r * r, axis=-1)
 
     return loglike
 
