@@ -131,7 +131,8 @@ def fdfit(data: FrequencySeries, model: str, p0: dict[str, float], units: dict[s
           weights: str | None = None, fmin: float | None = None, fmax: float | None = None,
           variance_factor: float = 1.0, method: str = "trf", ftol: float = 1e-10, xtol: float = 1e-10,
           max_nfev: int | None = None, name: str = "") -> ParameterEstimate:
-    """Fit a model PSD (real data) or transfer function (complex data) in the frequency domain.
+    """Fit a model PSD (real data) or transfer function (complex data) in the frequency domain
+    (LTPDA: ``ao/xfit`` of a spectrum weighted by its ``dy``; ``ssm`` frequency-domain fits).
 
     Parameters
     ----------

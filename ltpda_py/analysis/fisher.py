@@ -116,7 +116,8 @@ def _noise_psd(noise: Any, f: np.ndarray, want: Any, band: np.ndarray) -> np.nda
 def fisher(design: Series, model: str, params: dict[str, float], units: dict[str, str] | None = None,
            fixed: dict[str, float] | None = None, sigma: Any = None, noise: Any = None, fmin: float | None = None,
            fmax: float | None = None, name: str = "") -> ParameterEstimate:
-    """Fisher information and Cramér-Rao bound of measuring ``model`` on ``design``.
+    """Fisher information and Cramér-Rao bound of measuring ``model`` on ``design`` (LTPDA:
+    the Fisher matrix of experiment design, ``ao/fisher`` / ``ssm`` optimal design).
 
     Parameters
     ----------

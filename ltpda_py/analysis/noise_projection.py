@@ -156,6 +156,8 @@ def noise_projection(model: StateSpaceModel, inputs: Any, cross: Any = None, out
         if np.any(lam[:, 0] < -1e-9 * np.maximum(lam[:, -1], 0)):
             raise ShapeError("cross: the input cross-spectral matrix is not positive semi-definite at some frequency "
                              "(|S_ab|² > S_aa S_bb: coherence above 1)")
+    if outputs is not None and (isinstance(outputs, str) or not isinstance(outputs, (list, tuple))):
+        raise ShapeError(f"outputs: expected a list of output names, got {outputs!r}")
     outs = list(model.outputs) if outputs is None else list(outputs)
     oi = []
     for o in outs:

@@ -113,3 +113,5 @@ def test_bad_input() -> None:
         noise_projection(_adder(), {"u1": ok}, cross={"u1,u2": big})
     with pytest.raises(KeyError, match="no output"):
         noise_projection(_lowpass(), {"P": s}, outputs=["X"])
+    with pytest.raises(ShapeError, match="list of output names"):
+        noise_projection(_lowpass(), {"P": s}, outputs="T")

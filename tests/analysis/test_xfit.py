@@ -97,6 +97,14 @@ def test_replay_and_save_load(tmp_path) -> None:
     lp.replay(curve)
 
 
+def test_exported_script_rebuilds_the_fit() -> None:
+    est = xfit(_data(8), MODEL, p0=P0, units=UNITS, fixed=None)
+    ns: dict = {}
+    exec(est.history.to_script(), ns)  # the script calls lp.analysis.estimators.xfit with the model text
+    assert ns["result"].values.tobytes() == est.values.tobytes()
+    assert ns["result"].history.id == est.history.id
+
+
 def test_units_are_checked() -> None:
     ts = _data(6)
     with pytest.raises(UnitError, match="dimensionless"):
@@ -144,6 +152,22 @@ def test_expression_parse_never_crashes(text) -> None:
     vals = {p: 1.5 for p in expr.params}
     v, j = expr.evaluate(vals, np.linspace(0.1, 2.0, 5), jacobian=True)
     assert v.shape == (5,) and j.shape == (len(expr.params), 5)
+
+
+_NUM = st.one_of(st.floats(-1e3, 1e3), st.sampled_from([np.nan, np.inf, -np.inf]), st.integers(-5, 100),
+                 st.booleans(), st.text(max_size=3), st.none())
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.dictionaries(st.sampled_from(["A", "tau", "c", "z"]), _NUM, max_size=4),
+       st.dictionaries(st.sampled_from(["A", "tau", "c", "z"]), st.lists(_NUM, max_size=3), max_size=3))
+def test_start_values_and_bounds_are_checked(p0, bounds) -> None:
+    ts = _data(9)
+    try:
+        est = xfit(ts, MODEL, p0=p0, units=UNITS, bounds=bounds, max_nfev=50)
+    except ShapeError:
+        return  # refused with the library's error (never a bare numpy/scipy exception)
+    assert set(p0) == {"A", "tau", "c"} and np.all(np.isfinite(est.values))
 
 
 def test_expression_jacobian_matches_finite_differences() -> None:
