@@ -61,9 +61,14 @@ def test_data_weights_are_biased_low() -> None:
 def test_hann_window_needs_the_bin_correlation_factor() -> None:
     factor = window_variance_factor(get_window("hanning", NFFT))
     assert factor == pytest.approx(35 / 18, rel=0.02)
-    bare = pull_summary(_pulls(16, window="hanning"))
-    assert bare["std"].min() > 1.2  # errors of independent bins are too small by ~sqrt(35/18)
-    check_pulls(_pulls(16, window="hanning", variance_factor=factor), label="fdfit hann")
+    pulls = _pulls(16, window="hanning", variance_factor=factor)
+    check_pulls(pulls, label="fdfit hann")
+    # without the factor the errors are those of independent bins, too small by sqrt(factor)
+    spec = _ma1(0, 16).psd(nfft=NFFT, window="hanning", overlap=0.0, detrend_order=-1)
+    a, b = fdfit(spec, MA1, **_kw("hanning")), fdfit(spec, MA1, **_kw("hanning"), variance_factor=factor)
+    np.testing.assert_array_equal(a.values, b.values)
+    np.testing.assert_allclose(b.errors, a.errors * np.sqrt(factor), rtol=1e-12)
+    assert pull_summary(pulls * np.sqrt(factor))["std"].min() > 1.2
 
 
 def test_dy_and_navs_give_the_same_fit() -> None:
