@@ -17,7 +17,8 @@ weighted least squares to a fixed point; its stationarity condition
 :math:`\\sum_i K_i\\,\\partial_a S_i (S_i - \\hat S_i)/S_i^2 = 0` is that of the Whittle (Gamma)
 likelihood, so the estimate is its maximum and is unbiased for large :math:`K`.
 ``weights="data"`` uses :math:`\\sigma_i = r_i \\hat S_i` (the plain weighted fit of a spectrum
-with its ``dy``, as in LTPDA); it is biased low by about :math:`1/K` relative, because the
+with its ``dy``, as in LTPDA); it is biased low by about :math:`2/K` relative (a level fitted
+to Gamma-distributed bins with weights :math:`1/\\hat S^2` is :math:`S(K-2)/K`), because the
 weights are correlated with the data. The covariance is
 :math:`(J_w^T J_w)^{-1}\\times` ``variance_factor`` — the Fisher information of the Whittle
 likelihood at the estimate; it is not rescaled by :math:`\\chi^2/\\nu`.

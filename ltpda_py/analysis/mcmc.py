@@ -6,7 +6,8 @@
    Gaussian :math:`-\\chi^2/2` for xfit, linlsqsvd/lscov and transfer-function fdfit; the
    Whittle (Gamma) likelihood for a model-weighted PSD fdfit. The prior is flat, restricted
    to the box ``bounds`` when given (:math:`-\\infty` outside).
-2. The walkers start in a ball around the best fit, ``best + spread * sigma * N(0, 1)``, and
+2. The walkers start around the best fit, drawn from ``N(best, spread² C)`` with the fit's
+   covariance ``C`` (so the ensemble starts at the posterior's scale and shape), and
    are advanced by :class:`emcee.EnsembleSampler` (affine-invariant stretch move; the
    likelihood is evaluated for all walkers of a step at once, ``vectorize=True``). All random
    numbers come from ``seed`` (recorded; drawn from OS entropy and recorded when None): a
@@ -70,7 +71,7 @@ def _data_list(value: Any) -> list[Any]:
                       "bounds": bounds_arg, "spread": positive_float("spread"), "name": name_arg})
 def mcmc(fit: ParameterEstimate, data: Any, nwalkers: int = 32, nsteps: int = 2000, burn: int | None = None,
          thin: int = 1, seed: int | None = None, bounds: dict[str, list[float | None]] | None = None,
-         spread: float = 0.1, name: str = "") -> Collection:
+         spread: float = 1.0, name: str = "") -> Collection:
     """Sample the posterior of a fit with emcee (LTPDA ``ao/mcmc``).
 
     Parameters
@@ -95,7 +96,7 @@ def mcmc(fit: ParameterEstimate, data: Any, nwalkers: int = 32, nsteps: int = 20
     bounds : dict, optional
         ``{name: [lower, upper]}``: uniform prior box (default flat, unbounded).
     spread : float
-        Initial ball radius in units of the fit's standard errors.
+        Scale of the walkers' start distribution ``N(best, spread² C)``.
     name : str
         Collection name (default ``mcmc(<fit name>)``).
 
@@ -150,8 +151,7 @@ def mcmc(fit: ParameterEstimate, data: Any, nwalkers: int = 32, nsteps: int = 20
         raise ShapeError("fit: the likelihood is not finite at the fit's values (do the data match the fit?)")
     seeds = np.random.SeedSequence(seed).spawn(2)
     start_rng = np.random.Generator(np.random.PCG64(seeds[0]))
-    sigma = np.where(fit.errors > 0, fit.errors, np.maximum(np.abs(best), 1.0) * 1e-6)
-    p0 = best + spread * sigma * start_rng.standard_normal((nwalkers, k))
+    p0 = best + spread * start_rng.standard_normal((nwalkers, k)) @ _start_factor(fit).T
     p0 = np.clip(p0, np.nextafter(lo, hi), np.nextafter(hi, lo))
     sampler = emcee.EnsembleSampler(nwalkers, k, log_prob, vectorize=True)
     sampler.random_state = np.random.RandomState(np.random.MT19937(seeds[1])).get_state()
@@ -188,6 +188,16 @@ def mcmc(fit: ParameterEstimate, data: Any, nwalkers: int = 32, nsteps: int = 20
     members["log_prob"] = Constant._make(value=frozen(np.ascontiguousarray(lp_all)), dy=None, units=DIMENSIONLESS,
                                          name="log_prob", description="log posterior (steps x walkers)")
     return make_collection(members, name=name or f"mcmc({fit.name})")
+
+
+def _start_factor(fit: ParameterEstimate) -> np.ndarray:
+    """``L`` with ``L Lᵀ`` = the fit's covariance (Cholesky; the diagonal where it is singular)."""
+    cov = np.asarray(fit.cov, dtype=np.float64)
+    try:
+        return np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        err = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        return np.diag(np.where(err > 0, err, np.maximum(np.abs(fit.values), 1.0) * 1e-6))
 
 
 def corner_plot(result: Collection, truths: dict[str, float] | None = None, bins: int = 30) -> Any:

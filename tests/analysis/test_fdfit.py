@@ -1,7 +1,7 @@
 """fdfit: frequency-domain fits of PSDs and transfer functions.
 
 Oracles: the analytic expected Welch estimate of an MA(1) process (pulls of its parameters
-over 200 seeded realisations, from spectra made by lp.dsp.spectral.psd); the known 1/K bias of
+over 200 seeded realisations, from spectra made by lp.dsp.spectral.psd); the known 2/K bias of
 data-weighted spectrum fits; the Hann-window bin-correlation factor 35/18 in the pull width;
 scipy.optimize.curve_fit on the stacked real and imaginary parts of a transfer function.
 """
@@ -55,7 +55,7 @@ def test_psd_fit_pulls_model_weights() -> None:
 
 def test_data_weights_are_biased_low() -> None:
     p = pull_summary(_pulls(8, weights="data"))
-    assert p["mean"][0] < -2.0  # S0 biased low by ~1/K relative (weights correlated with the data)
+    assert p["mean"][0] < -2.0  # S0 biased low by ~2/K relative (weights correlated with the data)
 
 
 def test_hann_window_needs_the_bin_correlation_factor() -> None:
