@@ -226,7 +226,7 @@ def fdfit(data: FrequencySeries, model: str, p0: dict[str, float], units: dict[s
     r = resid(res.x)
     chi2 = float(r @ r)
     cov, diag = _estimate.covariance(jac(res.x), free, scale=variance_factor)
-    at_bound = [p for p, v, a, b in zip(free, res.x, lo, hi) if v <= a or v >= b]
+    at_bound = [p for p, active in zip(free, res.active_mask) if active != 0]
     extra = {"weights": mode, "fmin": fmin, "fmax": fmax, "variance_factor": variance_factor,
              "iterations": iterations, "nfev": int(res.nfev), "condition": diag["condition"], "at_bound": at_bound,
              "fixed": dict(fixed or {}), "n_used": int(f.size)}

@@ -29,7 +29,7 @@ from ..core.estimate import ParameterEstimate
 from ..core.normalize import name_arg
 from ..core.registry import operation
 from ..core.series import Series
-from ..core.units import unit_str
+from ..core.units import parse_unit, unit_str
 from . import _estimate, _expression
 
 __all__ = ["xfit", "p0_arg", "fixed_arg", "units_map_arg", "bounds_arg", "check_p0", "solve", "data_arrays"]
@@ -67,8 +67,6 @@ def units_map_arg(value: Any) -> dict[str, str] | None:
         return None
     if not isinstance(value, dict):
         raise ShapeError(f"units: expected a dict {{parameter: unit}}, got {value!r}")
-    from ..core.units import parse_unit
-
     return {str(k): unit_str(parse_unit(v, f"units[{k!r}]")) for k, v in value.items()}
 
 
@@ -238,7 +236,7 @@ def xfit(data: Series, model: str, p0: dict[str, float], units: dict[str, str] |
     dof = n - k
     scale = 1.0 if dy is not None else chi2 / dof
     cov, diag = _estimate.covariance(jac(res.x), free, scale=scale)
-    at_bound = [p for p, v, a, b in zip(free, res.x, lo, hi) if v <= a or v >= b]
+    at_bound = [p for p, active in zip(free, res.active_mask) if active != 0]
     extra = {"weighted": dy is not None, "nfev": int(res.nfev), "condition": diag["condition"],
              "at_bound": at_bound, "noise_scale": math.sqrt(scale), "fixed": dict(fixed or {})}
     meta = _estimate.expr_model(expr, var, xu, data.units, "xfit", **extra)

@@ -113,6 +113,17 @@ def test_transfer_function_matches_curve_fit() -> None:
     assert est.dof == 2 * f.size - 2
 
 
+def test_transfer_function_curve_uncertainty() -> None:
+    _, _, data = _tf(4)
+    est = fdfit(data, TF, **TFKW)
+    curve = evaluate(est, data)
+    g, fc = est.values
+    np.testing.assert_allclose(curve.y, g / (1 + 1j * data.f / fc), rtol=1e-12)
+    jac = np.array([1 / (1 + 1j * data.f / fc), g * 1j * data.f / fc**2 / (1 + 1j * data.f / fc) ** 2])
+    var = sum(np.einsum("in,ij,jn->n", part, est.cov, part) for part in (jac.real, jac.imag))
+    np.testing.assert_allclose(curve.dy, np.sqrt(var), rtol=1e-10)
+
+
 def test_transfer_function_pulls() -> None:
     pulls = [(e.values - [3.0, 0.4]) / e.errors for e in (fdfit(_tf(100 + s)[2], TF, **TFKW) for s in range(200))]
     check_pulls(np.array(pulls), label="fdfit tf")

@@ -182,3 +182,26 @@ def test_expression_jacobian_matches_finite_differences() -> None:
         dn[p] -= h
         np.testing.assert_allclose(jac[i], (expr.evaluate(up, x) - expr.evaluate(dn, x)) / (2 * h), rtol=1e-6,
                                    atol=1e-9)
+
+
+def test_other_axes_and_methods() -> None:
+    rng = np.random.default_rng(12)
+    x = np.linspace(0.5, 3.0, 60)
+    xy = lp.XYData(x, 1.5 * x**2 + rng.normal(0, 0.01, x.size), xunits="m", units="N", dy=0.01, name="xy")
+    est = xfit(xy, "k*x**2", p0={"k": 1.0}, units={"k": "N/m2"}, method="lm")
+    p, cov = curve_fit(lambda xx, k: k * xx**2, x, xy.y, p0=[1.0], sigma=np.full(x.size, 0.01), absolute_sigma=True)
+    np.testing.assert_allclose(est.values, p, rtol=1e-8)
+    np.testing.assert_allclose(est.cov, cov, rtol=1e-5)
+    assert str(est.units[0]) == "N / m2"
+    curve = evaluate(est, xy)
+    assert isinstance(curve, lp.XYData) and curve.xunits == xy.xunits
+    f = np.linspace(1e-3, 1.0, 50)
+    fsr = lp.FrequencySeries(f, 2.0 * f + rng.normal(0, 0.01, f.size), units="V", dy=0.01, name="fs")
+    est_f = xfit(fsr, "g*f", p0={"g": 1.0}, units={"g": "V s"})
+    assert est_f["g"][0] == pytest.approx(2.0, abs=5 * est_f["g"][1])
+    with pytest.raises(ShapeError, match="lm"):
+        xfit(xy, "k*x**2", p0={"k": 1.0}, units={"k": "N/m2"}, method="lm", bounds={"k": [0.0, None]})
+    hit = xfit(xy, "k*x**2", p0={"k": 1.0}, units={"k": "N/m2"}, bounds={"k": [0.0, 1.2]})
+    assert hit.model["at_bound"] == ["k"]
+    with pytest.raises(UnitError, match="axis"):
+        evaluate(est, _data(1))
