@@ -70,19 +70,50 @@ def _fopt(argument: str):
     return check
 
 
-def window_variance_factor(window: np.ndarray) -> float:
-    """Variance inflation of a smooth fit to a windowed periodogram, :math:`N\\sum w^4/(\\sum w^2)^2`.
+def window_variance_factor(window: np.ndarray, overlap: float = 0.0, navs: int | None = None) -> float:
+    """Variance inflation of a smooth fit to a Welch spectrum over independent bins and segments.
 
-    Neighbouring bins of a windowed, non-overlapping periodogram are correlated (coefficient
-    :math:`|\\rho_k|^2` at a distance of k bins); for a model smooth over a few bins the
-    variance of the fitted parameters is that of independent bins times
-    :math:`\\sum_k |\\rho_k|^2`, which equals this factor: 1 for the rectangular window, 35/18
-    for Hann.
+    The relative error ``1/sqrt(navs)`` of each bin assumes independent bins and segments. For
+    a window :math:`w` of length :math:`N`, segments shifted by :math:`D = N - \\mathrm{round}(
+    \\text{overlap}\\,N)` samples and :math:`K` = ``navs`` segments, the variance of a
+    parameter fitted with a model smooth over a few bins is that of independent bins times
+
+    .. math::
+
+        \\frac{N}{(\\sum_n w_n^2)^2}\\Big[\\sum_n w_n^4 + 2\\sum_{j=1}^{K-1}\\big(1 - \\tfrac{j}{K}\\big)
+        \\sum_n w_n^2 w_{n+jD}^2\\Big]
+
+    (the sum over bin offsets of the squared correlation of periodogram bins within and
+    across segments). Without overlap it is :math:`N\\sum w^4/(\\sum w^2)^2`: 1 for the
+    rectangular window, 35/18 for Hann.
+
+    Parameters
+    ----------
+    window : ndarray
+        The window samples (e.g. :func:`ltpda_py.dsp.windows.get_window`).
+    overlap : float
+        Segment overlap fraction in [0, 1) (as given to ``psd``).
+    navs : int, optional
+        Number of averaged segments (needed when ``overlap > 0``; the spectrum's ``navs``).
     """
     w = np.asarray(window, dtype=np.float64)
     if w.ndim != 1 or w.size < 2 or not np.all(np.isfinite(w)) or not np.any(w):
         raise ShapeError("window: expected a 1-D array of finite window samples")
-    return float(w.size * np.sum(w**4) / np.sum(w**2) ** 2)
+    if isinstance(overlap, bool) or not isinstance(overlap, (int, float)) or not 0.0 <= overlap < 1.0:
+        raise ShapeError(f"overlap: expected a fraction in [0, 1), got {overlap!r}")
+    n = w.size
+    w2 = w**2
+    total = float(np.sum(w2**2))
+    noverlap = min(int(np.floor(overlap * n + 0.5)), n - 1)
+    if noverlap:
+        if isinstance(navs, bool) or not isinstance(navs, (int, np.integer)) or navs < 1:
+            raise ShapeError(f"navs: overlapping segments need the number of averages, got {navs!r}")
+        step = n - noverlap
+        for j in range(1, int(navs)):
+            if j * step >= n:
+                break
+            total += 2.0 * (1.0 - j / navs) * float(np.sum(w2[j * step :] * w2[: n - j * step]))
+    return float(n * total / np.sum(w2) ** 2)
 
 
 def relative_errors(spec: FrequencySeries) -> np.ndarray:

@@ -15,7 +15,7 @@ from scipy.optimize import curve_fit
 import ltpda_py as lp
 from ltpda_py.analysis.estimators import evaluate, fdfit, window_variance_factor
 from ltpda_py.core.errors import ShapeError, UnitError
-from ltpda_py.dsp.windows import get_window
+from ltpda_py.dsp.windows import get_window, recommended_overlap
 from ltpda_py.testing.pulls import check_pulls, pull_summary
 
 NFFT = 256
@@ -40,10 +40,10 @@ def _ma1(seed: int, navs: int) -> lp.TimeSeries:
     return lp.TimeSeries(x[1:] - A * x[:-1], fs=1.0, units="m", name="y")
 
 
-def _pulls(navs: int, window: str = "rectangular", **kw) -> np.ndarray:
+def _pulls(navs: int, window: str = "rectangular", overlap: float = 0.0, **kw) -> np.ndarray:
     out = []
     for seed in range(200):
-        spec = _ma1(seed, navs).psd(nfft=NFFT, window=window, overlap=0.0, detrend_order=-1)
+        spec = _ma1(seed, navs).psd(nfft=NFFT, window=window, overlap=overlap, detrend_order=-1)
         est = fdfit(spec, MA1, **_kw(window), **kw)
         out.append((est.values - [S0, A]) / est.errors)
     return np.array(out)
@@ -69,6 +69,14 @@ def test_hann_window_needs_the_bin_correlation_factor() -> None:
     np.testing.assert_array_equal(a.values, b.values)
     np.testing.assert_allclose(b.errors, a.errors * np.sqrt(factor), rtol=1e-12)
     assert pull_summary(pulls * np.sqrt(factor))["std"].min() > 1.2
+
+
+def test_overlapping_bh92_segments_need_the_welch_factor() -> None:
+    rov = recommended_overlap("bh92")
+    spec = _ma1(0, 8).psd(nfft=NFFT, window="bh92", detrend_order=-1)  # default overlap: 66.1 %
+    factor = window_variance_factor(get_window("bh92", NFFT), rov, int(spec.navs))
+    assert spec.navs == 21 and factor > 2.5
+    check_pulls(_pulls(8, window="bh92", overlap=rov, variance_factor=factor), label="fdfit bh92 overlap")
 
 
 def test_dy_and_navs_give_the_same_fit() -> None:
