@@ -107,6 +107,17 @@ def test_whittle_posterior_of_a_psd_fit() -> None:
     np.testing.assert_allclose(post.errors / fit.errors, 1.0, atol=0.2)  # Whittle Fisher = posterior width
 
 
+def test_dsp_lscov_fit_and_unweighted_data() -> None:
+    y = _y(9)
+    bare = lp.TimeSeries(y.y, fs=1.0, units="K", name="T")  # no dy: σ² = χ²/ν of the fit
+    fit = dspfit.lscov(bare, [REG], constant=True)
+    post = mcmc(fit, [bare, REG], nwalkers=8, nsteps=600, seed=4)["posterior"]
+    np.testing.assert_allclose(post.errors / fit.errors, 1.0, atol=0.25)
+    assert np.all(np.abs(post.values - fit.values) < 0.5 * fit.errors)
+    with pytest.raises(ShapeError, match="no dy"):
+        mcmc(linlsqsvd(y, [REG], constant=True), [bare, REG], nsteps=20)
+
+
 def test_corner_plot(linear) -> None:
     import matplotlib.pyplot as plt
 
