@@ -80,6 +80,9 @@ def bounds_arg(value: Any) -> dict[str, list[float | None]] | None:
     for key, pair in value.items():
         if not isinstance(pair, (list, tuple)) or len(pair) != 2:
             raise ShapeError(f"bounds[{key!r}]: expected [lower, upper], got {pair!r}")
+        for b in pair:
+            if b is not None and (isinstance(b, bool) or not isinstance(b, (int, float, np.integer, np.floating))):
+                raise ShapeError(f"bounds[{key!r}]: expected numbers or None, got {pair!r}")
         lo, hi = (None if b is None else float(b) for b in pair)
         if (lo is not None and math.isnan(lo)) or (hi is not None and math.isnan(hi)):
             raise ShapeError(f"bounds[{key!r}]: NaN bound")

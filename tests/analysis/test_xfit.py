@@ -158,7 +158,7 @@ _NUM = st.one_of(st.floats(-1e3, 1e3), st.sampled_from([np.nan, np.inf, -np.inf]
                  st.booleans(), st.text(max_size=3), st.none())
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(st.dictionaries(st.sampled_from(["A", "tau", "c", "z"]), _NUM, max_size=4),
        st.dictionaries(st.sampled_from(["A", "tau", "c", "z"]), st.lists(_NUM, max_size=3), max_size=3))
 def test_start_values_and_bounds_are_checked(p0, bounds) -> None:
