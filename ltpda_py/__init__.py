@@ -10,7 +10,7 @@ replayed exactly, exported as a runnable script, and drawn.
 Unit("W")
 """
 
-from . import core, dsp, exec, io, lpf, matfile, ssm, view
+from . import analysis, core, dsp, exec, io, lpf, matfile, ssm, view
 from .core import (
     SUPPORTED_UFUNCS,
     AnalysisObject,
@@ -53,7 +53,7 @@ __all__ = [
     "TamperError", "TimeSeries", "UnitError", "UnknownOperationError", "XYData", "apply_ufunc", "core",
     "dsp", "io", "join", "load", "noise", "operation", "registered", "replay", "replay_many", "save",
     "split", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
-    "diff", "show", "view", "exec",
+    "diff", "show", "view", "exec", "analysis",
     "matfile", "read_ltpda",
 ]
 
