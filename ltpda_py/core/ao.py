@@ -15,7 +15,8 @@ from typing import Any, ClassVar
 import astropy.units as u
 import numpy as np
 
-from .errors import ShapeError
+from .buffers import own
+from .errors import ShapeError, UnitError
 from .history import History
 from .units import unit_str
 
@@ -55,7 +56,10 @@ class AnalysisObject(metaclass=_AOMeta):
         sset(obj, "_description", fields.pop("description", "") or "")
         sset(obj, "_history", None)
         for key in cls._fields:
-            sset(obj, "_" + key, fields.pop(key, None))
+            value = fields.pop(key, None)
+            if isinstance(value, np.ndarray):
+                value = own(value, exclusive=True)
+            sset(obj, "_" + key, value)
         if fields:
             raise TypeError(f"{cls.__name__}: unknown fields {sorted(fields)}")
         return obj
@@ -77,6 +81,8 @@ class AnalysisObject(metaclass=_AOMeta):
                 raise TypeError(f"{cls.__name__}: unknown field {key!r}")
             if key in ("name", "description"):
                 value = value or ""
+            elif isinstance(value, np.ndarray):
+                value = own(value, exclusive=True)
             sset(obj, slot, value)
         return obj
 
@@ -169,23 +175,39 @@ class AnalysisObject(metaclass=_AOMeta):
     __hash__ = object.__hash__
 
 
-def frozen(arr: np.ndarray) -> np.ndarray:
-    """Mark ``arr`` read-only, copying first if it is a writeable view of another array."""
-    if arr.flags.writeable:
-        if arr.base is not None:
-            arr = arr.copy()
-        arr.setflags(write=False)
-    return arr
+def frozen(arr: np.ndarray, *, fresh: bool = False) -> np.ndarray:
+    """``arr`` made unwritable for good (:func:`~ltpda_py.core.buffers.own`).
+
+    ``fresh`` says that ``arr`` was just made by the caller (it is locked in place, no copy);
+    otherwise anything not already locked is copied once.
+    """
+    return own(arr, exclusive=fresh)
 
 
-def as_data(value: Any, argument: str, *, ndim: int = 1, finite: bool = False) -> np.ndarray:
-    """Validate numeric data: returns a float64 or complex128 read-only array.
+def _refuse_foreign(value: Any, argument: str) -> None:
+    """Refuse array-likes whose conversion by ``np.asarray`` would silently lose information."""
+    if isinstance(value, u.Quantity):
+        raise UnitError(f"{argument}: got an astropy Quantity in [{value.unit}] where plain numbers are expected; "
+                        "pass it to a constructor argument that takes units, or convert it with .to_value(unit)")
+    if isinstance(value, np.ma.MaskedArray):
+        raise ShapeError(f"{argument}: masked arrays are not accepted (np.asarray would drop the mask); "
+                         "use .filled(value) or .compressed() first")
+
+
+def as_data(value: Any, argument: str, *, ndim: int | None = 1, finite: bool = False) -> np.ndarray:
+    """Validate numeric data: returns a float64 or complex128 array nobody can write.
+
+    The array is copied at most once: a caller's array is copied into an immutable buffer
+    (arrays the registry already froze are kept), a fresh one is locked in place.
 
     Raises
     ------
     ShapeError
         If the data are not numeric, not ``ndim``-dimensional or (with ``finite``) not finite.
+    UnitError
+        If the data are an astropy Quantity (its unit would be lost here).
     """
+    _refuse_foreign(value, argument)
     try:
         arr = np.asarray(value)
     except (TypeError, ValueError) as exc:
@@ -194,23 +216,44 @@ def as_data(value: Any, argument: str, *, ndim: int = 1, finite: bool = False) -
         raise ShapeError(f"{argument}: expected numeric data, got dtype {arr.dtype}")
     if ndim is not None and arr.ndim != ndim:
         raise ShapeError(f"{argument}: expected a {ndim}-D array, got shape {arr.shape}")
+    fresh = arr is not value and arr.base is None
     target = np.complex128 if arr.dtype.kind == "c" else np.float64
     if arr.dtype != target:
         arr = arr.astype(target)
+        fresh = True
     if finite and not np.all(np.isfinite(arr)):
         raise ShapeError(f"{argument}: data must be finite (found NaN or inf)")
-    return frozen(arr)
+    return own(arr, exclusive=fresh)
 
 
 def as_uncertainty(dy: Any, y: np.ndarray, argument: str = "dy") -> np.ndarray | None:
-    """Validate an optional standard uncertainty: None, a scalar, or an array shaped like y."""
+    """Validate an optional standard uncertainty: None, a scalar, or an array shaped like y.
+
+    Raises
+    ------
+    ShapeError
+        Naming ``argument``, if ``dy`` is not real numeric data of the right shape, or is
+        negative or not finite.
+    """
     if dy is None:
         return None
-    arr = np.asarray(dy, dtype=np.float64)
+    _refuse_foreign(dy, argument)
+    if isinstance(dy, (str, bytes, bool, np.bool_)) or (isinstance(dy, np.ndarray) and dy.dtype.kind not in "iuf"):
+        raise ShapeError(f"{argument}: expected None, a real number or a real array shaped like y {y.shape}, "
+                         f"got {type(dy).__name__}" + (f" of dtype {dy.dtype}" if isinstance(dy, np.ndarray) else ""))
+    try:
+        raw = np.asarray(dy)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{argument}: expected a real number or a real array shaped like y ({exc})") from None
+    if raw.dtype.kind not in "iuf":
+        raise ShapeError(f"{argument}: expected real numbers (standard uncertainties), got dtype {raw.dtype}")
+    arr = raw.astype(np.float64, copy=False)
+    fresh = (arr is not dy and arr.base is None) or arr is not raw
     if arr.ndim == 0:
         arr = np.full(y.shape, float(arr))
+        fresh = True
     if arr.shape != y.shape:
         raise ShapeError(f"{argument}: expected shape {y.shape} like the data, got {arr.shape}")
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise ShapeError(f"{argument}: uncertainties must be finite and non-negative")
-    return frozen(arr)
+    return own(arr, exclusive=fresh)

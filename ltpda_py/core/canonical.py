@@ -25,7 +25,8 @@ from typing import Any
 import astropy.units as u
 import numpy as np
 
-from .errors import HistoryError
+from .buffers import is_locked, locked_copy
+from .errors import HistoryError, ShapeError, UnitError
 from .units import unit_str
 
 __all__ = ["Encoder", "blob_id", "dumps", "decode", "freeze_array"]
@@ -42,10 +43,8 @@ def dumps(obj: Any) -> str:
 
 
 def freeze_array(arr: np.ndarray) -> np.ndarray:
-    """Return a C-contiguous, read-only copy of ``arr``."""
-    out = np.array(arr, copy=True, order="C")
-    out.setflags(write=False)
-    return out
+    """Return a C-contiguous copy of ``arr`` that nobody can write (an immutable buffer)."""
+    return locked_copy(arr)
 
 
 _TREE_CHUNK = 1 << 22  # 4 MiB: arrays larger than two chunks are hashed as a tree, in parallel
@@ -138,11 +137,19 @@ class Encoder:
                 self.inputs.append(value)
             return {"$in": k}, value
         if isinstance(value, np.ndarray):
+            if isinstance(value, u.Quantity):
+                raise UnitError(f"{where}: an astropy Quantity ({value.unit}) cannot be recorded as plain numbers; "
+                                "give it where the operation takes units (a constructor's data, an arithmetic "
+                                "operand, lp.Constant(q)) or convert it with .to_value(unit)")
+            if isinstance(value, np.ma.MaskedArray):
+                raise ShapeError(f"{where}: masked arrays are not accepted (the mask would be lost); "
+                                 "use .filled(value) or .compressed() first")
             if value.ndim == 0:
                 return self.encode(value.item(), where)
             if value.dtype.kind not in "biufc":
                 raise HistoryError(f"{where}: arrays must be numeric, got dtype {value.dtype}")
-            frozen = value if (not value.flags.writeable and value.flags.c_contiguous) else freeze_array(value)
+            plain = type(value) is np.ndarray and value.flags.c_contiguous
+            frozen = value if (plain and is_locked(value)) else freeze_array(value)
             bid = blob_id(frozen)
             self.blobs.setdefault(bid, frozen)
             return {"$blob": bid}, frozen

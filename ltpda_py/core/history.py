@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .buffers import own
 from .canonical import decode, dumps
 
 __all__ = ["Node", "History", "environment", "node_id", "FORMAT"]
@@ -113,7 +114,7 @@ class Node:
         sset(self, "version", int(version))
         sset(self, "params_json", params_json)
         sset(self, "inputs", tuple(inputs))
-        sset(self, "blobs", dict(blobs or {}))
+        sset(self, "blobs", {k: own(v, exclusive=True) if isinstance(v, np.ndarray) else v for k, v in blobs.items()} if blobs else {})
         sset(self, "provenance", provenance if provenance is not None else {"utc": time.time()})
         sset(self, "_params", None)
         computed = node_id(op, self.version, params_json, tuple((n.id, s) for n, s in self.inputs))
