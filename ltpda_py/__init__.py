@@ -30,6 +30,7 @@ from .core import (
     TimeSeries,
     UnitError,
     UnknownOperationError,
+    UnsupportedError,
     XYData,
     apply_ufunc,
     operation,
@@ -46,7 +47,7 @@ __version__ = "0.1.0"
 __all__ = [
     "AnalysisObject", "Collection", "Constant", "FileFormatError", "FileInUseError", "FrequencySeries",
     "History", "HistoryError", "LtpdaError", "Node", "ParameterEstimate", "ReplayError", "SUPPORTED_UFUNCS",
-    "ShapeError",
+    "ShapeError", "UnsupportedError",
     "TamperError", "TimeSeries", "UnitError", "UnknownOperationError", "XYData", "apply_ufunc", "core",
     "dsp", "io", "join", "load", "noise", "operation", "registered", "replay", "replay_many", "save",
     "split", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",

@@ -14,6 +14,7 @@ from .errors import (
     TamperError,
     UnitError,
     UnknownOperationError,
+    UnsupportedError,
 )
 from .estimate import ParameterEstimate
 from .history import History, Node
@@ -26,6 +27,6 @@ __all__ = [
     "AnalysisObject", "Collection", "Constant", "FileFormatError", "FileInUseError",
     "FrequencySeries", "History", "HistoryError", "LtpdaError", "Node", "ParameterEstimate", "ReplayError", "Series",
     "ShapeError", "SUPPORTED_UFUNCS", "TamperError", "TimeSeries", "UnitError",
-    "UnknownOperationError", "XYData", "apply_ufunc", "lookup", "operation", "registered",
+    "UnknownOperationError", "UnsupportedError", "XYData", "apply_ufunc", "lookup", "operation", "registered",
     "replay", "replay_many", "to", "with_description", "with_name",
 ]

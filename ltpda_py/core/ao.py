@@ -5,7 +5,9 @@ and every change returns a new object made through one path, :meth:`AnalysisObje
 to which the operation registry attaches the new history node.
 
 Calling an AO class (``lp.TimeSeries(y, fs=1.0)``) goes through the class's registered
-literal-data constructor, so user-made objects are history leaves like any other.
+literal-data constructor, so user-made objects are history leaves like any other. Foreign
+inputs (astropy Quantities, GWpy series) are first made canonical by
+:func:`ltpda_py.core.interop.prepare`. Arrays are owned: see :mod:`ltpda_py.core.buffers`.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from .buffers import own
 from .errors import ShapeError, UnitError
 from .history import History
+from .interop import prepare
 from .units import unit_str
 
 __all__ = ["AO_TYPES", "AnalysisObject", "as_data", "as_uncertainty", "frozen"]
@@ -33,6 +36,7 @@ class _AOMeta(type):
         ctor = cls.__dict__.get("_constructor")
         if ctor is None:
             raise TypeError(f"{cls.__name__} cannot be constructed directly")
+        args, kwargs = prepare(cls, args, kwargs)  # Quantities, GWpy series -> canonical values
         return ctor(*args, **kwargs)
 
 

@@ -10,8 +10,10 @@ scalar exponent and keep rational powers exact; ``exp log sin ...`` need dimensi
 Uncertainties (``dy``) propagate to first order for uncorrelated Gaussian errors:
 ``d(f(a, b)) = sqrt((∂f/∂a · da)² + (∂f/∂b · db)²)``.
 
-Operands: series of the same kind on the same axis (same ``fs``, ``t0`` and length for time
-series; same ``f`` or ``x`` otherwise), :class:`Constant` objects, Python/numpy numbers and
+Operands: astropy Quantities become recorded :class:`Constant` leaves with their exact unit
+(``ts * (2 * u.s)``, ``q * ts``). Series of the same kind on the same axis (same ``fs``, ``t0`` and length for time
+series, and the same epoch when both have one; a series without an epoch takes its partner's;
+same ``f`` or ``x`` otherwise), :class:`Constant` objects, Python/numpy numbers and
 arrays broadcastable to the data (arrays are recorded as literal blobs).
 """
 
@@ -22,9 +24,12 @@ from fractions import Fraction
 from functools import cache
 from typing import Any
 
+import astropy.units as u
 import numpy as np
 
+from .epoch import same_epoch
 from .errors import ShapeError, UnitError
+from .interop import is_gwpy_series
 from .registry import operation
 from .units import DIMENSIONLESS, conversion_factor, unit_div, unit_mul, unit_pow, unit_str
 
@@ -114,6 +119,11 @@ def _template(ops: list[_Operand]) -> Any:
         if isinstance(first, TimeSeries) and (other.fs != first.fs or other.t0 != first.t0):
             raise ShapeError(f"time axes differ: {first.name!r} (fs={first.fs} Hz, t0={first.t0} s) vs "
                              f"{other.name!r} (fs={other.fs} Hz, t0={other.t0} s)")
+        if isinstance(first, TimeSeries) and other.epoch is not None and first.epoch is not None \
+                and not same_epoch(first.epoch, other.epoch):
+            raise ShapeError(f"epochs differ: {first.name!r} starts at t0={first.t0} s after {first.epoch}, "
+                             f"{other.name!r} at t0={other.t0} s after {other.epoch}; the samples are not "
+                             "simultaneous, so they are not combined sample by sample")
         if isinstance(first, FrequencySeries) and not np.array_equal(other.f, first.f):
             raise ShapeError(f"frequency axes differ between {first.name!r} and {other.name!r}")
         if isinstance(first, XYData) and not np.array_equal(other.x, first.x):
@@ -279,7 +289,23 @@ def apply_ufunc(ufunc: str, a: Any, b: Any = None) -> Any:
         dy = np.broadcast_to(np.asarray(dy, dtype=np.float64), (n,)).copy()
         dy.setflags(write=False)
     y.setflags(write=False)
-    return tmpl._replace(y=y, dy=dy, units=units, name=name, description="")
+    extra = {}
+    if getattr(tmpl, "_epoch", 1) is None:  # a time series without an epoch takes its partner's
+        epochs = [o.ao.epoch for o in ops if isinstance(o.ao, _classes()[2]) and o.ao.epoch is not None]
+        if epochs:
+            extra["epoch"] = epochs[0]
+    return tmpl._replace(y=y, dy=dy, units=units, name=name, description="", **extra)
+
+
+def _quantity_operand(value: Any) -> Any:
+    """An astropy Quantity operand becomes a recorded :class:`Constant` leaf (exact unit)."""
+    if not isinstance(value, u.Quantity):
+        return value
+    if is_gwpy_series(value):
+        raise TypeError("a GWpy series has its own axis: convert it with lp.TimeSeries(x) (or "
+                        "lp.FrequencySeries) first, so the axes are checked")
+    label = f"{value.value.item()!r} {value.unit}" if value.ndim == 0 else ""
+    return _classes()[1](value, name=label)
 
 
 def array_ufunc(ufunc: np.ufunc, method: str, inputs: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
@@ -289,15 +315,19 @@ def array_ufunc(ufunc: np.ufunc, method: str, inputs: tuple[Any, ...], kwargs: d
     if kwargs:
         raise TypeError(f"{ufunc.__name__}: keyword arguments {sorted(kwargs)} are not supported "
                         "(analysis objects are immutable; no out=)")
-    return apply_ufunc(ufunc.__name__, *inputs)
+    return apply_ufunc(ufunc.__name__, *(_quantity_operand(v) for v in inputs))
 
 
 def _binop(name: str, reflected: bool = False) -> Callable[[Any, Any], Any]:
     if reflected:
         def method(self: Any, other: Any) -> Any:
+            if isinstance(other, u.Quantity):
+                other = _quantity_operand(other)
             return apply_ufunc(name, other, self)
     else:
         def method(self: Any, other: Any) -> Any:
+            if isinstance(other, u.Quantity):
+                other = _quantity_operand(other)
             return apply_ufunc(name, self, other)
     return method
 

@@ -73,6 +73,17 @@ class Constant(AnalysisObject):
 
         return array_ufunc(ufunc, method, inputs, kwargs)
 
+    # numpy functions (NEP 18) and conversion: see core/methods.py -----------------------
+    def __array_function__(self, func: Any, types: Any, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
+        from .methods import array_function
+
+        return array_function(self, func, args, kwargs)
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> Any:
+        from .methods import refuse_array
+
+        raise refuse_array(self)
+
     from .arithmetic import ARITHMETIC_DUNDERS as _dunders
 
     locals().update(_dunders)

@@ -17,6 +17,7 @@ __all__ = [
     "UnknownOperationError",
     "FileFormatError",
     "FileInUseError",
+    "UnsupportedError",
 ]
 
 
@@ -57,3 +58,7 @@ class FileFormatError(LtpdaError, OSError):
 
 class FileInUseError(LtpdaError, OSError):
     """Saving over a file that another handle holds open."""
+
+
+class UnsupportedError(LtpdaError, TypeError):
+    """A numpy function or conversion that analysis objects do not support (use ``.y``)."""

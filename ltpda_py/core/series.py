@@ -8,6 +8,7 @@ import astropy.units as u
 import numpy as np
 
 from .ao import AnalysisObject, as_data, as_uncertainty
+from .epoch import epoch_arg
 from .errors import ShapeError
 from .normalize import finite_float, name_arg, positive_float, units_arg
 from .registry import operation
@@ -54,6 +55,17 @@ class Series(AnalysisObject):
 
         return array_ufunc(ufunc, method, inputs, kwargs)
 
+    # numpy functions (NEP 18) and conversion: see core/methods.py -----------------------
+    def __array_function__(self, func: Any, types: Any, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
+        from .methods import array_function
+
+        return array_function(self, func, args, kwargs)
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> Any:
+        from .methods import refuse_array
+
+        raise refuse_array(self)
+
     from .arithmetic import ARITHMETIC_DUNDERS as _dunders
 
     locals().update(_dunders)
@@ -81,8 +93,10 @@ class TimeSeries(Series):
         Units of ``y`` (``"K"``, ``"m s-2"``, ``"Hz(-1/2)"``...).
     dy : array_like or float, optional
         Standard uncertainty of ``y``; propagated through arithmetic (uncorrelated Gaussian).
-    epoch : str, optional
-        Absolute time of ``t = 0`` (ISO 8601 UTC), metadata only.
+    epoch : str, datetime, numpy.datetime64 or astropy Time, optional
+        Absolute UTC time of ``t = 0``; validated and stored in one canonical ISO 8601 spelling,
+        ``YYYY-MM-DDTHH:MM:SS[.f]Z`` (see :mod:`ltpda_py.core.epoch`). Series whose epochs
+        differ are not combined sample by sample.
     name, description : str
         Object name and free-text description.
 
@@ -174,7 +188,8 @@ class TimeSeries(Series):
     "TimeSeries",
     1,
     public_path="lp.TimeSeries",
-    normalize={"fs": positive_float("fs"), "t0": finite_float("t0"), "units": units_arg, "name": name_arg},
+    normalize={"fs": positive_float("fs"), "t0": finite_float("t0"), "units": units_arg, "name": name_arg,
+               "epoch": epoch_arg},
 )
 def _timeseries(
     y: Any,
@@ -187,8 +202,6 @@ def _timeseries(
     description: str = "",
 ) -> TimeSeries:
     data = as_data(y, "y")
-    if epoch is not None and not isinstance(epoch, str):
-        raise ShapeError(f"epoch: expected an ISO 8601 string or None, got {epoch!r}")
     return TimeSeries._make(y=data, dy=as_uncertainty(dy, data), fs=fs, t0=t0,
                             units=parse_unit(units), epoch=epoch, name=name, description=description)
 

@@ -7,9 +7,11 @@ forwards to (see :mod:`ltpda_py.core.methods` for the mechanism and the layer ru
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..core.collection import Collection
 from ..core.estimate import ParameterEstimate
-from ..core.methods import attach
+from ..core.methods import attach, implements
 from ..core.series import Series, TimeSeries
 from . import filters, fit, plot, spectral, timeops
 
@@ -31,3 +33,8 @@ METHODS = {
 for _cls, _table in METHODS.items():
     for _name, _func in _table.items():
         attach(_cls, _name, _func)
+
+# numpy functions on series (NEP 18; mechanism in core/methods.py): np.mean(ts) is ts.mean();
+# np.std keeps numpy's default ddof=0 (the recorded std defaults to ddof=1, as MATLAB).
+implements(np.mean, timeops.mean, cls=TimeSeries)
+implements(np.std, timeops.std, cls=TimeSeries, defaults={"ddof": 0}, keywords=("ddof",))
