@@ -28,7 +28,7 @@ import astropy.units as u
 import numpy as np
 
 from .epoch import same_epoch
-from .errors import ShapeError, UnitError
+from .errors import ShapeError, UnitError, UnsupportedError
 from .interop import is_gwpy_series
 from .registry import operation
 from .units import DIMENSIONLESS, conversion_factor, unit_div, unit_mul, unit_pow, unit_str
@@ -302,7 +302,7 @@ def _quantity_operand(value: Any) -> Any:
     if not isinstance(value, u.Quantity):
         return value
     if is_gwpy_series(value):
-        raise TypeError("a GWpy series has its own axis: convert it with lp.TimeSeries(x) (or "
+        raise UnsupportedError("a GWpy series has its own axis: convert it with lp.TimeSeries(x) (or "
                         "lp.FrequencySeries) first, so the axes are checked")
     label = f"{value.value.item()!r} {value.unit}" if value.ndim == 0 else ""
     return _classes()[1](value, name=label)

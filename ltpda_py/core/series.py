@@ -154,34 +154,49 @@ class TimeSeries(Series):
         return f"n={len(self)} fs={self._fs:g} Hz t0={self._t0:g} s"
 
     def to_xarray(self) -> Any:
-        """An :class:`xarray.DataArray` with a ``t`` coordinate in s and CF attributes."""
+        """An :class:`xarray.DataArray` with a ``t`` coordinate in s and CF attributes.
+
+        ``fs``, ``t0`` and ``epoch`` (when set) are attributes, ``dy`` (when set) a coordinate
+        along ``t``: :meth:`from_xarray` reads all of them back exactly.
+        """
         import xarray as xr
 
-        return xr.DataArray(
-            np.array(self._y),
-            dims=("t",),
-            coords={"t": ("t", self.t, {"units": "s"})},
-            name=self._name or None,
-            attrs={"units": unit_str(self._units), "long_name": self._description or self._name,
-                   "fs": self._fs, "t0": self._t0},
-        )
+        units = unit_str(self._units)
+        coords: dict[str, Any] = {"t": ("t", self.t, {"units": "s", "standard_name": "time", "axis": "T"})}
+        if self._dy is not None:
+            coords["dy"] = ("t", np.array(self._dy), {"units": units, "long_name": "standard uncertainty"})
+        attrs = {"units": units, "long_name": self._description or self._name, "fs": self._fs, "t0": self._t0}
+        if self._epoch is not None:
+            attrs["epoch"] = self._epoch
+        return xr.DataArray(np.array(self._y), dims=("t",), coords=coords, name=self._name or None, attrs=attrs)
 
     @classmethod
     def from_xarray(cls, da: Any, *, units: str | None = None, name: str | None = None) -> TimeSeries:
-        """A TimeSeries (a new literal leaf) from an evenly sampled 1-D DataArray."""
-        if da.ndim != 1:
-            raise ShapeError(f"da: expected a 1-D DataArray, got dims {da.dims}")
-        t = np.asarray(da[da.dims[0]].values, dtype=float)
-        if t.size < 2:
-            raise ShapeError("da: need at least two samples to infer fs")
-        dt = np.diff(t)
-        if not np.allclose(dt, dt[0], rtol=1e-9, atol=0):
-            raise ShapeError("da: time coordinate is not evenly sampled")
-        fs = float(da.attrs["fs"]) if "fs" in da.attrs else float(1.0 / dt[0])
-        return cls(np.asarray(da.values), fs=fs, t0=float(da.attrs.get("t0", t[0])),
-                   units=units if units is not None else da.attrs.get("units", ""),
-                   name=name if name is not None else (da.name or ""),
-                   description=da.attrs.get("long_name", "") if da.attrs.get("long_name") != da.name else "")
+        """A TimeSeries (a new literal leaf) from an evenly sampled 1-D DataArray or a saved group.
+
+        Parameters
+        ----------
+        da : xarray.DataArray or xarray.Dataset
+            A 1-D DataArray with a time coordinate (s, a CF ``"seconds since <date>"`` unit, or
+            datetime64) and/or the ``fs``/``t0``/``epoch`` attributes the library writes; or a
+            Dataset holding ``y`` (a group of a saved file, whose attributes carry the axis).
+        units : str, optional
+            Units of the result: the data are converted from their ``units`` attribute.
+        name : str, optional
+            Name of the result (default: the DataArray's name).
+
+        Raises
+        ------
+        ShapeError
+            If the sampling is unknown, uneven, or the attributes and coordinate disagree.
+        UnitError
+            If the coordinate is not a time or the units cannot be converted.
+
+        See :mod:`ltpda_py.core.xarray_interop` for the exact rules.
+        """
+        from .xarray_interop import timeseries_fields
+
+        return cls(**timeseries_fields(da, units, name))
 
 
 @operation(
@@ -290,12 +305,17 @@ class FrequencySeries(Series):
 
     @classmethod
     def from_xarray(cls, da: Any, *, units: str | None = None, name: str | None = None) -> FrequencySeries:
-        """A FrequencySeries (literal leaf) from a 1-D DataArray with a frequency coordinate."""
+        """A FrequencySeries (literal leaf) from a 1-D DataArray with a frequency coordinate.
+
+        The coordinate's ``units`` must be a frequency (converted to Hz); ``units=`` converts
+        the data from their ``units`` attribute (incompatible units are refused).
+        """
+        from .xarray_interop import data_units, frequency_axis
+
         if da.ndim != 1:
             raise ShapeError(f"da: expected a 1-D DataArray, got dims {da.dims}")
-        return cls(np.asarray(da[da.dims[0]].values, dtype=float), np.asarray(da.values),
-                   units=units if units is not None else da.attrs.get("units", ""),
-                   name=name if name is not None else (da.name or ""))
+        values, unit_text = data_units(dict(da.attrs), np.asarray(da.values), units)
+        return cls(frequency_axis(da), values, units=unit_text, name=name if name is not None else (da.name or ""))
 
 
 def _check_axis(x: np.ndarray, argument: str, *, nonneg: bool) -> None:

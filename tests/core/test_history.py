@@ -199,8 +199,8 @@ def test_arrays_become_content_addressed_blobs():
 
 
 def test_unrecordable_parameter_is_a_history_error():
-    with pytest.raises(lp.HistoryError, match="epoch"):
-        lp.TimeSeries([1.0], epoch=object())
+    with pytest.raises(lp.HistoryError, match="description"):
+        lp.TimeSeries([1.0], description=object())
     with pytest.raises(lp.HistoryError):
         lp.Collection({"$bad": lp.Constant(1.0, name="$bad")})
 
