@@ -30,7 +30,7 @@ _ISO = re.compile(
     r"(?:[T ](\d{2}):(\d{2})(?::(\d{2})(?:[.,](\d+))?)?)?"
     r"(Z|[+-]\d{2}(?::?\d{2})?)?$"
 )
-_UNIX = _dt.datetime(1970, 1, 1, tzinfo=_dt.timezone.utc)
+_UNIX = _dt.datetime(1970, 1, 1, tzinfo=_dt.UTC)
 
 
 def _fail(argument: str, value: Any, why: str) -> ShapeError:
@@ -51,7 +51,7 @@ def _parse(text: str, argument: str) -> tuple[int, str]:
         raise _fail(argument, text, "precision below one nanosecond is not supported")
     try:
         when = _dt.datetime(int(year), int(month), int(day), int(hh or 0), int(mm or 0), int(ss or 0),
-                            tzinfo=_dt.timezone.utc)
+                            tzinfo=_dt.UTC)
     except ValueError as exc:
         raise _fail(argument, text, str(exc)) from None
     ns = _seconds_ns(when) + int((frac[:9] or "0").ljust(9, "0"))
@@ -102,8 +102,8 @@ def canonical_epoch(value: Any, argument: str = "epoch") -> str:
     if isinstance(value, str):
         return _parse(value, argument)[1]
     if isinstance(value, _dt.datetime):
-        when = value if value.tzinfo is None else value.astimezone(_dt.timezone.utc).replace(tzinfo=None)
-        return _format(_seconds_ns(when.replace(tzinfo=_dt.timezone.utc)))
+        when = value if value.tzinfo is None else value.astimezone(_dt.UTC).replace(tzinfo=None)
+        return _format(_seconds_ns(when.replace(tzinfo=_dt.UTC)))
     if isinstance(value, np.datetime64):
         if np.isnat(value):
             raise _fail(argument, value, "NaT is not a time")

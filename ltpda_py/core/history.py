@@ -114,7 +114,8 @@ class Node:
         sset(self, "version", int(version))
         sset(self, "params_json", params_json)
         sset(self, "inputs", tuple(inputs))
-        sset(self, "blobs", {k: own(v, exclusive=True) if isinstance(v, np.ndarray) else v for k, v in blobs.items()} if blobs else {})
+        owned = {k: own(v, exclusive=True) if isinstance(v, np.ndarray) else v for k, v in (blobs or {}).items()}
+        sset(self, "blobs", owned)  # literal arrays nobody can write (core/buffers.py)
         sset(self, "provenance", provenance if provenance is not None else {"utc": time.time()})
         sset(self, "_params", None)
         computed = node_id(op, self.version, params_json, tuple((n.id, s) for n, s in self.inputs))
