@@ -126,9 +126,6 @@ def _numeric_axis(t: np.ndarray, units: str | None, attrs: dict[str, Any]) -> di
         except UnitError:
             raise UnitError(f"da: the time coordinate's units {units!r} are not a time") from None
         t = t * factor if factor != 1.0 else t
-    elif "fs" not in attrs:
-        raise ShapeError("da: the time coordinate has no 'units' attribute, so its values could be seconds, "
-                         "samples or days; set coordinate.attrs['units'] = 's' (or a CF 'seconds since <date>')")
     n = t.size
     tol = 8 * np.finfo(float).eps * float(np.max(np.abs(t))) if n else 0.0
 
@@ -136,6 +133,7 @@ def _numeric_axis(t: np.ndarray, units: str | None, attrs: dict[str, Any]) -> di
         return float(np.max(np.abs(t[0] + np.arange(n) / fs - t))) if n else 0.0
 
     return {"t_first": float(t[0]) if n else None, "residual": residual, "tol": tol, "epoch": epoch,
+            "no_units": units is None,
             "fs_est": (n - 1) / float(t[-1] - t[0]) if n > 1 and t[-1] != t[0] else None}
 
 
@@ -242,6 +240,9 @@ def _reconcile(axis: dict[str, Any], fs_attr: float | None, t0_attr: float | Non
     scale = 1e9 if axis.get("ns") else 1.0
     if n >= 2 and residual(axis["fs_est"] or math.inf) > max(tol, 1e-6 * scale / (axis["fs_est"] or 1.0)):
         raise ShapeError("da: the time coordinate is not evenly sampled")
+    if axis.get("no_units") and fs_attr is None:  # unitless values are accepted only if the attributes confirm them
+        raise ShapeError("da: the time coordinate has no 'units' attribute, so its values could be seconds, "
+                         "samples or days; set coordinate.attrs['units'] = 's' (or a CF 'seconds since <date>')")
     epoch = axis["epoch"]
     if epoch_attr is not None and epoch is not None and epoch_ns(epoch) != epoch_ns(epoch_attr):
         raise ShapeError(f"da: the epoch attribute {epoch_attr} disagrees with the coordinate's reference {epoch}")
