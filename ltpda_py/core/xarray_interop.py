@@ -51,9 +51,11 @@ def _select(obj: Any) -> tuple[Any, dict[str, Any], Any]:
             meta = attrs.get("meta")
             if isinstance(meta, str):
                 try:
-                    attrs.update(json.loads(meta))  # exact values written by the library
+                    meta = json.loads(meta)  # exact values written by the library
                 except ValueError:
                     raise ShapeError("da: the group's 'meta' attribute is not valid JSON") from None
+                attrs.update(meta)
+                attrs["_relative"] = meta.get("epoch") is None  # a CF reference date is then not an epoch
             if "y" in names:
                 da = obj["y"]
             else:
@@ -202,6 +204,8 @@ def timeseries_fields(obj: Any, units: Any = None, name: str | None = None) -> d
         fs, t0, epoch = fs_attr, t0_attr, epoch_attr
     else:
         fs, t0, epoch = _reconcile(axis, fs_attr, t0_attr, epoch_attr, da.sizes[dim])
+        if attrs.get("_relative"):
+            epoch = None
     values, unit_text = data_units(attrs, np.asarray(da.values), units)
     dy = None
     if dy_var is not None:
