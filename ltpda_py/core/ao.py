@@ -20,7 +20,7 @@ import numpy as np
 from .buffers import own
 from .errors import ShapeError, UnitError
 from .history import History
-from .interop import prepare
+from .interop import PLAIN_TYPES, prepare
 from .units import unit_str
 
 __all__ = ["AO_TYPES", "AnalysisObject", "as_data", "as_uncertainty", "frozen"]
@@ -190,6 +190,8 @@ def frozen(arr: np.ndarray, *, fresh: bool = False) -> np.ndarray:
 
 def _refuse_foreign(value: Any, argument: str) -> None:
     """Refuse array-likes whose conversion by ``np.asarray`` would silently lose information."""
+    if type(value) in PLAIN_TYPES:
+        return
     if isinstance(value, u.Quantity):
         raise UnitError(f"{argument}: got an astropy Quantity in [{value.unit}] where plain numbers are expected; "
                         "pass it to a constructor argument that takes units, or convert it with .to_value(unit)")

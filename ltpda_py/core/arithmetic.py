@@ -36,6 +36,7 @@ from .units import DIMENSIONLESS, conversion_factor, unit_div, unit_mul, unit_po
 __all__ = ["apply_ufunc", "array_ufunc", "ARITHMETIC_DUNDERS", "SUPPORTED_UFUNCS"]
 
 Arr = np.ndarray
+_PLAIN = frozenset({float, int, complex, np.ndarray, np.float64, list})
 
 # unary: name -> (derivative f'(a) given a and f(a), unit rule)
 _SAME = "same"
@@ -289,17 +290,17 @@ def apply_ufunc(ufunc: str, a: Any, b: Any = None) -> Any:
         dy = np.broadcast_to(np.asarray(dy, dtype=np.float64), (n,)).copy()
         dy.setflags(write=False)
     y.setflags(write=False)
-    extra = {}
-    if getattr(tmpl, "_epoch", 1) is None:  # a time series without an epoch takes its partner's
-        epochs = [o.ao.epoch for o in ops if isinstance(o.ao, _classes()[2]) and o.ao.epoch is not None]
-        if epochs:
-            extra["epoch"] = epochs[0]
-    return tmpl._replace(y=y, dy=dy, units=units, name=name, description="", **extra)
+    if nargs == 2 and getattr(tmpl, "_epoch", 1) is None:  # without an epoch it takes its partner's
+        other = ops[1].ao if ops[0].ao is tmpl else ops[0].ao
+        epoch = getattr(other, "_epoch", None)
+        if epoch is not None:
+            return tmpl._replace(y=y, dy=dy, units=units, name=name, description="", epoch=epoch)
+    return tmpl._replace(y=y, dy=dy, units=units, name=name, description="")
 
 
 def _quantity_operand(value: Any) -> Any:
     """An astropy Quantity operand becomes a recorded :class:`Constant` leaf (exact unit)."""
-    if not isinstance(value, u.Quantity):
+    if type(value) in _PLAIN or not isinstance(value, np.ndarray) or not isinstance(value, u.Quantity):
         return value
     if is_gwpy_series(value):
         raise UnsupportedError("a GWpy series has its own axis: convert it with lp.TimeSeries(x) (or "
@@ -321,12 +322,12 @@ def array_ufunc(ufunc: np.ufunc, method: str, inputs: tuple[Any, ...], kwargs: d
 def _binop(name: str, reflected: bool = False) -> Callable[[Any, Any], Any]:
     if reflected:
         def method(self: Any, other: Any) -> Any:
-            if isinstance(other, u.Quantity):
+            if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
                 other = _quantity_operand(other)
             return apply_ufunc(name, other, self)
     else:
         def method(self: Any, other: Any) -> Any:
-            if isinstance(other, u.Quantity):
+            if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
                 other = _quantity_operand(other)
             return apply_ufunc(name, self, other)
     return method

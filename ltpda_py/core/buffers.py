@@ -30,10 +30,7 @@ import numpy as np
 __all__ = ["is_locked", "locked_copy", "own"]
 
 _OWNERS: dict[int, weakref.ref] = {}
-
-
-def _forget(key: int) -> None:
-    _OWNERS.pop(key, None)
+_PRUNE_AT = [4096]
 
 
 def _registered(arr: np.ndarray) -> bool:
@@ -68,8 +65,13 @@ def locked_copy(arr: np.ndarray) -> np.ndarray:
 def _lock_in_place(arr: np.ndarray) -> np.ndarray:
     arr.setflags(write=False)
     key = id(arr)
-    if not _registered(arr):
-        _OWNERS[key] = weakref.ref(arr, lambda _r, k=key: _forget(k))
+    ref = _OWNERS.get(key)
+    if ref is None or ref() is not arr:
+        _OWNERS[key] = weakref.ref(arr)  # dead entries are pruned in bulk (cheaper than callbacks)
+        if len(_OWNERS) > _PRUNE_AT[0]:
+            for k in [k for k, r in _OWNERS.items() if r() is None]:
+                del _OWNERS[k]
+            _PRUNE_AT[0] = max(4096, 2 * len(_OWNERS))
     return arr.view()
 
 
@@ -84,10 +86,12 @@ def own(arr: np.ndarray, *, exclusive: bool = False) -> np.ndarray:
         The caller made ``arr`` and hands it over (nobody else holds it): lock it in place
         instead of copying. Ignored unless ``arr`` is a plain ndarray that owns its memory.
     """
+    if arr.base is None and type(arr) is np.ndarray:
+        if exclusive and not arr.dtype.hasobject:
+            return _lock_in_place(arr)
+        if _registered(arr):
+            return arr.view()  # an owner taken over earlier, reached through .base
+        return locked_copy(arr)
     if is_locked(arr):
         return arr
-    if exclusive and type(arr) is np.ndarray and arr.base is None and not arr.dtype.hasobject:
-        return _lock_in_place(arr)
-    if type(arr) is np.ndarray and arr.base is None and _registered(arr):
-        return arr.view()  # an owner taken over earlier, reached through .base
     return locked_copy(arr)

@@ -137,11 +137,11 @@ class Encoder:
                 self.inputs.append(value)
             return {"$in": k}, value
         if isinstance(value, np.ndarray):
-            if isinstance(value, u.Quantity):
+            if type(value) is not np.ndarray and isinstance(value, u.Quantity):
                 raise UnitError(f"{where}: an astropy Quantity ({value.unit}) cannot be recorded as plain numbers; "
                                 "give it where the operation takes units (a constructor's data, an arithmetic "
                                 "operand, lp.Constant(q)) or convert it with .to_value(unit)")
-            if isinstance(value, np.ma.MaskedArray):
+            if type(value) is not np.ndarray and isinstance(value, np.ma.MaskedArray):
                 raise ShapeError(f"{where}: masked arrays are not accepted (the mask would be lost); "
                                  "use .filled(value) or .compressed() first")
             if value.ndim == 0:

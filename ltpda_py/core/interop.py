@@ -38,14 +38,16 @@ from .units import conversion_factor, parse_unit, unit_str
 
 __all__ = ["prepare", "is_gwpy_series", "looks_foreign"]
 
-_PLAIN = (float, int, str, bool, type(None), list, tuple, np.ndarray, complex)
+PLAIN_TYPES = frozenset({float, int, str, bool, type(None), list, tuple, np.ndarray, complex, np.float64})
 
 
 def looks_foreign(value: Any) -> bool:
     """True for values :func:`prepare` must look at (Quantities, xarray objects)."""
-    if type(value) in _PLAIN:
+    if type(value) in PLAIN_TYPES:
         return False
-    return isinstance(value, u.Quantity) or (hasattr(value, "dims") and hasattr(value, "coords"))
+    if isinstance(value, np.ndarray):
+        return isinstance(value, u.Quantity)
+    return hasattr(value, "dims") and hasattr(value, "coords")
 
 
 def is_gwpy_series(value: Any) -> bool:
@@ -174,8 +176,16 @@ def prepare(cls: type, args: tuple[Any, ...], kwargs: dict[str, Any]) -> tuple[t
 
     Returns the arguments unchanged (and costs a few type checks) when nothing is foreign.
     """
-    if not any(looks_foreign(v) for v in args) and not any(looks_foreign(v) for v in kwargs.values()):
-        return args, kwargs
+    plain = PLAIN_TYPES
+    for v in args:
+        if type(v) not in plain and looks_foreign(v):
+            break
+    else:
+        for v in kwargs.values():
+            if type(v) not in plain and looks_foreign(v):
+                break
+        else:
+            return args, kwargs
     rule = _RULES.get(cls.__name__)
     if rule is None:
         return args, kwargs
