@@ -179,13 +179,13 @@ class AnalysisObject(metaclass=_AOMeta):
     __hash__ = object.__hash__
 
 
-def frozen(arr: np.ndarray, *, fresh: bool = False) -> np.ndarray:
-    """``arr`` made unwritable for good (:func:`~ltpda_py.core.buffers.own`).
+def frozen(arr: np.ndarray) -> np.ndarray:
+    """``arr``, which the caller has just made, made unwritable for good (no copy).
 
-    ``fresh`` says that ``arr`` was just made by the caller (it is locked in place, no copy);
-    otherwise anything not already locked is copied once.
+    An array that owns its memory is locked in place (:func:`~ltpda_py.core.buffers.own` with
+    ``exclusive=True``); a view of memory that is not locked is copied once.
     """
-    return own(arr, exclusive=fresh)
+    return own(arr, exclusive=True)
 
 
 def _refuse_foreign(value: Any, argument: str) -> None:
