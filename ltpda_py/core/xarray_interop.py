@@ -265,8 +265,8 @@ def _reconcile(axis: dict[str, Any], fs_attr: float | None, t0_attr: float | Non
         fs = found
     else:
         raise ShapeError("da: a single sample and no 'fs' attribute: the sampling frequency is unknown")
-    if t0_attr is not None and t_first is not None:
-        if abs(t0_attr - t_first) * scale > tol:
+    if t0_attr is not None:
+        if t_first is not None and abs(t0_attr - t_first) * scale > tol:
             raise ShapeError(f"da: the attribute t0 = {t0_attr} s disagrees with the first coordinate value "
                              f"{t_first} s")
         return fs, t0_attr, epoch

@@ -7,7 +7,9 @@ Random series (lengths 0-1000, units with rational powers, unicode and long name
 * arithmetic follows numpy on the raw arrays and astropy's unit algebra (the oracles);
 * random chains of scale / offset / add / multiply / to(units) / with_name replay bit-exactly,
   and re-recording gives the same node ids; the values agree with a numpy evaluation of the
-  same chain on the raw arrays, with astropy's conversion factors.
+  same chain on the raw arrays, with astropy's conversion factors;
+* to_xarray -> from_xarray is exact; from the coordinate alone it gives a grid that reproduces
+  the coordinate to its rounding precision, or refuses.
 """
 
 from __future__ import annotations
@@ -115,3 +117,26 @@ def test_random_chains_replay_bit_exactly(raw, chain, seed):
     again = lp.replay(x)
     assert again.y.tobytes() == x.y.tobytes() and again.units == x.units and again.name == x.name
     assert lp.replay(x, rerecord=True).history.id == x.history.id
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(raw_series(), st.floats(-1e6, 1e6, allow_nan=False))
+def test_xarray_round_trip_is_exact_or_refused(raw, t0):
+    y, unit, _, fs, name = raw
+    ts = lp.TimeSeries(y, fs=fs, t0=t0, units=unit, name=name)
+    da = ts.to_xarray()
+    back = lp.TimeSeries.from_xarray(da)  # attributes present: exact
+    assert (back.fs, back.t0, back.units, back.name) == (fs, t0, ts.units, name)
+    assert back.y.tobytes() == y.tobytes()
+    if y.size < 2:
+        return
+    da.attrs = {"units": unit}  # the coordinate alone: a grid that reproduces it, or a refusal
+    t = da["t"].values
+    try:
+        alone = lp.TimeSeries.from_xarray(da)
+    except lp.ShapeError as exc:
+        assert "fs" in str(exc)
+        return
+    grid = alone.t0 + np.arange(y.size) / alone.fs
+    assert np.max(np.abs(grid - t)) <= 8 * np.finfo(float).eps * np.max(np.abs(t))
+    assert alone.t0 == t[0]
