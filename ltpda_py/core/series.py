@@ -8,6 +8,7 @@ import astropy.units as u
 import numpy as np
 
 from .ao import AnalysisObject, as_data, as_uncertainty
+from .epoch import epoch_arg
 from .errors import ShapeError
 from .normalize import finite_float, name_arg, positive_float, units_arg
 from .registry import operation
@@ -54,6 +55,17 @@ class Series(AnalysisObject):
 
         return array_ufunc(ufunc, method, inputs, kwargs)
 
+    # numpy functions (NEP 18) and conversion: see core/methods.py -----------------------
+    def __array_function__(self, func: Any, types: Any, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
+        from .methods import array_function
+
+        return array_function(self, func, args, kwargs)
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> Any:
+        from .methods import refuse_array
+
+        raise refuse_array(self)
+
     from .arithmetic import ARITHMETIC_DUNDERS as _dunders
 
     locals().update(_dunders)
@@ -81,8 +93,10 @@ class TimeSeries(Series):
         Units of ``y`` (``"K"``, ``"m s-2"``, ``"Hz(-1/2)"``...).
     dy : array_like or float, optional
         Standard uncertainty of ``y``; propagated through arithmetic (uncorrelated Gaussian).
-    epoch : str, optional
-        Absolute time of ``t = 0`` (ISO 8601 UTC), metadata only.
+    epoch : str, datetime, numpy.datetime64 or astropy Time, optional
+        Absolute UTC time of ``t = 0``; validated and stored in one canonical ISO 8601 spelling,
+        ``YYYY-MM-DDTHH:MM:SS[.f]Z`` (see :mod:`ltpda_py.core.epoch`). Series whose epochs
+        differ are not combined sample by sample.
     name, description : str
         Object name and free-text description.
 
@@ -140,41 +154,57 @@ class TimeSeries(Series):
         return f"n={len(self)} fs={self._fs:g} Hz t0={self._t0:g} s"
 
     def to_xarray(self) -> Any:
-        """An :class:`xarray.DataArray` with a ``t`` coordinate in s and CF attributes."""
+        """An :class:`xarray.DataArray` with a ``t`` coordinate in s and CF attributes.
+
+        ``fs``, ``t0`` and ``epoch`` (when set) are attributes, ``dy`` (when set) a coordinate
+        along ``t``: :meth:`from_xarray` reads all of them back exactly.
+        """
         import xarray as xr
 
-        return xr.DataArray(
-            np.array(self._y),
-            dims=("t",),
-            coords={"t": ("t", self.t, {"units": "s"})},
-            name=self._name or None,
-            attrs={"units": unit_str(self._units), "long_name": self._description or self._name,
-                   "fs": self._fs, "t0": self._t0},
-        )
+        units = unit_str(self._units)
+        coords: dict[str, Any] = {"t": ("t", self.t, {"units": "s", "standard_name": "time", "axis": "T"})}
+        if self._dy is not None:
+            coords["dy"] = ("t", np.array(self._dy), {"units": units, "long_name": "standard uncertainty"})
+        attrs = {"units": units, "long_name": self._description or self._name, "fs": self._fs, "t0": self._t0}
+        if self._epoch is not None:
+            attrs["epoch"] = self._epoch
+        return xr.DataArray(np.array(self._y), dims=("t",), coords=coords, name=self._name or None, attrs=attrs)
 
     @classmethod
     def from_xarray(cls, da: Any, *, units: str | None = None, name: str | None = None) -> TimeSeries:
-        """A TimeSeries (a new literal leaf) from an evenly sampled 1-D DataArray."""
-        if da.ndim != 1:
-            raise ShapeError(f"da: expected a 1-D DataArray, got dims {da.dims}")
-        t = np.asarray(da[da.dims[0]].values, dtype=float)
-        if t.size < 2:
-            raise ShapeError("da: need at least two samples to infer fs")
-        dt = np.diff(t)
-        if not np.allclose(dt, dt[0], rtol=1e-9, atol=0):
-            raise ShapeError("da: time coordinate is not evenly sampled")
-        fs = float(da.attrs["fs"]) if "fs" in da.attrs else float(1.0 / dt[0])
-        return cls(np.asarray(da.values), fs=fs, t0=float(da.attrs.get("t0", t[0])),
-                   units=units if units is not None else da.attrs.get("units", ""),
-                   name=name if name is not None else (da.name or ""),
-                   description=da.attrs.get("long_name", "") if da.attrs.get("long_name") != da.name else "")
+        """A TimeSeries (a new literal leaf) from an evenly sampled 1-D DataArray or a saved group.
+
+        Parameters
+        ----------
+        da : xarray.DataArray or xarray.Dataset
+            A 1-D DataArray with a time coordinate (s, a CF ``"seconds since <date>"`` unit, or
+            datetime64) and/or the ``fs``/``t0``/``epoch`` attributes the library writes; or a
+            Dataset holding ``y`` (a group of a saved file, whose attributes carry the axis).
+        units : str, optional
+            Units of the result: the data are converted from their ``units`` attribute.
+        name : str, optional
+            Name of the result (default: the DataArray's name).
+
+        Raises
+        ------
+        ShapeError
+            If the sampling is unknown, uneven, or the attributes and coordinate disagree.
+        UnitError
+            If the coordinate is not a time or the units cannot be converted.
+
+        See :mod:`ltpda_py.core.xarray_interop` for the exact rules.
+        """
+        from .xarray_interop import timeseries_fields
+
+        return cls(**timeseries_fields(da, units, name))
 
 
 @operation(
     "TimeSeries",
     1,
     public_path="lp.TimeSeries",
-    normalize={"fs": positive_float("fs"), "t0": finite_float("t0"), "units": units_arg, "name": name_arg},
+    normalize={"fs": positive_float("fs"), "t0": finite_float("t0"), "units": units_arg, "name": name_arg,
+               "epoch": epoch_arg},
 )
 def _timeseries(
     y: Any,
@@ -187,8 +217,6 @@ def _timeseries(
     description: str = "",
 ) -> TimeSeries:
     data = as_data(y, "y")
-    if epoch is not None and not isinstance(epoch, str):
-        raise ShapeError(f"epoch: expected an ISO 8601 string or None, got {epoch!r}")
     return TimeSeries._make(y=data, dy=as_uncertainty(dy, data), fs=fs, t0=t0,
                             units=parse_unit(units), epoch=epoch, name=name, description=description)
 
@@ -277,12 +305,17 @@ class FrequencySeries(Series):
 
     @classmethod
     def from_xarray(cls, da: Any, *, units: str | None = None, name: str | None = None) -> FrequencySeries:
-        """A FrequencySeries (literal leaf) from a 1-D DataArray with a frequency coordinate."""
+        """A FrequencySeries (literal leaf) from a 1-D DataArray with a frequency coordinate.
+
+        The coordinate's ``units`` must be a frequency (converted to Hz); ``units=`` converts
+        the data from their ``units`` attribute (incompatible units are refused).
+        """
+        from .xarray_interop import data_units, frequency_axis
+
         if da.ndim != 1:
             raise ShapeError(f"da: expected a 1-D DataArray, got dims {da.dims}")
-        return cls(np.asarray(da[da.dims[0]].values, dtype=float), np.asarray(da.values),
-                   units=units if units is not None else da.attrs.get("units", ""),
-                   name=name if name is not None else (da.name or ""))
+        values, unit_text = data_units(dict(da.attrs), np.asarray(da.values), units)
+        return cls(frequency_axis(da), values, units=unit_text, name=name if name is not None else (da.name or ""))
 
 
 def _check_axis(x: np.ndarray, argument: str, *, nonneg: bool) -> None:
