@@ -7,7 +7,7 @@ modified periodograms. With :math:`X_k` the DFT of segment :math:`k`,
 
 .. math::
 
-    P_{xy}(f_i) = c_i \\, s \\, \\langle \\overline{X_k(f_i)} \\, Y_k(f_i) \\rangle_k ,
+    P_{xy}(f_i) = c_i \\, s \\, \\langle X_k(f_i) \\, \\overline{Y_k(f_i)} \\rangle_k ,
     \\qquad
     s = \\begin{cases} 1/(f_s S_2) & \\text{density [units²/Hz]} \\\\
                        1/S_1^2     & \\text{spectrum [units²]} \\end{cases}
@@ -15,9 +15,10 @@ modified periodograms. With :math:`X_k` the DFT of segment :math:`k`,
 with :math:`S_1 = \\sum w_j`, :math:`S_2 = \\sum w_j^2`, :math:`c_i = 2` for
 :math:`0 < f_i < f_s/2` and 1 at DC and Nyquist (one-sided spectra). The
 average :math:`\\langle\\cdot\\rangle_k` is the mean, or the median divided by the
-median bias of Allen et al. (2012, FINDCHIRP, appendix B). The conventions are
+median bias of Allen et al. (2012, FINDCHIRP, appendix B). The scalings are
 those of :func:`scipy.signal.welch` / :func:`scipy.signal.csd`, to which these
-functions agree to rounding error.
+functions agree to rounding error; the cross spectrum is LTPDA's
+:math:`\\langle X \\bar Y\\rangle`, the complex conjugate of scipy's ``csd``.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 import scipy.fft as sp_fft
 
+from ._uncertainty import welch_relvar
 from .windows import canonical_name, get_window, recommended_overlap
 
 __all__ = ["SpectrumResult", "coherency", "cpsd", "mscohere", "psd", "tfe"]
@@ -51,12 +53,16 @@ class SpectrumResult(NamedTuple):
         Equivalent noise bandwidth of the window, :math:`f_s S_2/S_1^2` [Hz].
     navs : int
         Number of averaged segments.
+    relvar : numpy.ndarray or None
+        Relative variance :math:`\\operatorname{Var}\\hat S/S^2` of a mean-averaged psd for
+        Gaussian noise (:func:`ltpda_py.dsp._uncertainty.welch_relvar`); None otherwise.
     """
 
     f: np.ndarray
     values: np.ndarray
     enbw: float
     navs: int
+    relvar: np.ndarray | None = None
 
 
 # --------------------------------------------------------------------------- validation
@@ -98,10 +104,14 @@ def check_fs(fs: float) -> float:
     return val
 
 
+#: Highest polynomial detrending order (LTPDA's ``order`` parameter accepts -1..9).
+MAX_ORDER = 9
+
+
 def check_order(order: int, name: str = "detrend_order") -> int:
-    """Detrend order: -1 (none) or 0..3 (polynomial)."""
-    if isinstance(order, bool) or not isinstance(order, int | np.integer) or not -1 <= order <= 3:
-        raise ValueError(f"{name} must be an int in -1..3 (-1 = no detrending), got {order!r}")
+    """Detrend order: -1 (none) or 0..9 (polynomial), as LTPDA."""
+    if isinstance(order, bool) or not isinstance(order, int | np.integer) or not -1 <= order <= MAX_ORDER:
+        raise ValueError(f"{name} must be an int in -1..{MAX_ORDER} (-1 = no detrending), got {order!r}")
     return int(order)
 
 
@@ -326,12 +336,14 @@ def psd(
     p = spec.real**2
     p += spec.imag**2
     vals = _average(p, s.average) * _scale_vector(s.nfft, s.win, s.fs, s.scaling)
-    return _result(s, vals, p.shape[0])
+    relvar = welch_relvar(s.win, s.nfft, s.noverlap, p.shape[0]) if s.average == "mean" else None
+    return _result(s, vals, p.shape[0])._replace(relvar=relvar)
 
 
 def _cross(
     x: np.ndarray, y: np.ndarray, s: _Setup
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Segment DFTs of x and y and their product ``conj(X) Y`` (the H1 numerator of tfe)."""
     xf = _windowed_ffts(x, s.win, s.nfft, s.noverlap, s.order)
     yf = _windowed_ffts(y, s.win, s.nfft, s.noverlap, s.order)
     return xf, yf, np.conjugate(xf) * yf
@@ -350,9 +362,11 @@ def cpsd(
     scaling: Scaling = "density",
     psll: float | None = None,
 ) -> SpectrumResult:
-    """One-sided cross spectral density :math:`P_{{xy}} = \\langle \\bar X Y \\rangle`.
+    """One-sided cross spectral density :math:`P_{{xy}} = \\langle X \\bar Y \\rangle` (LTPDA's convention).
 
-    Same convention as :func:`scipy.signal.csd` (``conj(X) * Y``).
+    LTPDA's ``ao/cpsd`` (m-code and C core) averages ``X conj(Y)``; this is the complex
+    conjugate of :func:`scipy.signal.csd` (``conj(X) Y``). The transfer function
+    :func:`tfe` is ``conj(P_xy) / P_xx`` in this convention.
 
     Parameters
     ----------
@@ -366,7 +380,8 @@ def cpsd(
     """
     xa, ya = check_pair(x, y)
     s = _setup(xa.size, fs, nfft, window, overlap, detrend_order, average, scaling, psll)
-    _, _, pxy = _cross(xa, ya, s)
+    _, _, pyx = _cross(xa, ya, s)
+    pxy = np.conjugate(pyx)  # X conj(Y), as LTPDA
     vals = _average(pxy, s.average) * _scale_vector(s.nfft, s.win, s.fs, s.scaling)
     return _result(s, vals, pxy.shape[0])
 

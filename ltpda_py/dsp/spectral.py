@@ -1,12 +1,15 @@
 """Spectral estimation on time series: Welch (WOSA) and log-frequency (LPSD) estimators.
 
 Welch estimators (:func:`psd`, :func:`asd`, :func:`cpsd`, :func:`tfe`, :func:`cohere`,
-:func:`mscohere`) cut the series into segments of ``nfft`` samples (or as many samples as give
+:func:`mscohere`; LTPDA ``ao/psd``, ``ao/cpsd``... through ``ao/xspec``) cut the series into
+segments of ``nfft`` samples (or as many samples as give
 ``navs`` segments) overlapping by a fraction ``overlap`` (default: the window's recommended
 overlap), remove a polynomial of order ``detrend_order`` from each segment, apply an LTPDA
-window, and average the modified periodograms (mean, or bias-corrected median). Conventions
-are those of :func:`scipy.signal.welch` / :func:`scipy.signal.csd`; the numerics live in
-:mod:`ltpda_py.dsp._welch`.
+window, and average the modified periodograms (mean, or bias-corrected median). Scalings are
+those of :func:`scipy.signal.welch`; the cross spectrum is LTPDA's ``⟨X conj(Y)⟩``, the complex
+conjugate of :func:`scipy.signal.csd`. As in LTPDA, the bins a BH92 window corrupts are dropped
+by default (``drop_window_samples``). psd/asd/lpsd/lasd carry ``dy``, the standard error of the
+estimate (:mod:`ltpda_py.dsp._uncertainty`). The numerics live in :mod:`ltpda_py.dsp._welch`.
 
 LPSD estimators (:func:`lpsd`, :func:`lasd`, :func:`lcpsd`, :func:`ltfe`, :func:`lcohere`)
 follow Tröbs & Heinzel (2006) and LTPDA's frequency plan (``Kdes``, ``Jdes``, ``Lmin``,
@@ -20,7 +23,7 @@ estimator          density (default)                     ``scaling="spectrum"``
 =================  ====================================  ===========================
 psd, lpsd          [x]² / Hz                             [x]²
 asd, lasd          [x] / Hz^(1/2)                        [x]  (rms amplitude)
-cpsd, lcpsd        [x][y] / Hz  (complex, ⟨X̄ Y⟩)          [x][y]
+cpsd, lcpsd        [x][y] / Hz  (complex, ⟨X Ȳ⟩, LTPDA)    [x][y]
 tfe, ltfe          [y] / [x]  (complex, P_xy / P_xx)
 cohere, mscohere,  dimensionless
 lcohere
@@ -46,10 +49,11 @@ from ..core.registry import operation
 from ..core.series import FrequencySeries, TimeSeries
 from ..core.units import DIMENSIONLESS, unit_div, unit_mul, unit_pow
 from . import _lpsd, _welch
+from ._welch import MAX_ORDER
 from .windows import canonical_name, recommended_overlap
 
 __all__ = ["psd", "asd", "cpsd", "tfe", "cohere", "mscohere", "lpsd", "lasd", "lcpsd", "ltfe", "lcohere",
-           "welch_nfft"]
+           "welch_nfft", "window_skip"]
 
 _HZ = u.Hz
 _SQRT_HZ = unit_pow(u.Hz, Fraction(1, 2))
@@ -123,6 +127,15 @@ def _overlap_arg(argument: str) -> Callable[[Any], float | None]:
     return check
 
 
+def _bool(argument: str) -> Callable[[Any], bool]:
+    def check(value: Any) -> bool:
+        if not isinstance(value, (bool, np.bool_)):
+            raise ShapeError(f"{argument}: expected True or False, got {value!r}")
+        return bool(value)
+
+    return check
+
+
 def _choice(argument: str, choices: tuple[str, ...]) -> Callable[[Any], str]:
     def check(value: Any) -> str:
         if value not in choices:
@@ -135,12 +148,13 @@ def _choice(argument: str, choices: tuple[str, ...]) -> Callable[[Any], str]:
 _WELCH_NORM = {
     "nfft": _opt_int("nfft", 2), "navs": _opt_int("navs", 1), "window": _window_arg,
     "psll": _opt_float("psll"), "overlap": _overlap_arg("overlap"),
-    "detrend_order": _int("detrend_order", -1, 3), "average": _choice("average", ("mean", "median")),
+    "detrend_order": _int("detrend_order", -1, MAX_ORDER), "average": _choice("average", ("mean", "median")),
+    "drop_window_samples": _bool("drop_window_samples"),
 }
 _SCALING = {"scaling": _choice("scaling", ("density", "spectrum"))}
 _LPSD_NORM = {
     "Kdes": _int("Kdes", 1), "Jdes": _int("Jdes", 2), "Lmin": _int("Lmin", 0), "olap": _overlap_arg("olap"),
-    "detrend_order": _int("detrend_order", -1, 3), "window": _window_name, "psll": _opt_float("psll"),
+    "detrend_order": _int("detrend_order", -1, MAX_ORDER), "window": _window_name, "psll": _opt_float("psll"),
     "grid": _choice("grid", ("ltpda", "paper")), "bmin": _opt_float("bmin"), "Kmin": _int("Kmin", 1),
     "fmin": _opt_float("fmin"), "fmax": _opt_float("fmax"),
 }
@@ -191,10 +205,12 @@ def _psll(window: Any, psll: float | None) -> float | None:
 
 def welch_nfft(n: int, navs: int, window: Any = "bh92", overlap: float | None = None,
                psll: float | None = None) -> int:
-    """Segment length that gives ``navs`` Welch segments of ``n`` samples.
+    """Segment length that gives ``navs`` Welch segments of ``n`` samples (LTPDA's rule).
 
-    The largest ``nfft <= n / (navs (1 - ξ) + ξ) + 2`` (ξ: the overlap, default the window's
-    recommended one) for which ``floor((n - nfft) / (nfft - round(ξ nfft))) + 1 >= navs``.
+    As LTPDA's ``process_spectral_options``: start at ``round(n / (navs (1 - ξ) + ξ))``
+    (ξ: the overlap, default the window's recommended one) and count down until
+    ``floor((n - nfft) / (nfft - round(ξ nfft))) + 1 >= navs``. For ``n = 1234``,
+    ``navs = 5`` and BH92 (ξ = 0.661) this gives 637.
 
     Raises
     ------
@@ -210,7 +226,7 @@ def welch_nfft(n: int, navs: int, window: Any = "bh92", overlap: float | None = 
         nov = min(int(np.floor(ov * m + 0.5)), m - 1)
         return (n - m) // (m - nov) + 1
 
-    m = min(n, int(n / (navs * (1.0 - ov) + ov)) + 2)
+    m = min(n, int(np.floor(n / (navs * (1.0 - ov) + ov) + 0.5)))  # LTPDA: round, then count down
     while m >= 2 and count(m) < navs:
         m -= 1
     if m < 2:
@@ -235,15 +251,44 @@ def _welch_setup(ts: TimeSeries, nfft: int | None, navs: int | None, window: Any
     return nfft, psll
 
 
-def _result(res: Any, y: np.ndarray, units: u.UnitBase, fs: float, name: str) -> FrequencySeries:
+#: Bins that a window's bandwidth corrupts at the start of a spectrum (LTPDA's ``specwin.skip``,
+#: dropped by 'Drop Window Samples'): 4 for BH92, 0 for every other LTPDA window.
+_WINDOW_SKIP = {"bh92": 4}
+
+
+def window_skip(window: Any) -> int:
+    """Number of leading bins LTPDA drops for ``window`` ('Drop Window Samples'); 0 for an array."""
+    return _WINDOW_SKIP.get(window, 0) if isinstance(window, str) else 0
+
+
+def _dy(res: Any, y: np.ndarray, kind: str) -> np.ndarray | None:
+    """Standard error of a psd (``kind="psd"``) or of its square root (``"asd"``)."""
+    relvar = getattr(res, "relvar", None)
+    if relvar is None:
+        return None
+    rel = np.sqrt(relvar)
+    return y * rel if kind == "psd" else y * (0.5 * rel)  # d sqrt(S) = dS / (2 sqrt(S))
+
+
+def _result(res: Any, y: np.ndarray, units: u.UnitBase, fs: float, name: str, dy: np.ndarray | None = None,
+            skip: int = 0) -> FrequencySeries:
     enbw, navs = res.enbw, res.navs
     if isinstance(enbw, np.ndarray):
         enbw = frozen(np.ascontiguousarray(enbw, dtype=np.float64))
         navs = frozen(np.ascontiguousarray(navs, dtype=np.int64))
     else:
         enbw, navs = float(enbw), int(navs)
-    return FrequencySeries._make(f=frozen(np.ascontiguousarray(res.f, dtype=np.float64)),
-                                 y=frozen(np.ascontiguousarray(y)), dy=None, units=units, enbw=enbw, navs=navs,
+    f = res.f
+    if skip:
+        if skip >= f.size:
+            raise ShapeError(f"drop_window_samples: the window's first {skip} bins are all {f.size} bins of the "
+                             "spectrum; use a longer nfft or drop_window_samples=False")
+        f, y = f[skip:], y[skip:]
+        dy = None if dy is None else dy[skip:]
+    if dy is not None:
+        dy = frozen(np.ascontiguousarray(dy, dtype=np.float64))
+    return FrequencySeries._make(f=frozen(np.ascontiguousarray(f, dtype=np.float64)),
+                                 y=frozen(np.ascontiguousarray(y)), dy=dy, units=units, enbw=enbw, navs=navs,
                                  fs=float(fs), name=name, description="")
 
 
@@ -284,16 +329,20 @@ _WELCH_DOC = """
     overlap : float, optional
         Segment overlap fraction in [0, 1); default the window's recommended overlap (ROV).
     detrend_order : int, default 0
-        Polynomial removed from each segment: -1 none, 0 mean, 1 linear, 2, 3.
+        Polynomial removed from each segment: -1 none, 0 mean, 1 linear, ..., 9 (as LTPDA).
     average : {"mean", "median"}
-        Mean of the periodograms, or their median corrected for its bias."""
+        Mean of the periodograms, or their median corrected for its bias.
+    drop_window_samples : bool, default True
+        Drop the first bins that the window's bandwidth corrupts, as LTPDA's 'Drop Window
+        Samples' (default true there too): the first 4 bins (DC to 3 fs/nfft) for BH92, none
+        for the other windows (see :func:`window_skip`)."""
 
 
 # ------------------------------------------------------------------------- Welch
-@operation("dsp.psd", 1, normalize={**_WELCH_NORM, **_SCALING})
+@operation("dsp.psd", 2, normalize={**_WELCH_NORM, **_SCALING})
 def psd(ts: TimeSeries, nfft: int | None = None, navs: int | None = None, window: Any = "bh92",
         psll: float | None = None, overlap: float | None = None, detrend_order: int = 0, average: str = "mean",
-        scaling: str = "density") -> FrequencySeries:
+        scaling: str = "density", drop_window_samples: bool = True) -> FrequencySeries:
     """One-sided power spectral density by Welch's method (LTPDA ``ao/psd``).
 
     Parameters
@@ -308,7 +357,11 @@ def psd(ts: TimeSeries, nfft: int | None = None, navs: int | None = None, window
     Returns
     -------
     FrequencySeries
-        ``psd(<name>)`` at ``f = k fs / nfft``, with ``enbw`` [Hz], ``navs`` and ``fs``.
+        ``psd(<name>)`` at ``f = k fs / nfft`` (from ``k = 4`` for BH92 with
+        ``drop_window_samples``), with ``enbw`` [Hz], ``navs`` and ``fs``. ``dy`` is the
+        standard error ``S / sqrt(K_eff)`` for Gaussian noise, ``K_eff`` the number of
+        averages corrected for the segments' overlap (:mod:`ltpda_py.dsp._uncertainty`);
+        None for ``average="median"``.
 
     Examples
     --------
@@ -322,30 +375,39 @@ def psd(ts: TimeSeries, nfft: int | None = None, navs: int | None = None, window
     nfft, psll = _welch_setup(ts, nfft, navs, window, overlap, psll)
     res = _call(_welch.psd, _X(ts), ts.y, ts.fs, nfft, window=window, overlap=overlap, detrend_order=detrend_order,
                 average=average, scaling=scaling, psll=psll)
-    return _result(res, res.values, _psd_units(ts.units, scaling), ts.fs, f"psd({ts.name})")
+    return _result(res, res.values, _psd_units(ts.units, scaling), ts.fs, f"psd({ts.name})",
+                   _dy(res, res.values, "psd"), window_skip(window) if drop_window_samples else 0)
 
 
-@operation("dsp.asd", 1, normalize={**_WELCH_NORM, **_SCALING})
+@operation("dsp.asd", 2, normalize={**_WELCH_NORM, **_SCALING})
 def asd(ts: TimeSeries, nfft: int | None = None, navs: int | None = None, window: Any = "bh92",
         psll: float | None = None, overlap: float | None = None, detrend_order: int = 0, average: str = "mean",
-        scaling: str = "density") -> FrequencySeries:
-    """Amplitude spectral density: the square root of :func:`psd`.
+        scaling: str = "density", drop_window_samples: bool = True) -> FrequencySeries:
+    """Amplitude spectral density: the square root of :func:`psd` (LTPDA ``ao/psd`` with scale 'ASD').
 
     Parameters as :func:`psd`. Units [x]/Hz^(1/2) (density) or [x] (spectrum: rms amplitude
-    per bin). Name ``asd(<name>)``.
+    per bin). Name ``asd(<name>)``. ``dy`` is the psd's standard error propagated to first
+    order, ``dS / (2 sqrt(S))``.
     """
     ts = _series(ts, "ts")
     nfft, psll = _welch_setup(ts, nfft, navs, window, overlap, psll)
     res = _call(_welch.psd, _X(ts), ts.y, ts.fs, nfft, window=window, overlap=overlap, detrend_order=detrend_order,
                 average=average, scaling=scaling, psll=psll)
-    return _result(res, np.sqrt(res.values), _asd_units(ts.units, scaling), ts.fs, f"asd({ts.name})")
+    y = np.sqrt(res.values)
+    return _result(res, y, _asd_units(ts.units, scaling), ts.fs, f"asd({ts.name})", _dy(res, y, "asd"),
+                   window_skip(window) if drop_window_samples else 0)
 
 
-@operation("dsp.cpsd", 1, normalize={**_WELCH_NORM, **_SCALING})
+@operation("dsp.cpsd", 2, normalize={**_WELCH_NORM, **_SCALING})
 def cpsd(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | None = None, window: Any = "bh92",
          psll: float | None = None, overlap: float | None = None, detrend_order: int = 0, average: str = "mean",
-         scaling: str = "density") -> FrequencySeries:
-    """Cross spectral density ``⟨conj(X) Y⟩`` (complex), as :func:`scipy.signal.csd`.
+         scaling: str = "density", drop_window_samples: bool = True) -> FrequencySeries:
+    """Cross spectral density ``⟨X conj(Y)⟩`` (complex), LTPDA ``ao/cpsd``'s convention.
+
+    LTPDA (m-code and C core) averages ``X conj(Y)``; :func:`scipy.signal.csd` returns the
+    complex conjugate, ``⟨conj(X) Y⟩``. So the phase of ``cpsd(x, y)`` is the phase of x
+    relative to y: for ``y`` a delayed copy of ``x`` it is ``+2π f τ``. :func:`tfe` is
+    ``conj(cpsd(x, y)) / psd(x)``.
 
     Parameters
     ----------
@@ -364,13 +426,14 @@ def cpsd(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | None
     nfft, psll = _welch_setup(x, nfft, navs, window, overlap, psll)
     res = _call(_welch.cpsd, _XY(x, y), x.y, y.y, x.fs, nfft, window=window, overlap=overlap,
                 detrend_order=detrend_order, average=average, scaling=scaling, psll=psll)
-    return _result(res, res.values, _cross_units(x, y, scaling), x.fs, f"cpsd({x.name},{y.name})")
+    return _result(res, res.values, _cross_units(x, y, scaling), x.fs, f"cpsd({x.name},{y.name})",
+                   skip=window_skip(window) if drop_window_samples else 0)
 
 
-@operation("dsp.tfe", 1, normalize=_WELCH_NORM)
+@operation("dsp.tfe", 2, normalize=_WELCH_NORM)
 def tfe(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | None = None, window: Any = "bh92",
         psll: float | None = None, overlap: float | None = None, detrend_order: int = 0,
-        average: str = "mean") -> FrequencySeries:
+        average: str = "mean", drop_window_samples: bool = True) -> FrequencySeries:
     """Transfer-function estimate from input ``x`` to output ``y``: ``P_xy / P_xx`` (H1).
 
     Parameters
@@ -389,13 +452,14 @@ def tfe(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | None 
     nfft, psll = _welch_setup(x, nfft, navs, window, overlap, psll)
     res = _call(_welch.tfe, _XY(x, y), x.y, y.y, x.fs, nfft, window=window, overlap=overlap,
                 detrend_order=detrend_order, average=average, psll=psll)
-    return _result(res, res.values, unit_div(y.units, x.units), x.fs, f"tfe({x.name},{y.name})")
+    return _result(res, res.values, unit_div(y.units, x.units), x.fs, f"tfe({x.name},{y.name})",
+                   skip=window_skip(window) if drop_window_samples else 0)
 
 
-@operation("dsp.cohere", 1, normalize={**_WELCH_NORM, "kind": _choice("kind", ("ms", "complex"))})
+@operation("dsp.cohere", 2, normalize={**_WELCH_NORM, "kind": _choice("kind", ("ms", "complex"))})
 def cohere(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | None = None, window: Any = "bh92",
            psll: float | None = None, overlap: float | None = None, detrend_order: int = 0,
-           average: str = "mean", kind: str = "ms") -> FrequencySeries:
+           average: str = "mean", kind: str = "ms", drop_window_samples: bool = True) -> FrequencySeries:
     """Coherence of ``x`` and ``y`` (LTPDA ``ao/cohere``).
 
     Parameters
@@ -418,13 +482,14 @@ def cohere(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | No
     kernel = _welch.mscohere if kind == "ms" else _welch.coherency
     res = _call(kernel, _XY(x, y), x.y, y.y, x.fs, nfft, window=window, overlap=overlap, detrend_order=detrend_order,
                 average=average, psll=psll)
-    return _result(res, res.values, DIMENSIONLESS, x.fs, f"cohere({x.name},{y.name})")
+    return _result(res, res.values, DIMENSIONLESS, x.fs, f"cohere({x.name},{y.name})",
+                   skip=window_skip(window) if drop_window_samples else 0)
 
 
-@operation("dsp.mscohere", 1, normalize=_WELCH_NORM)
+@operation("dsp.mscohere", 2, normalize=_WELCH_NORM)
 def mscohere(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | None = None,
              window: Any = "bh92", psll: float | None = None, overlap: float | None = None, detrend_order: int = 0,
-             average: str = "mean") -> FrequencySeries:
+             average: str = "mean", drop_window_samples: bool = True) -> FrequencySeries:
     """Magnitude-squared coherence ``|P_xy|² / (P_xx P_yy)`` (as :func:`scipy.signal.coherence`).
 
     Parameters as :func:`cohere`. Dimensionless ``mscohere(<x>,<y>)`` in [0, 1].
@@ -433,7 +498,8 @@ def mscohere(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | 
     nfft, psll = _welch_setup(x, nfft, navs, window, overlap, psll)
     res = _call(_welch.mscohere, _XY(x, y), x.y, y.y, x.fs, nfft, window=window, overlap=overlap,
                 detrend_order=detrend_order, average=average, psll=psll)
-    return _result(res, res.values, DIMENSIONLESS, x.fs, f"mscohere({x.name},{y.name})")
+    return _result(res, res.values, DIMENSIONLESS, x.fs, f"mscohere({x.name},{y.name})",
+                   skip=window_skip(window) if drop_window_samples else 0)
 
 
 # ------------------------------------------------------------------------- LPSD
@@ -448,7 +514,7 @@ _LPSD_DOC = """
     olap : float, optional
         Segment overlap fraction in [0, 1); default the window's recommended overlap.
     detrend_order : int, default 0
-        Polynomial removed from each segment: -1 none, 0 mean, 1..3.
+        Polynomial removed from each segment: -1 none, 0 mean, 1..9 (as LTPDA).
     window : str, default "kaiser"
         LTPDA window name.
     psll : float, optional
@@ -472,7 +538,7 @@ def _lpsd_args(Kdes: int, Jdes: int, Lmin: int, olap: float | None, detrend_orde
                 fmax=fmax)
 
 
-@operation("dsp.lpsd", 1, normalize={**_LPSD_NORM, **_SCALING})
+@operation("dsp.lpsd", 2, normalize={**_LPSD_NORM, **_SCALING})
 def lpsd(ts: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: int = 0, olap: float | None = None,
          detrend_order: int = 0, window: str = "kaiser", psll: float | None = None, scaling: str = "density",
          grid: str = "ltpda", bmin: float = 1.0, Kmin: int = 1, fmin: float | None = None,
@@ -490,15 +556,18 @@ def lpsd(ts: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: int = 0, olap:
     Returns
     -------
     FrequencySeries
-        ``lpsd(<name>)`` with per-frequency ``enbw`` [Hz] and ``navs`` arrays.
+        ``lpsd(<name>)`` with per-frequency ``enbw`` [Hz] and ``navs`` arrays, and ``dy``: the
+        standard error of each bin for Gaussian noise, from its own window, detrending and
+        segment overlaps (:func:`ltpda_py.dsp._uncertainty.lpsd_relvar`).
     """
     ts = _series(ts, "ts")
     res = _call(_lpsd.lpsd, _X(ts), ts.y, ts.fs, scaling=scaling,
                 **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
-    return _result(res, res.values, _psd_units(ts.units, scaling), ts.fs, f"lpsd({ts.name})")
+    return _result(res, res.values, _psd_units(ts.units, scaling), ts.fs, f"lpsd({ts.name})",
+                   _dy(res, res.values, "psd"))
 
 
-@operation("dsp.lasd", 1, normalize={**_LPSD_NORM, **_SCALING})
+@operation("dsp.lasd", 2, normalize={**_LPSD_NORM, **_SCALING})
 def lasd(ts: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: int = 0, olap: float | None = None,
          detrend_order: int = 0, window: str = "kaiser", psll: float | None = None, scaling: str = "density",
          grid: str = "ltpda", bmin: float = 1.0, Kmin: int = 1, fmin: float | None = None,
@@ -510,15 +579,16 @@ def lasd(ts: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: int = 0, olap:
     ts = _series(ts, "ts")
     res = _call(_lpsd.lpsd, _X(ts), ts.y, ts.fs, scaling=scaling,
                 **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
-    return _result(res, np.sqrt(res.values), _asd_units(ts.units, scaling), ts.fs, f"lasd({ts.name})")
+    y = np.sqrt(res.values)
+    return _result(res, y, _asd_units(ts.units, scaling), ts.fs, f"lasd({ts.name})", _dy(res, y, "asd"))
 
 
-@operation("dsp.lcpsd", 1, normalize={**_LPSD_NORM, **_SCALING})
+@operation("dsp.lcpsd", 2, normalize={**_LPSD_NORM, **_SCALING})
 def lcpsd(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: int = 0,
           olap: float | None = None, detrend_order: int = 0, window: str = "kaiser", psll: float | None = None,
           scaling: str = "density", grid: str = "ltpda", bmin: float = 1.0, Kmin: int = 1,
           fmin: float | None = None, fmax: float | None = None) -> FrequencySeries:
-    """Cross spectral density ``⟨conj(X) Y⟩`` on a log axis (complex; [x][y]/Hz or [x][y]).
+    """Cross spectral density ``⟨X conj(Y)⟩`` on a log axis (LTPDA ``ao/lcpsd``; complex, [x][y]/Hz or [x][y]).
 
     Parameters as :func:`lpsd`, with two series of the same fs, length and t0.
     """
@@ -528,7 +598,7 @@ def lcpsd(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin:
     return _result(res, res.values, _cross_units(x, y, scaling), x.fs, f"lcpsd({x.name},{y.name})")
 
 
-@operation("dsp.ltfe", 1, normalize=_LPSD_NORM)
+@operation("dsp.ltfe", 2, normalize=_LPSD_NORM)
 def ltfe(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: int = 0,
          olap: float | None = None, detrend_order: int = 0, window: str = "kaiser", psll: float | None = None,
          grid: str = "ltpda", bmin: float = 1.0, Kmin: int = 1, fmin: float | None = None,
@@ -543,7 +613,7 @@ def ltfe(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: 
     return _result(res, res.values, unit_div(y.units, x.units), x.fs, f"ltfe({x.name},{y.name})")
 
 
-@operation("dsp.lcohere", 1, normalize=_LPSD_NORM)
+@operation("dsp.lcohere", 2, normalize=_LPSD_NORM)
 def lcohere(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: int = 0,
             olap: float | None = None, detrend_order: int = 0, window: str = "kaiser", psll: float | None = None,
             grid: str = "ltpda", bmin: float = 1.0, Kmin: int = 1, fmin: float | None = None,

@@ -183,10 +183,10 @@ def test_ltfe_of_iir_filter(noise) -> None:
 
 def test_lcpsd_sign_convention_matches_welch_cpsd(noise) -> None:
     x = noise[:4096]
-    y = np.roll(x, 3)  # y delayed by 3 samples -> phase -2 pi f 3 / fs
+    y = np.roll(x, 3)  # y delayed by 3 samples: Y = X exp(-2 pi i f 3 / fs)
     c = lcpsd(x, y, FS, window="hanning", Jdes=100)
     sel = c.navs >= 10
-    expected = np.exp(-2j * np.pi * c.f[sel] * 3 / FS)
+    expected = np.exp(+2j * np.pi * c.f[sel] * 3 / FS)  # LTPDA: <X conj(Y)>
     np.testing.assert_allclose(c.values[sel] / np.abs(c.values[sel]), expected, atol=0.05)
 
 
@@ -211,7 +211,7 @@ def test_bad_inputs(noise) -> None:
     with pytest.raises(ValueError, match="Lmin"):
         lpsd(x, FS, Lmin=1001)
     with pytest.raises(ValueError, match="detrend_order"):
-        lpsd(x, FS, detrend_order=5)
+        lpsd(x, FS, detrend_order=10)
     with pytest.raises(ValueError, match="unknown window"):
         lpsd(x, FS, window="welch")
     with pytest.raises(ValueError, match="grid"):

@@ -53,7 +53,7 @@ def test_spectrum_is_log_log_and_drops_dc(objs) -> None:
     assert ax.get_xlabel() == "Frequency [Hz]"
     assert "Hz" in ax.get_ylabel()
     line = ax.get_lines()[0]
-    assert line.get_xdata()[0] > 0 and line.get_xdata().size == p.f.size - 1
+    assert line.get_xdata()[0] > 0 and line.get_xdata().size == np.count_nonzero(p.f > 0)
 
 
 def test_complex_response_gets_magnitude_and_phase(objs) -> None:

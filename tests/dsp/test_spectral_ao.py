@@ -58,8 +58,9 @@ def test_psd_identical_to_scipy_welch(noise, window, nfft, overlap, order, avera
     w = _scipy_win(window, nfft)
     f, ref = ss.welch(x.y, FS, window=w, nperseg=nfft, noverlap=int(np.floor(overlap * nfft + 0.5)),
                       detrend=_DETREND[order], average=average, scaling=scaling)
-    np.testing.assert_allclose(p.f, f, rtol=1e-15)
-    np.testing.assert_allclose(p.y, ref, rtol=1e-11)
+    skip = 4 if window == "bh92" else 0  # LTPDA's specwin.skip, dropped by 'Drop Window Samples'
+    np.testing.assert_allclose(p.f, f[skip:], rtol=1e-15)
+    np.testing.assert_allclose(p.y, ref[skip:], rtol=1e-11)
     step = nfft - int(np.floor(overlap * nfft + 0.5))
     assert p.navs == (len(x) - nfft) // step + 1
     assert p.enbw == pytest.approx(FS * np.sum(w**2) / np.sum(w) ** 2, rel=1e-13)
@@ -74,7 +75,7 @@ def test_cross_spectra_identical_to_scipy(pair) -> None:
     _, pxy = ss.csd(x.y, y.y, FS, window=w, nperseg=512, noverlap=256)
     _, cxy = ss.coherence(x.y, y.y, FS, window=w, nperseg=512, noverlap=256)
     _, pxx = ss.welch(x.y, FS, window=w, nperseg=512, noverlap=256)
-    np.testing.assert_allclose(sp.cpsd(x, y, **kw).y, pxy, rtol=1e-11)
+    np.testing.assert_allclose(sp.cpsd(x, y, **kw).y, np.conjugate(pxy), rtol=1e-11)  # LTPDA: <X conj(Y)>
     np.testing.assert_allclose(sp.mscohere(x, y, **kw).y, cxy, rtol=1e-11)
     np.testing.assert_allclose(sp.cohere(x, y, **kw).y, cxy, rtol=1e-11)
     np.testing.assert_allclose(np.abs(sp.cohere(x, y, kind="complex", **kw).y) ** 2, cxy, rtol=1e-11)
@@ -203,7 +204,7 @@ def test_lpsd_equals_welch_where_resolution_bandwidths_match(noise, fmin, window
     fmax = fmin * (1 + rp / fmin)  # r' = f (fmax / fmin - 1) = fs / L at f = fmin
     lp_ = sp.lpsd(x, grid="paper", Jdes=2, Kdes=5, fmin=fmin, fmax=fmax, window=window, olap=0.5,
                   detrend_order=order)
-    w = sp.psd(x, nfft=L, window=window, overlap=0.5, detrend_order=order)
+    w = sp.psd(x, nfft=L, window=window, overlap=0.5, detrend_order=order, drop_window_samples=False)
     m = int(round(fmin * L / FS))
     assert lp_.f[0] == pytest.approx(w.f[m], rel=1e-12)
     assert lp_.navs[0] == w.navs == 20
@@ -215,7 +216,7 @@ def test_lpsd_single_segment_equals_welch_of_whole_record(noise) -> None:
     x = lp.dsp.split(noise, samples=[0, 4000])
     r = sp.lpsd(x, window="bh92")
     full = np.flatnonzero(r.navs == 1)
-    w = sp.psd(x, window="bh92")
+    w = sp.psd(x, window="bh92", drop_window_samples=False)
     bins = np.rint(r.f[full] * len(x) / FS).astype(int)
     assert full.size >= 2
     np.testing.assert_allclose(r.y[full], w.y[bins], rtol=1e-10)
@@ -283,7 +284,7 @@ def test_bad_inputs(pair) -> None:
     with pytest.raises(lp.ShapeError, match="nfft"):
         sp.psd(x, nfft=256.0)
     with pytest.raises(lp.ShapeError, match="detrend_order"):
-        sp.psd(x, nfft=256, detrend_order=4)
+        sp.psd(x, nfft=256, detrend_order=10)
     with pytest.raises(lp.ShapeError, match="scaling"):
         sp.psd(x, nfft=256, scaling="power")
     with pytest.raises(lp.ShapeError, match="average"):

@@ -81,8 +81,9 @@ def test_cpsd_equals_scipy_csd(data, nfft, ov, win, order, avg, scaling) -> None
     _, p = ss.csd(x, y, 2.5, window=get_window(win, nfft), nperseg=nfft,
                   noverlap=_noverlap(ov, nfft), detrend=SCIPY_DETREND[order],
                   average=avg, scaling=scaling)  # fmt: skip
+    # LTPDA's convention <X conj(Y)> is the complex conjugate of scipy's <conj(X) Y>;
     # the median of real and imaginary parts separately can cancel to small values
-    _assert_close(r.values, p, rtol=1e-11 if avg == "mean" else 1e-9)
+    _assert_close(r.values, np.conjugate(p), rtol=1e-11 if avg == "mean" else 1e-9)
 
 
 @pytest.mark.parametrize(("nfft", "ov", "win", "order"), [c[:4] for c in CASES[:4]])
@@ -200,7 +201,7 @@ def test_cross_spectrum_of_x_with_itself_is_psd(data) -> None:
         (dict(nfft=256, overlap=-0.1), "overlap"),
         (dict(nfft=256, window="nope"), "unknown window"),
         (dict(nfft=256, window=np.ones(10)), "window"),
-        (dict(nfft=256, detrend_order=4), "detrend_order"),
+        (dict(nfft=256, detrend_order=10), "detrend_order"),
         (dict(nfft=256, average="mode"), "average"),
         (dict(nfft=256, scaling="psd"), "scaling"),
         (dict(nfft=256, window="kaiser"), "psll"),
