@@ -27,7 +27,7 @@ from ..core.series import FrequencySeries, TimeSeries
 from ..core.units import DIMENSIONLESS
 from .windows import canonical_name, get_window
 
-__all__ = ["Filter", "iir", "fir", "response", "filter", "filtfilt"]
+__all__ = ["Filter", "iir", "fir", "response", "filter", "filtfilt", "poles", "check_stable"]
 
 _IIR_KINDS = ("butter", "cheby1", "cheby2", "ellip", "bessel")
 _BTYPES = ("lowpass", "highpass", "bandpass", "bandstop")
@@ -38,6 +38,9 @@ class Filter(AnalysisObject):
 
     Made by :func:`iir`, :func:`fir`, or from coefficients with
     ``lp.dsp.filters.Filter(sos=..., fs=...)`` / ``Filter(b=..., fs=...)`` (a history leaf).
+    Sections with a pole outside the unit circle are refused (they turn any data into inf or
+    NaN) unless ``allow_unstable=True`` is given; filtering never returns non-finite values
+    silently.
 
     Examples
     --------
@@ -103,10 +106,44 @@ def _make_filter(sos: np.ndarray | None, b: np.ndarray | None, fs: float, design
 
 
 # ------------------------------------------------------------------------- literal constructor
+def poles(sos: np.ndarray) -> np.ndarray:
+    """Poles (complex z) of second-order sections ``[b0, b1, b2, 1, a1, a2]``."""
+    out = []
+    for _, _, _, a0, a1, a2 in np.asarray(sos, dtype=np.float64):
+        den = np.trim_zeros(np.array([a0, a1, a2]), "b")
+        out.extend(np.roots(den) if den.size > 1 else [])
+    return np.asarray(out, dtype=np.complex128)
+
+
+#: A pole is outside the unit circle when ``|z| > 1 + _STABILITY_TOL`` (a pole on the circle,
+#: an integrator, is marginally stable and accepted).
+_STABILITY_TOL = 1e-12
+
+
+def check_stable(sos: np.ndarray, where: str) -> None:
+    """Refuse second-order sections with a pole outside the unit circle (ShapeError)."""
+    p = poles(sos)
+    bad = p[np.abs(p) > 1.0 + _STABILITY_TOL]
+    if bad.size:
+        mags = ", ".join(f"{abs(z):.6g}" for z in bad[:4])
+        raise ShapeError(f"{where}: the filter is unstable: {bad.size} pole(s) outside the unit circle "
+                         f"(|z| = {mags}); it would turn data into inf/NaN. Pass allow_unstable=True to make it "
+                         "anyway")
+
+
+def _bool_arg(argument: str):
+    def check(value: Any) -> bool:
+        if not isinstance(value, (bool, np.bool_)):
+            raise ShapeError(f"{argument}: expected True or False, got {value!r}")
+        return bool(value)
+
+    return check
+
+
 @operation("Filter", 1, public_path="lp.dsp.filters.Filter",
-           normalize={"fs": positive_float("fs"), "name": name_arg})
+           normalize={"fs": positive_float("fs"), "name": name_arg, "allow_unstable": _bool_arg("allow_unstable")})
 def _filter_literal(sos: Any = None, b: Any = None, fs: float = 1.0, name: str = "",
-                    description: str = "") -> Filter:
+                    description: str = "", allow_unstable: bool = False) -> Filter:
     if (sos is None) == (b is None):
         raise ShapeError("Filter: give exactly one of sos (IIR second-order sections) and b (FIR taps)")
     if sos is not None:
@@ -118,7 +155,10 @@ def _filter_literal(sos: Any = None, b: Any = None, fs: float = 1.0, name: str =
         if np.any(arr[:, 3] == 0):
             raise ShapeError("sos: a0 (column 3) must be non-zero in every section")
         arr = arr / arr[:, 3:4]
-        return _make_filter(arr, None, fs, {"kind": "literal"}, name, description)
+        if not allow_unstable:
+            check_stable(arr, "sos")
+        design = {"kind": "literal", "allow_unstable": True} if allow_unstable else {"kind": "literal"}
+        return _make_filter(arr, None, fs, design, name, description)
     taps = np.array(b, dtype=np.float64)
     if taps.ndim != 1 or taps.size < 1 or not np.all(np.isfinite(taps)):
         raise ShapeError("b: expected a non-empty 1-D array of finite FIR taps")
@@ -363,9 +403,18 @@ def _check_pair(ts: Any, flt: Any) -> tuple[TimeSeries, Filter]:
     if abs(ts.fs - flt.fs) > 1e-12 * ts.fs:
         raise ShapeError(f"filter {flt.name!r} is designed for fs = {flt.fs} Hz but series {ts.name!r} is sampled "
                          f"at {ts.fs} Hz (design it for {ts.fs} Hz or resample the series)")
+    if len(ts) == 0:
+        raise ShapeError(f"ts: series {ts.name!r} is empty; there is nothing to filter")
     if not np.all(np.isfinite(ts.y)):
         raise ShapeError(f"ts: series {ts.name!r} contains NaN or inf; filters need finite data")
     return ts, flt
+
+
+def _finite_output(y: np.ndarray, ts: TimeSeries, flt: Filter) -> np.ndarray:
+    if not np.all(np.isfinite(y)):
+        raise ShapeError(f"filter {flt.name!r} turned series {ts.name!r} into inf/NaN (an unstable or overflowing "
+                         "filter); check its poles (lp.dsp.filters.poles(flt.sos))")
+    return y
 
 
 @operation("dsp.filter", 1, normalize={"initial": _choice("initial", ("zero", "steady"))})
@@ -404,6 +453,7 @@ def filter(ts: TimeSeries, flt: Filter, initial: str = "zero") -> TimeSeries:
             y, _ = signal.sosfilt(sos, x, zi=signal.sosfilt_zi(sos) * y0)
         else:
             y = signal.sosfilt(sos, x)
+    y = _finite_output(y, ts, flt)
     return ts._replace(y=frozen(np.ascontiguousarray(y)), dy=None, name=f"filter({ts.name})")
 
 
@@ -434,4 +484,5 @@ def filtfilt(ts: TimeSeries, flt: Filter, padtype: str | None = "odd", padlen: i
             y = signal.sosfiltfilt(np.array(flt.sos), x, padtype=padtype, padlen=padlen)
     except ValueError as exc:
         raise ShapeError(f"filtfilt: series {ts.name!r} ({len(ts)} samples): {exc}") from None
+    y = _finite_output(y, ts, flt)
     return ts._replace(y=frozen(np.ascontiguousarray(y)), dy=None, name=f"filtfilt({ts.name})")

@@ -20,17 +20,28 @@ def _is_interval(value: Any) -> bool:
         isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in value)
 
 
+def _ltpda_end(start: float, stop: float, end: float) -> float:
+    """LTPDA's end conventions (``ao/split``): an end of 0 means "to the end", a negative end
+    counts back from the end. They apply where the end is <= 0 and not after the start, so
+    they never change an ordinary interval ``stop > start``."""
+    if stop > start or stop > 0:
+        return stop
+    return end + stop  # stop == 0: the end itself; stop < 0: that far before it
+
+
 def _sample_range(ts: TimeSeries, times: Any, samples: Any, what: str) -> tuple[int, int]:
     n = len(ts)
     if samples is not None:
         i0, i1 = (int(v) for v in samples)
         if samples[0] != i0 or samples[1] != i1:
             raise ShapeError(f"samples: expected integer sample indices, got {samples!r}")
+        i1 = int(_ltpda_end(i0, i1, n))
         if not 0 <= i0 < i1 <= n:
             raise ShapeError(f"samples: interval {what}[{i0}, {i1}) is outside the data [0, {n}) of {ts.name!r}")
         return i0, i1
     start, stop = float(times[0]), float(times[1])
     t_end = ts.t0 + n / ts.fs
+    stop = _ltpda_end(start, stop, t_end)
     if not (ts.t0 <= start < stop <= t_end + 1e-9 / ts.fs):
         raise ShapeError(f"times: interval {what}[{start}, {stop}) s is outside the data "
                          f"[{ts.t0}, {t_end}) s of {ts.name!r}")
@@ -48,16 +59,22 @@ def _piece(ts: TimeSeries, i0: int, i1: int, name: str) -> TimeSeries:
 
 @operation("dsp.split", 1, multi_output=True)
 def split(ts: TimeSeries, times: Any = None, samples: Any = None) -> Any:
-    """The part of ``ts`` in one interval, or a Collection of parts for several intervals.
+    """The part of ``ts`` in one interval, or a Collection of parts for several intervals (LTPDA ``ao/split``).
 
     Parameters
     ----------
     ts : TimeSeries
         Series to split.
     times : [start, stop] or list of them, optional
-        Half-open intervals in s on the series' time axis (``t0 + k / fs``).
+        Half-open intervals in s on the series' time axis (``t0 + k / fs``). LTPDA's end
+        conventions hold: ``stop = 0`` means "to the end of the data", and a negative
+        ``stop`` counts back from the end (``[10, -5]``: from 10 s to 5 s before the end).
+        They apply only where ``stop <= 0`` and ``stop <= start``, which no ordinary interval
+        satisfies.
     samples : [i0, i1] or list of them, optional
-        Half-open sample-index intervals. Exactly one of ``times`` and ``samples``.
+        Half-open sample-index intervals (0-based; LTPDA's are 1-based and closed), with
+        the same end conventions (``[100, 0]``: sample 100 to the end; ``[0, -10]``: all but
+        the last 10). Exactly one of ``times`` and ``samples``.
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """Time-domain operations on time series.
 
-:func:`detrend` (polynomial of order 0-3), :func:`resample` (rational factor, anti-alias FIR),
+:func:`detrend` (polynomial of order -1..9, as LTPDA), :func:`resample` (rational factor, anti-alias FIR),
 :func:`interpolate` (onto a new grid), :func:`window`, :func:`differentiate` / :func:`diff`,
 :func:`integrate`, :func:`delay` (integer and fractional), :func:`timeshift`, and the
 statistics :func:`mean`, :func:`std`, :func:`rms` (returning :class:`~ltpda_py.Constant`).
@@ -39,6 +39,8 @@ _S = u.s
 def _series(ts: Any, argument: str = "ts", *, real: bool = False) -> TimeSeries:
     if not isinstance(ts, TimeSeries):
         raise TypeError(f"{argument}: expected a TimeSeries, got {type(ts).__name__}")
+    if len(ts) == 0:
+        raise ShapeError(f"{argument}: series {ts.name!r} is empty (0 samples)")
     if not np.all(np.isfinite(ts.y)):
         bad = int(np.count_nonzero(~np.isfinite(ts.y)))
         raise ShapeError(f"{argument}: series {ts.name!r} contains {bad} non-finite value(s) (NaN or inf)")
@@ -78,16 +80,16 @@ def _legendre(n: int, order: int) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- detrend
-@operation("dsp.detrend", 1, normalize={"order": _int_arg("order", 0, 3)})
+@operation("dsp.detrend", 1, normalize={"order": _int_arg("order", -1, 9)})
 def detrend(ts: TimeSeries, order: int = 1) -> TimeSeries:
-    """Remove the least-squares polynomial of degree ``order`` (0 = mean, ..., 3) over the series.
+    """Remove the least-squares polynomial of degree ``order`` over the series (LTPDA ``ao/detrend``).
 
     Parameters
     ----------
     ts : TimeSeries
         Finite series (real or complex).
     order : int
-        Polynomial degree 0-3 (LTPDA ``ao/detrend``).
+        Polynomial degree -1..9, as LTPDA: -1 removes nothing, 0 the mean, 1 a line, ...
 
     Returns
     -------
@@ -96,9 +98,12 @@ def detrend(ts: TimeSeries, order: int = 1) -> TimeSeries:
     """
     ts = _series(ts)
     n = len(ts)
-    if n <= order:
-        raise ShapeError(f"order: a polynomial of degree {order} needs more than {order} samples, got {n}")
-    if order == 0:
+    if n <= order or n == 0:
+        raise ShapeError(f"order: a polynomial of degree {order} needs more than {max(order, 0)} samples, "
+                         f"got {n}")
+    if order < 0:
+        y = np.array(ts.y)
+    elif order == 0:
         y = ts.y - ts.y.mean()
     else:
         q = _legendre(n, order)

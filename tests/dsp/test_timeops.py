@@ -30,17 +30,21 @@ def trend():
 
 
 # ---------------------------------------------------------------------------- detrend
-@pytest.mark.parametrize("order", [0, 1, 2, 3])
+@pytest.mark.parametrize("order", [-1, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9])
 def test_detrend_equals_polyfit_residual(trend, order) -> None:
+    """LTPDA's ao/detrend accepts orders -1 (nothing removed) to 9."""
     t, y = trend
     d = to.detrend(_ts(y, dy=0.1), order=order)
-    ref = y - np.polyval(np.polyfit(t, y, order), t)
+    if order < 0:
+        ref = y
+    else:  # numpy's least-squares fit on a scaled domain (well conditioned up to order 9)
+        ref = y - np.polynomial.Polynomial.fit(t, y, order)(t)
     np.testing.assert_allclose(d.y, ref, rtol=0, atol=1e-9)
     assert d.units == u.m and d.name == "detrend(x)" and np.all(d.dy == 0.1)
 
 
 def test_detrend_bad_order(trend) -> None:
-    for order in (-1, 4, 1.0):
+    for order in (-2, 10, 1.0):
         with pytest.raises(lp.ShapeError, match="order"):
             to.detrend(_ts(trend[1]), order=order)
 
