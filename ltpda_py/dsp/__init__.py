@@ -1,7 +1,13 @@
 """Signal processing on analysis objects: waveforms, noise, selection, spectra, filters, fits."""
 
+from . import cleaning as cleaning
+from . import confidence as confidence
 from . import filters, fit, noise, plot, select, spectral, timeops, waveform
+from . import fourier as fourier
+from . import members as members
 from . import methods as methods  # attaches the dsp methods to core's classes
+from . import reductions as reductions
+from . import timegrid as timegrid
 from .filters import Filter
 from .select import join, split
 

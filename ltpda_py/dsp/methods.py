@@ -10,8 +10,15 @@ from __future__ import annotations
 from ..core.collection import Collection
 from ..core.estimate import ParameterEstimate
 from ..core.methods import attach
+from ..core.series import FrequencySeries as FrequencySeries
 from ..core.series import Series, TimeSeries
+from . import cleaning as cleaning
+from . import confidence as confidence
 from . import filters, fit, plot, spectral, timeops
+from . import fourier as fourier
+from . import members as members
+from . import reductions as reductions
+from . import timegrid as timegrid
 
 #: method name → operation, per class.
 METHODS = {
@@ -27,6 +34,16 @@ METHODS = {
         "filtfilt": filters.filtfilt,
     },
 }
+
+# issue 12 breadth: reductions on every series, time-grid and cleaning operations on time series,
+# confidence intervals and the inverse fft on spectra, member-wise application on collections.
+METHODS[Series].update({n: getattr(reductions, n) for n in reductions.__all__})
+METHODS[TimeSeries].update({n: getattr(timegrid, n) for n in ("downsample", "upsample", "zeropad", "fixfs",
+                                                              "heterodyne")})
+METHODS[TimeSeries].update({n: getattr(cleaning, n) for n in cleaning.__all__})
+METHODS[TimeSeries]["fft"] = fourier.fft
+METHODS[FrequencySeries] = {"psdconf": confidence.psdconf, "ifft": fourier.ifft}
+METHODS[Collection]["apply"] = members.apply
 
 for _cls, _table in METHODS.items():
     for _name, _func in _table.items():
