@@ -2,10 +2,12 @@
 
 from . import cleaning as cleaning
 from . import confidence as confidence
+from . import correlation as correlation
 from . import filters, fit, noise, plot, select, spectral, timeops, waveform
 from . import fourier as fourier
 from . import members as members
 from . import methods as methods  # attaches the dsp methods to core's classes
+from . import pzmodel as pzmodel
 from . import reductions as reductions
 from . import timegrid as timegrid
 from .filters import Filter
@@ -13,3 +15,4 @@ from .select import join, split
 
 __all__ = ["noise", "waveform", "select", "split", "join", "spectral", "timeops", "filters", "fit", "plot",
            "Filter"]
+__all__ += ["cleaning", "confidence", "correlation", "fourier", "members", "pzmodel", "reductions", "timegrid"]

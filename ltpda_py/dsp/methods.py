@@ -14,9 +14,11 @@ from ..core.series import FrequencySeries as FrequencySeries
 from ..core.series import Series, TimeSeries
 from . import cleaning as cleaning
 from . import confidence as confidence
+from . import correlation as correlation
 from . import filters, fit, plot, spectral, timeops
 from . import fourier as fourier
 from . import members as members
+from . import pzmodel as pzmodel
 from . import reductions as reductions
 from . import timegrid as timegrid
 
@@ -44,6 +46,9 @@ METHODS[TimeSeries].update({n: getattr(cleaning, n) for n in cleaning.__all__})
 METHODS[TimeSeries]["fft"] = fourier.fft
 METHODS[FrequencySeries] = {"psdconf": confidence.psdconf, "ifft": fourier.ifft}
 METHODS[Collection]["apply"] = members.apply
+METHODS[TimeSeries].update({"xcorr": correlation.xcorr, "fftfilt": pzmodel.fftfilt,
+                            "filterbank": pzmodel.filterbank})
+METHODS[filters.Filter] = {"impresp": pzmodel.impresp}
 
 for _cls, _table in METHODS.items():
     for _name, _func in _table.items():
