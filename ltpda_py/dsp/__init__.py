@@ -9,10 +9,12 @@ from . import members as members
 from . import methods as methods  # attaches the dsp methods to core's classes
 from . import pzmodel as pzmodel
 from . import reductions as reductions
+from . import spectrogram as spectrogram
 from . import timegrid as timegrid
 from .filters import Filter
 from .select import join, split
 
 __all__ = ["noise", "waveform", "select", "split", "join", "spectral", "timeops", "filters", "fit", "plot",
            "Filter"]
-__all__ += ["cleaning", "confidence", "correlation", "fourier", "members", "pzmodel", "reductions", "timegrid"]
+__all__ += ["cleaning", "confidence", "correlation", "fourier", "members", "pzmodel", "reductions", "spectrogram",
+            "timegrid"]

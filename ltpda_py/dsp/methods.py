@@ -20,6 +20,7 @@ from . import fourier as fourier
 from . import members as members
 from . import pzmodel as pzmodel
 from . import reductions as reductions
+from . import spectrogram as spectrogram
 from . import timegrid as timegrid
 
 #: method name → operation, per class.
@@ -49,6 +50,7 @@ METHODS[Collection]["apply"] = members.apply
 METHODS[TimeSeries].update({"xcorr": correlation.xcorr, "fftfilt": pzmodel.fftfilt,
                             "filterbank": pzmodel.filterbank})
 METHODS[filters.Filter] = {"impresp": pzmodel.impresp}
+METHODS[TimeSeries]["spectrogram"] = spectrogram.spectrogram
 
 for _cls, _table in METHODS.items():
     for _name, _func in _table.items():
