@@ -3,6 +3,7 @@
 from . import cleaning as cleaning
 from . import confidence as confidence
 from . import correlation as correlation
+from . import dtfe as dtfe
 from . import filters, fit, noise, plot, select, spectral, timeops, waveform
 from . import fourier as fourier
 from . import members as members
@@ -16,5 +17,5 @@ from .select import join, split
 
 __all__ = ["noise", "waveform", "select", "split", "join", "spectral", "timeops", "filters", "fit", "plot",
            "Filter"]
-__all__ += ["cleaning", "confidence", "correlation", "fourier", "members", "pzmodel", "reductions", "spectrogram",
-            "timegrid"]
+__all__ += ["cleaning", "confidence", "correlation", "dtfe", "fourier", "members", "pzmodel", "reductions",
+            "spectrogram", "timegrid"]

@@ -15,6 +15,7 @@ from ..core.series import Series, TimeSeries
 from . import cleaning as cleaning
 from . import confidence as confidence
 from . import correlation as correlation
+from . import dtfe as dtfe
 from . import filters, fit, plot, spectral, timeops
 from . import fourier as fourier
 from . import members as members
@@ -51,6 +52,7 @@ METHODS[TimeSeries].update({"xcorr": correlation.xcorr, "fftfilt": pzmodel.fftfi
                             "filterbank": pzmodel.filterbank})
 METHODS[filters.Filter] = {"impresp": pzmodel.impresp}
 METHODS[TimeSeries]["spectrogram"] = spectrogram.spectrogram
+METHODS[TimeSeries]["dtfe"] = dtfe.dtfe
 
 for _cls, _table in METHODS.items():
     for _name, _func in _table.items():

@@ -121,3 +121,25 @@ def test_xcorr_against_numpy_and_lag_sign(tmp_path) -> None:
         xcorr(x, y, maxlag=500)
     with pytest.raises(lp.ShapeError, match="scale"):
         xcorr(x, y, scale="norm")
+
+
+def test_dtfe_shift_theorem_and_direct_sum(tmp_path) -> None:
+    from ltpda_py.dsp.dtfe import dtfe
+
+    rng = np.random.default_rng(9)
+    base = rng.normal(size=400)
+    x = lp.TimeSeries(base, fs=FS, units="V", name="x")
+    y = lp.TimeSeries(2.0 * np.roll(base, 3), fs=FS, units="m", name="y")
+    fk = np.arange(1, 150) * FS / 400  # DFT bins: a circular shift is exactly a phase factor
+    t = dtfe(x, y, fk, window="rectangular", detrend_order=-1)
+    np.testing.assert_allclose(t.y, 2.0 * np.exp(-2j * np.pi * fk * 3 / FS), rtol=1e-9)
+    assert t.units == lp.TimeSeries([1.0], units="m").units / x.units
+    f2 = [0.123, 1.7]  # off-bin, BH92 and mean removal: a direct sum as oracle
+    w = lp.dsp.windows.get_window("bh92", 400)
+    n = np.arange(400)
+    X = [np.sum(w * (x.y - x.y.mean()) * np.exp(-2j * np.pi * f * n / FS)) for f in f2]
+    Y = [np.sum(w * (y.y - y.y.mean()) * np.exp(-2j * np.pi * f * n / FS)) for f in f2]
+    np.testing.assert_allclose(x.dtfe(y, f2).y, np.array(Y) / np.array(X), rtol=1e-10)
+    np.testing.assert_array_equal(lp.replay(t).y, t.y)
+    with pytest.raises(lp.ShapeError, match="f"):
+        dtfe(x, y, [1.0, 0.5])
