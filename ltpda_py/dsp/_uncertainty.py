@@ -89,23 +89,37 @@ def lpsd_relvar(cols: np.ndarray, starts: np.ndarray) -> float:
     float
         :math:`\\operatorname{Var}\\hat S / S^2` for Gaussian noise flat over the bin.
     """
-    c = cols[0] - 1j * cols[1]
-    length = c.size
+    # X = Σ (u_n - i v_n) x_n: the products c_{n+d} c̄_n and c_{n+d} c_n from four real dot
+    # products (single-threaded einsum, no temporaries), for every distinct segment offset d.
+    u_, v_ = cols[0], cols[1]
+    length = u_.size
     k = starts.size
-    a0 = float(np.einsum("j,j->", cols[0], cols[0]) + np.einsum("j,j->", cols[1], cols[1]))
-    b0 = complex(np.sum(c * c))
-    total = k * (a0 * a0 + abs(b0) ** 2)
-    q = 1
-    while q < k:
-        d = starts[q:] - starts[:-q]
-        near = d[d < length]
-        if near.size == 0:
-            break
-        vals, counts = np.unique(near, return_counts=True)
-        for dd, cnt in zip(vals.tolist(), counts.tolist()):
-            head, tail = c[dd:], c[: length - dd]
-            a = complex(np.sum(head * np.conjugate(tail)))
-            b = complex(np.sum(head * tail))
-            total += 2 * cnt * (abs(a) ** 2 + abs(b) ** 2)
-        q += 1
+
+    def dots(d: int) -> tuple[float, float]:
+        u1, v1, u0, v0 = u_[d:], v_[d:], u_[: length - d], v_[: length - d]
+        uu, vv = np.einsum("j,j->", u1, u0), np.einsum("j,j->", v1, v0)
+        uv, vu = np.einsum("j,j->", u1, v0), np.einsum("j,j->", v1, u0)
+        return float((uu + vv) ** 2 + (uv - vu) ** 2), float((uu - vv) ** 2 + (uv + vu) ** 2)
+
+    a_sq, b_sq = dots(0)
+    a0 = float(np.sqrt(a_sq))
+    total = k * (a_sq + b_sq)
+    if k > 1:
+        steps = np.diff(starts)
+        smin, smax = int(steps.min()), int(steps.max())
+        for q in range(1, k):
+            lo, hi = q * smin, q * smax  # every lag-q offset lies in [lo, hi]
+            if lo >= length:
+                break
+            if lo == hi:  # equally spaced starts: K - q pairs at one offset
+                a2, b2 = dots(lo)
+                total += 2 * (k - q) * (a2 + b2)
+                continue
+            d = starts[q:] - starts[:-q]
+            if hi >= length:
+                d = d[d < length]
+            counts = np.bincount(d - lo)
+            for off in np.flatnonzero(counts).tolist():
+                a2, b2 = dots(lo + off)
+                total += 2 * int(counts[off]) * (a2 + b2)
     return float(total / (a0 * a0 * k * k))
