@@ -11,6 +11,8 @@ import warnings
 import numpy as np
 import pytest
 import scipy.signal as ss
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import ltpda_py as lp
 from ltpda_py.dsp.filters import Filter, poles
@@ -102,3 +104,17 @@ def test_empty_series_gives_one_clear_error(call) -> None:
         warnings.simplefilter("error")
         with pytest.raises(lp.ShapeError, match="empty"):
             call(e)
+
+
+# ------------------------------------------------------------------------ property: split = slicing
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(2, 60), i0=st.integers(0, 59), end=st.integers(-60, 60))
+def test_split_samples_with_ltpda_end_conventions_is_python_slicing(n, i0, end) -> None:
+    ts = lp.TimeSeries(np.arange(float(n)), fs=1.0, name="p")
+    # LTPDA's rule: end <= 0 and end <= start means "from the end" (0: the end itself)
+    stop = end if (end > i0 or end > 0) else n + end
+    if 0 <= i0 < stop <= n:
+        np.testing.assert_array_equal(lp.split(ts, samples=[i0, end]).y, np.arange(float(n))[i0:stop])
+    else:
+        with pytest.raises(lp.ShapeError):
+            lp.split(ts, samples=[i0, end])
