@@ -10,7 +10,7 @@ replayed exactly, exported as a runnable script, and drawn.
 Unit("W")
 """
 
-from . import core, dsp, io, lpf, ssm
+from . import analysis, core, dsp, io, lpf, ssm
 from .core import (
     SUPPORTED_UFUNCS,
     AnalysisObject,
@@ -44,7 +44,7 @@ from .ssm import StateSpaceModel, assemble
 __version__ = "0.1.0"
 
 __all__ = [
-    "AnalysisObject", "Collection", "Constant", "FileFormatError", "FileInUseError", "FrequencySeries",
+    "AnalysisObject", "analysis", "Collection", "Constant", "FileFormatError", "FileInUseError", "FrequencySeries",
     "History", "HistoryError", "LtpdaError", "Node", "ParameterEstimate", "ReplayError", "SUPPORTED_UFUNCS",
     "ShapeError",
     "TamperError", "TimeSeries", "UnitError", "UnknownOperationError", "XYData", "apply_ufunc", "core",

@@ -1,19 +1,22 @@
 """LPF thermal diagnostics: EH geometry, exchange factors, force gains, thermal network, experiments.
 
 Registered operations (replayable): :func:`heater_inputs`, :func:`thermal_model`,
-:func:`thermal_transfer_functions`, :func:`force_block`, :func:`requirement_asd`, :func:`snr`.
+:func:`thermal_transfer_functions`, :func:`force_block`, :func:`requirement_asd`, :func:`snr`,
+:func:`telemetry` and the model families of :mod:`.families`.
 The numerical modules (:mod:`.geometry`, :mod:`.viewfactors`, :mod:`.exchange`,
 :mod:`.montecarlo`, :mod:`.thermal_network`, :mod:`.experiment`) work on plain arrays.
 """
 
-from . import forces, requirement
+from . import families, forces, requirement
 from . import thermal_model as thermal
 from .forces import force_block, gain_matrix
 from .geometry import Geometry, SurfaceOptics
 from .requirement import requirement_asd, snr
+from .telemetry import acceleration_noise_psd, sensor_noise_psd, telemetry
 from .thermal_model import heater_inputs, thermal_model, thermal_transfer_functions
 
 __all__ = [
-    "Geometry", "SurfaceOptics", "force_block", "forces", "gain_matrix", "heater_inputs", "requirement",
+    "Geometry", "SurfaceOptics", "families", "telemetry", "sensor_noise_psd", "acceleration_noise_psd",
+    "force_block", "forces", "gain_matrix", "heater_inputs", "requirement",
     "requirement_asd", "snr", "thermal", "thermal_model", "thermal_transfer_functions",
 ]

@@ -7,6 +7,7 @@ registered, history-recording operation (``ssm.<name>``); exported scripts call 
 """
 
 from .assemble import assemble
+from .family import FamilyParameter, family_of, model_family, rebuild, set_parameters
 from .fit import fit
 from .interop import from_control, from_scipy, to_control, to_scipy
 from .model import StateSpaceModel
@@ -33,6 +34,11 @@ from .ops import (
 
 __all__ = [
     "StateSpaceModel",
+    "FamilyParameter",
+    "family_of",
+    "model_family",
+    "rebuild",
+    "set_parameters",
     "append",
     "assemble",
     "balred",
