@@ -48,7 +48,7 @@ from ..core.units import conversion_factor, parse_unit
 from ..dsp.noise import _model_arg
 from ..ssm.family import family_of
 from ..ssm.model import StateSpaceModel
-from .tdfit import Simulator, Whitener, _inputs_matrix, _jsonable, _ts, correlation, fitted_family
+from .tdfit import Simulator, Whitener, _inputs_matrix, _jsonable, _product, _ts, correlation, fitted_family
 
 __all__ = ["force_coefficients", "lsq_svd"]
 
@@ -164,14 +164,14 @@ class _Design:
         model = self.fam.build(self.fam.values(vals, argument="thermal"), **self.config)
         sim = Simulator(model, self.dt)
         temps = sim(self.U, self.rows)
-        regs = self.grads @ temps / self.mass
-        offset = (self.d0 @ temps) / self.mass - self.pbase @ regs
+        regs = _product(self.grads, temps) / self.mass
+        offset = _product(self.d0[None, :], temps)[0] / self.mass - _product(self.pbase[None, :], regs)[0]
         yw = self.aw - self.whiten(offset)
         p, cov, s, chi2 = lsq_svd(self.whiten(regs).T, yw)
-        dT = self.wall[self.wall_rows] @ sim(self.U, self.wall_rows)
+        dT = _product(self.wall[self.wall_rows][None, :], sim(self.U, self.wall_rows))[0]
         xk = self.whiten(dT / self.mass)
         k, ck, _, chi2k = lsq_svd(xk[:, None], self.aw)
-        fitted = offset + p @ regs
+        fitted = offset + _product(p[None, :], regs)[0]
         return p, cov, chi2, s, k, ck, chi2k, fitted
 
 

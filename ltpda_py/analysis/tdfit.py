@@ -68,6 +68,12 @@ __all__ = ["tdfit", "predict", "correlation"]
 
 
 # ------------------------------------------------------------------------------ numerics
+def _product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for a small ``a`` and a long ``b``, single-threaded (``einsum``, no BLAS): on a
+    loaded machine a multi-threaded BLAS call of this shape can be ten times slower."""
+    return np.einsum("ij,jk->ik", a, b)
+
+
 class Simulator:
     """Exact zero-order-hold simulation of one (continuous or discrete) model from rest.
 
@@ -104,15 +110,15 @@ class Simulator:
 
     def __call__(self, U: np.ndarray, rows: Sequence[int]) -> np.ndarray:
         rows = list(rows)
-        direct = self.D[rows] @ U
+        direct = _product(self.D[rows], U)
         if self.C.shape[1] == 0:
             return direct
         if self.modal:
-            drive = self.bm @ U
+            drive = _product(self.bm, U)
             z = np.empty(drive.shape, dtype=drive.dtype)
             for i in range(drive.shape[0]):
                 z[i] = lfilter([0.0, 1.0], [1.0, -self.pole[i]], drive[i])
-            return (self.cv[rows] @ z).real + direct
+            return _product(self.cv[rows], z).real + direct
         a, b, c, d = self.mats
         return np.asarray(_simulate.simulate(a, b, c[rows], d[rows], U))
 
@@ -165,7 +171,7 @@ class Whitener:
             return r
         r = np.asarray(r, dtype=float)
         if self.offsets:
-            r = r - np.asarray((r @ self.window) / self.wsum)[..., None]
+            r = r - (np.einsum("...k,k->...", r, self.window) / self.wsum)[..., None]
         x = np.fft.rfft(self.window * r, axis=-1)
         return np.concatenate([x.real[..., self.start:] * self.re, x.imag[..., 1:self.stop] * self.im], axis=-1)
 
@@ -537,7 +543,7 @@ def predict(
         vals = dict(values)
         vals.update(zip(names, th.tolist()))
         y = Simulator(fam.build(fam.values(vals, argument="estimate"), **config), dt)(U, rows)
-        return np.vstack([y, cmat @ y]) if cnames else y
+        return np.vstack([y, _product(cmat, y)]) if cnames else y
 
     y0 = run(theta)
     cov = np.asarray(estimate.cov, dtype=float)
