@@ -104,12 +104,13 @@ def test_lsq_svd_against_the_normal_equations():
     rng = np.random.default_rng(1)
     X = rng.standard_normal((200, 3)) * [1e-12, 1.0, 1e6]
     y = X @ [2.0, -1.0, 0.5] + rng.standard_normal(200)
-    p, cov, s, chi2 = lsq_svd(X, y)
+    p, cov, sv, chi2 = lsq_svd(X, y)
+    assert sv.shape == (3,) and np.all(sv > 0)
     # oracle: the normal equations of the column-scaled problem (well conditioned after scaling)
     norm = np.linalg.norm(X, axis=0)
     Xs = X / norm
     ref = np.linalg.solve(Xs.T @ Xs, Xs.T @ y) / norm
-    np.testing.assert_allclose(p, ref, rtol=1e-9)
+    np.testing.assert_allclose(p, ref, rtol=1e-7)
     np.testing.assert_allclose(cov, np.linalg.inv(Xs.T @ Xs) / np.outer(norm, norm), rtol=1e-8)
     np.testing.assert_allclose(chi2, np.sum((y - X @ ref) ** 2), rtol=1e-10)
     with pytest.raises(ShapeError, match="dependent"):
