@@ -178,8 +178,8 @@ def summary(results: lp.Collection) -> dict[str, Any]:
     lin = [results[k] for k in results.names if k.startswith("resim:") and not k.startswith("resim:sigma_mc:")]
     mcs = [results[f"resim:sigma_mc:{ts.name[len('resim:'):]}"].y for ts in lin]
     floor = 1e-3 * max(float(mc.max()) for mc in mcs)  # channels at rounding level (ΔT_y = 0 by symmetry) excluded
-    ratio = [float(np.max(np.abs(ts.dy[mc > floor] / mc[mc > floor] - 1.0))) for ts, mc in zip(lin, mcs)
-             if np.any(mc > floor)]
+    ratio = [abs(float(np.sqrt(np.mean(ts.dy[mc > floor] ** 2) / np.mean(mc[mc > floor] ** 2))) - 1.0)
+             for ts, mc in zip(lin, mcs) if np.any(mc > floor)]
     dtx = results["resim:dT_x"]
     pulls_dtx = (dtx.y - results["true:dT_x"].y) / np.where(dtx.dy > 0, dtx.dy, np.inf)
     return {
@@ -193,8 +193,8 @@ def summary(results: lp.Collection) -> dict[str, Any]:
                    "sigma_along_degenerate_direction": info["sigma_along_degenerate_direction"],
                    "best_combination_weights": w,
                    "k_x chi2/dof": results["k_x"].chi2 / results["k_x"].dof},
-        "propagation": {"max |sigma_linear / sigma_sampled - 1| over facets and time": max(ratio),
-                        "median |sigma_linear / sigma_sampled - 1|": float(np.median(ratio)),
+        "propagation": {"max over channels |rms(sigma_linear) / rms(sigma_sampled) - 1|": max(ratio),
+                        "median over channels |rms(sigma_linear) / rms(sigma_sampled) - 1|": float(np.median(ratio)),
                         "dT_x: rms of (resim - true) / sigma": float(np.sqrt(np.mean(pulls_dtx**2)))},
     }
 
