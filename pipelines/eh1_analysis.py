@@ -59,7 +59,7 @@ def run(
     seed : int
         Seed of the telemetry noise.
     truth : dict, optional
-        Injected parameters (any of ``lp.lpf.telemetry.TRUTH_NAMES``), merged over
+        Injected parameters (any of ``ltpda_py.lpf.telemetry.TRUTH_NAMES``), merged over
         :data:`DEFAULT_TRUTH`; the fit starts from the nominal values (all 1).
     fit : tuple of str
         Thermal-family parameters fitted (the others are held at their nominal value).
