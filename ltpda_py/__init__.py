@@ -48,7 +48,7 @@ from .view import show
 __version__ = "0.1.0"
 
 __all__ = [
-    "AnalysisObject", "Collection", "Constant", "FileFormatError", "FileInUseError", "FrequencySeries",
+    "AnalysisObject", "analysis", "Collection", "Constant", "FileFormatError", "FileInUseError", "FrequencySeries",
     "History", "HistoryError", "LtpdaError", "Node", "ParameterEstimate", "ReplayError", "SUPPORTED_UFUNCS",
     "ShapeError", "UnsupportedError",
     "TamperError", "TimeSeries", "UnitError", "UnknownOperationError", "XYData", "apply_ufunc", "core",

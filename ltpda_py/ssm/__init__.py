@@ -8,6 +8,7 @@ registered, history-recording operation (``ssm.<name>``); exported scripts call 
 
 from .analysis import dcgain, is_stable, poles, zeros
 from .assemble import assemble
+from .family import FamilyParameter, family_of, model_family, rebuild, set_parameters
 from .fit import fit
 from .interconnect import append, feedback, parallel, select, series
 from .interop import from_control, from_scipy, to_control, to_scipy
@@ -19,6 +20,11 @@ from .timebase import discretize, to_continuous
 
 __all__ = [
     "StateSpaceModel",
+    "FamilyParameter",
+    "family_of",
+    "model_family",
+    "rebuild",
+    "set_parameters",
     "append",
     "assemble",
     "balred",
