@@ -51,3 +51,7 @@ __all__ = [
     "dsp", "io", "join", "load", "noise", "operation", "registered", "replay", "replay_many", "save",
     "split", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
 ]
+
+from .core.errors import FileWriteError, PipelineError
+
+__all__ += ["FileWriteError", "PipelineError"]

@@ -10,6 +10,7 @@ import json
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import h5py
 import networkx as nx
@@ -20,6 +21,8 @@ import ltpda_py as lp
 from ltpda_py.cli import main
 
 DEMO = "pipelines/demo_heater_signals.py"
+sys.path.insert(0, str(Path(__file__).parent / "io"))
+from forge import reseal  # noqa: E402  (tests/io/forge.py: re-seals the hashes of an edited file)
 
 
 @pytest.fixture(scope="module")
@@ -82,10 +85,9 @@ def test_replay_detects_consistent_data_edit(demo_run, tmp_path, capsys):
         y = f["data/P_total/y"][()]
         y[7] += 1e-9
         f["data/P_total/y"][...] = y
-        f["data/P_total"].attrs["data_hashes"] = json.dumps({"y": blob_id(y)})
-        from ltpda_py.io.netcdf import _object_hash
-
-        f["data/P_total"].attrs["object_hash"] = _object_hash(dict(f["data/P_total"].attrs))
+    reseal(bad)  # data hash, object hash and the collection's member hash made consistent
+    with h5py.File(bad, "r") as f:
+        assert json.loads(f["data/P_total"].attrs["data_hashes"]) == {"y": blob_id(y)}
     code = main(["replay", str(bad)])
     out = capsys.readouterr().out
     assert code == 1

@@ -17,6 +17,8 @@ __all__ = [
     "UnknownOperationError",
     "FileFormatError",
     "FileInUseError",
+    "FileWriteError",
+    "PipelineError",
 ]
 
 
@@ -57,3 +59,11 @@ class FileFormatError(LtpdaError, OSError):
 
 class FileInUseError(LtpdaError, OSError):
     """Saving over a file that another handle holds open."""
+
+
+class FileWriteError(LtpdaError, OSError):
+    """A file that could not be written (disk full, size limit, permissions); nothing replaced."""
+
+
+class PipelineError(LtpdaError, RuntimeError):
+    """A pipeline that cannot be run: unreadable, no ``run()``, raised, or returned non-objects."""

@@ -4,9 +4,12 @@ Layout of a file written by :func:`save`::
 
     /                 attrs: ltpda_py_format, ltpda_py_version, root ("data")
     /data             the saved object: variables (y, dy, f, x, value...) with CF attributes
-                      (units, long_name) and ltpda attributes (ltpda_type, name, history_node,
-                      history_selector, data_hashes, fs, t0...). A Collection is a group whose
-                      members are sub-groups, in the order listed by its ``members`` attribute.
+                      (units in UDUNITS-2 spelling, long_name; a TimeSeries has a CF ``time``
+                      coordinate) and ltpda attributes (ltpda_type, name, ltpda_units (astropy's
+                      exact unit string), history_node, history_selector, data_hashes, fs,
+                      t0...). A Collection is a group whose members are sub-groups, in the order
+                      listed by its ``members`` attribute, each tied to its name and object hash
+                      by ``member_hashes``.
     /history          the node table, one row per node along dimension ``node``, parents first:
                       id, op, version, params (canonical JSON), inputs (JSON), provenance (JSON)
     /blobs            literal arrays of leaf nodes, one variable per blob id; blobs whose content
@@ -20,37 +23,38 @@ content hashes catch edits: :func:`load` re-derives every node id from the store
 parameters and inputs, re-hashes every blob and every data array, and raises
 :class:`~ltpda_py.TamperError` naming the object or node that does not match.
 
-Writes are atomic: the file is written under a temporary name in the same folder and renamed
-over the target only when complete.
+Writes are atomic: the file image is built in memory, written under a temporary name in the
+same folder and renamed over the target only when complete (:mod:`ltpda_py.io._fsio`: umask,
+symlinks, stale temporaries, disk full).
 """
 
 from __future__ import annotations
 
+import io
 import json
 import os
-import re
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from astropy.units import UnitBase
 
-from ..core.ao import AO_TYPES
 from ..core.canonical import blob_id, dumps
 from ..core.collection import Collection
-from ..core.errors import FileFormatError, FileInUseError, TamperError
-from ..core.history import History, Node, provenance_json
+from ..core.errors import FileInUseError, LtpdaError, ShapeError, TamperError
+from ..core.history import Node, provenance_json
 from ..core.series import FrequencySeries, TimeSeries, XYData
-from ..core.units import unit_str
+from ..core.units import parse_unit, unit_div, unit_mul, unit_str
+from ._cf import cf_time_attrs, cf_units_string
+from ._fsio import resolve_target, write_atomic
+from ._layout import FORMAT_VERSION, ROOT, group_name
+from ._layout import object_hash as _object_hash
 
 __all__ = ["save", "load", "read_blob", "FORMAT_VERSION"]
 
-FORMAT_VERSION = "1"
-_ROOT = "data"
+_SECOND = parse_unit("s")
+_ROOT = ROOT
 _CHUNK = 1 << 20
-_BLOB_RE = re.compile(r'"\$blob":"([0-9a-f]+)"')
-_BLOB_VAR_RE = re.compile(r"^b[0-9a-f]{40}(_real|_imag)?$")
 
 
 # ------------------------------------------------------------------------------------------
@@ -64,14 +68,15 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = True) -> P
     obj
         Any analysis object; a :class:`~ltpda_py.Collection` saves all its members.
     path
-        Target file (``.nc``). Written atomically.
+        Target file (``.nc``). Written atomically; a symlink is written through (the file it
+        points to is replaced, the link stays). The new file's mode is ``0o666 & ~umask``.
     overwrite
         Replace an existing file (default). With False an existing file is an error.
 
     Returns
     -------
     pathlib.Path
-        The path written.
+        The path written (as given, even if it is a symlink).
 
     Raises
     ------
@@ -79,43 +84,39 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = True) -> P
         If the file exists and ``overwrite`` is False.
     FileInUseError
         If the existing file is held open by another handle (HDF5 lock).
+    FileWriteError
+        If the file cannot be written (disk full, size limit...); the previous file is intact.
     """
-    import xarray as xr
-
     if not getattr(type(obj), "_ltpda_ao", False):
         raise TypeError(f"obj: expected an analysis object or Collection, got {type(obj).__name__}")
     path = Path(path)
-    if path.exists():
+    target = resolve_target(path)
+    if target.exists():
         if not overwrite:
             raise FileExistsError(f"path: {path} exists (pass overwrite=True to replace it)")
-        _check_not_in_use(path)
-    groups: dict[str, xr.Dataset] = {}
+        _check_not_in_use(target)
+    groups: dict[str, Any] = {}
     encoding: dict[str, dict[str, Any]] = {}
     nodes: dict[str, Node] = {}
     stored_hashes: dict[str, str] = {}
     _object_groups(obj, _ROOT, groups, encoding, nodes, stored_hashes)
     groups["history"] = _history_dataset(list(nodes.values()))
     groups["blobs"], encoding["blobs"] = _blob_dataset(nodes.values(), stored_hashes)
-    root = xr.Dataset(attrs={"ltpda_py_format": FORMAT_VERSION, "root": _ROOT,
-                             "ltpda_py_version": _version(),
-                             "Conventions": "CF-1.8"})
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        _write(tmp, {"": root, **groups}, encoding)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    root = {"attrs": {"ltpda_py_format": FORMAT_VERSION, "root": _ROOT, "ltpda_py_version": _version(),
+                      "Conventions": "CF-1.8"}, "vars": {}, "dims": {}}
+    image = io.BytesIO()
+    _write(image, {"": root, **groups}, encoding)
+    write_atomic(target, image.getbuffer())
     return path
 
 
-def _write(target: str, groups: dict[str, Any], encoding: dict[str, dict[str, Any]]) -> None:
-    """Write datasets as netCDF4 groups with h5netcdf (the layout xarray's DataTree writes).
+def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, Any]]) -> None:
+    """Write the groups as netCDF4 through h5netcdf into ``target`` (a file object in memory).
 
-    Writing group by group through h5netcdf directly avoids xarray's per-group overhead;
-    the result is an ordinary netCDF4 file that ``xarray.open_dataset(..., group=...)`` reads.
+    Each group is ``{"attrs": {...}, "dims": {name: size}, "vars": {name: (dims, values,
+    attrs)}}``; variables that name a dimension are its coordinate. Writing group by group
+    through h5netcdf directly avoids xarray's per-group overhead; the result is an ordinary
+    netCDF4 file that ``xarray.open_dataset(..., group=...)`` reads.
     """
     import h5netcdf
     import h5py
@@ -125,22 +126,34 @@ def _write(target: str, groups: dict[str, Any], encoding: dict[str, dict[str, An
             grp = f
             for part in gpath.split("/") if gpath else []:
                 grp = grp[part] if part in grp.groups else grp.create_group(part)
-            for dim, size in ds.sizes.items():
+            for dim, size in ds["dims"].items():
                 grp.dimensions[dim] = size
             enc = encoding.get(gpath, {})
-            for vname, var in ds.variables.items():
-                values = var.values
+            ordered = sorted(ds["vars"].items(), key=lambda kv: kv[0] not in ds["dims"])  # coordinates first
+            for vname, (dims, values, attrs) in ordered:
                 dtype = h5py.string_dtype() if values.dtype.kind in "OU" else values.dtype
-                options = {}
                 e = enc.get(vname, {})
+                options = {}
                 if e.get("chunksizes"):
                     options = {"chunks": e["chunksizes"], "fletcher32": bool(e.get("fletcher32"))}
-                v = grp.create_variable(vname, var.dims, dtype=dtype, **options)
+                    if e.get("compression"):
+                        options.update(compression=e["compression"], compression_opts=e["compression_opts"],
+                                       shuffle=True)
+                v = grp.create_variable(vname, dims, dtype=dtype, **options)
                 v[...] = values.astype(object) if values.dtype.kind == "U" else values
-                for key, value in var.attrs.items():
+                for key, value in attrs.items():
                     v.attrs[key] = value
-            for key, value in ds.attrs.items():
+            for key, value in ds["attrs"].items():
                 grp.attrs[key] = value
+
+
+def _group(attrs: dict[str, Any], variables: dict[str, tuple] | None = None) -> dict[str, Any]:
+    variables = variables or {}
+    dims: dict[str, int] = {}
+    for vdims, values, _ in variables.values():
+        for dim, size in zip(vdims, np.shape(values)):
+            dims[dim] = size
+    return {"attrs": attrs, "vars": variables, "dims": dims}
 
 
 def _version() -> str:
@@ -160,16 +173,21 @@ def _check_not_in_use(path: Path) -> None:
             raise FileInUseError(f"path: {path} is open elsewhere; close it before saving over it ({exc})") from None
 
 
-def _group_name(name: str) -> str:
-    return name.replace("/", "%2F")
+def _check_storable(obj: Any, text: str, what: str) -> None:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise ShapeError(f"object {obj.name!r}: its {what} {text!r} cannot be stored in a file "
+                         f"(not valid Unicode text: {exc.reason})") from None
 
 
-def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: dict, hashes: dict) -> None:
-    import xarray as xr
-
+def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: dict, hashes: dict) -> str:
+    """Add the groups of ``obj`` (and its members) under ``gpath``; return its object hash."""
     hist = obj.history
     if hist is None:
         raise TamperError(f"object {obj.name!r} has no history and cannot be saved")
+    _check_storable(obj, obj.name, "name")
+    _check_storable(obj, obj.description, "description")
     for node in hist.node.ancestors():
         nodes.setdefault(node.id, node)
     attrs: dict[str, Any] = {
@@ -182,38 +200,45 @@ def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: di
     }
     if isinstance(obj, Collection):
         attrs["members"] = json.dumps(list(obj.names))
-        attrs["object_hash"] = _object_hash(attrs)
-        groups[gpath] = xr.Dataset(attrs=attrs)
+        member_hashes = {}
         for key, member in obj.items():
-            _object_groups(member, f"{gpath}/{_group_name(key)}", groups, encoding, nodes, hashes)
-        return
-    data_vars: dict[str, Any] = {}
-    coords: dict[str, Any] = {}
+            _check_storable(obj, key, "member name")
+            member_hashes[key] = _object_groups(member, f"{gpath}/{group_name(key)}", groups, encoding, nodes, hashes)
+        attrs["member_hashes"] = dumps(member_hashes)
+        attrs["object_hash"] = _object_hash(attrs)
+        groups[gpath] = _group(attrs)
+        return attrs["object_hash"]
+    variables: dict[str, tuple] = {}
     enc: dict[str, Any] = {}
     data_hashes: dict[str, str] = {}
     arrays = obj._data_arrays()
     dims = _dims(obj, arrays)
     main_units = getattr(obj, "units", None)
-    units = unit_str(main_units) if isinstance(main_units, UnitBase) else ""
+    has_units = isinstance(main_units, UnitBase)
+    cf_units = cf_units_string(main_units) if has_units else None
+    matrix_attrs = _matrix_attrs(obj) if set(arrays) == {"A", "B", "C", "D"} else {}
     for key, arr in arrays.items():
         h = blob_id(arr)
         data_hashes[key] = h
         hashes.setdefault(h, f"{gpath}/{key}")
-        var_attrs = {"units": units, "long_name": obj.description or obj.name or key} if key in ("y", "value") else {}
-        if key == "dy":
-            var_attrs = {"units": units, "long_name": f"standard uncertainty of {obj.name or 'y'}"}
-        if key == "f":
+        var_attrs = dict(matrix_attrs.get(key, {}))
+        if key in ("y", "value"):
+            var_attrs = {"units": cf_units or "1", "long_name": obj.description or obj.name or key}
+        elif key == "dy":
+            var_attrs = {"units": cf_units or "1", "long_name": f"standard uncertainty of {obj.name or 'y'}"}
+        elif key == "f":
             var_attrs = {"units": "Hz", "long_name": "frequency"}
         elif key == "x" and isinstance(obj, XYData):
-            var_attrs = {"units": unit_str(obj.xunits)}
+            var_attrs = {"units": cf_units_string(obj.xunits)}
         elif key in ("enbw",):
-            var_attrs = {"units": "Hz"}
-        target = coords if key in ("f", "x") else data_vars
+            var_attrs = {"units": "Hz", "long_name": "equivalent noise bandwidth"}
         parts = [(key, arr)] if arr.dtype.kind != "c" else [(f"{key}_real", arr.real), (f"{key}_imag", arr.imag)]
         for vname, values in parts:
-            target[vname] = (dims[key], values, var_attrs)
+            variables[vname] = (dims[key], values, var_attrs)
             enc[vname] = _encoding(values)
-    attrs["units"] = units
+    if has_units:
+        attrs["units"] = cf_units
+        attrs["ltpda_units"] = unit_str(main_units)
     attrs["data_hashes"] = dumps(data_hashes)
     attrs["complex_vars"] = json.dumps([k for k, a in arrays.items() if a.dtype.kind == "c"])
     attrs["dtypes"] = dumps({k: a.dtype.str for k, a in arrays.items()})
@@ -223,21 +248,46 @@ def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: di
         if isinstance(value, (int, float, str)) and not isinstance(value, bool) and key not in attrs:
             attrs[key] = value
     if isinstance(obj, TimeSeries):
+        index, tattrs = cf_time_attrs(obj.fs, obj.t0, obj.epoch, len(obj))
+        variables["time"] = (("time",), index, tattrs)
+        enc["time"] = {**_encoding(index), "compression": "gzip", "compression_opts": 1}
         attrs["time_coordinate"] = "t = t0 + k / fs (s)"
-    groups[gpath] = xr.Dataset(data_vars, coords=coords, attrs=attrs)
+    groups[gpath] = _group(attrs, variables)
     encoding[gpath] = enc
+    return attrs["object_hash"]
 
 
-_HASHED_ATTRS = ("ltpda_type", "name", "description", "units", "meta", "data_hashes", "dtypes",
-                 "complex_vars", "history_node", "history_selector", "members")
+def _matrix_attrs(obj: Any) -> dict[str, dict[str, Any]]:
+    """CF ``long_name`` and ``units`` of a state-space model's matrices.
 
-
-def _object_hash(attrs: dict[str, Any]) -> str:
-    """Hash of everything that defines an object besides its arrays (whose hashes it includes)."""
-    import hashlib
-
-    text = dumps({k: str(attrs[k]) for k in _HASHED_ATTRS if k in attrs})
-    return hashlib.sha256(text.encode()).hexdigest()[:40]
+    Entry (i, j) of A has units state_i / (state_j s) (continuous; state_i / state_j when
+    discrete), B: state_i / (input_j s), C: output_i / state_j, D: output_i / input_j. A
+    matrix whose entries all share one unit gets it as ``units``; otherwise ``units`` is left
+    out (CF has no per-entry units) and ``row_units`` / ``column_units`` list the factors.
+    """
+    meta = obj._meta()
+    try:
+        xs, us, ys = ([parse_unit(v) for v in meta[k]] for k in ("state_units", "input_units", "output_units"))
+    except (KeyError, TypeError, LtpdaError):
+        return {}
+    per_time = parse_unit("") if meta.get("dt") is not None else _SECOND
+    specs = {
+        "A": ("state matrix A (dx/dt = A x + B u)", xs, [unit_mul(x, per_time) for x in xs]),
+        "B": ("input matrix B (dx/dt = A x + B u)", xs, [unit_mul(v, per_time) for v in us]),
+        "C": ("output matrix C (y = C x + D u)", ys, xs),
+        "D": ("feedthrough matrix D (y = C x + D u)", ys, us),
+    }
+    out: dict[str, dict[str, Any]] = {}
+    for key, (long_name, rows, cols) in specs.items():
+        entry = {cf_units_string(unit_div(r, c)) for r in rows for c in cols}
+        attrs: dict[str, Any] = {"long_name": long_name,
+                                 "row_units": json.dumps([cf_units_string(r) for r in rows]),
+                                 "column_units": json.dumps([cf_units_string(c) for c in cols]),
+                                 "comment": "entry (i, j) has units row_units[i] / column_units[j]"}
+        if len(entry) == 1:
+            attrs["units"] = entry.pop()
+        out[key] = attrs
+    return out
 
 
 def _dims(obj: Any, arrays: dict[str, np.ndarray]) -> dict[str, tuple[str, ...]]:
@@ -266,8 +316,6 @@ def _encoding(arr: np.ndarray) -> dict[str, Any]:
 
 
 def _history_dataset(nodes: list[Node]) -> Any:
-    import xarray as xr
-
     cols = {
         "id": [n.id for n in nodes],
         "op": [n.op for n in nodes],
@@ -276,14 +324,12 @@ def _history_dataset(nodes: list[Node]) -> Any:
         "inputs": [dumps([[p.id, s] for p, s in n.inputs]) for n in nodes],
         "provenance": [provenance_json(n) for n in nodes],
     }
-    data = {k: ("node", np.array(v, dtype=object) if k != "version" else v) for k, v in cols.items()}
-    return xr.Dataset(data, attrs={"description": "ltpda_py history nodes, parents first",
-                                   "node_id": "sha256 of op, version, params, input ids (40 hex)"})
+    data = {k: (("node",), np.array(v, dtype=object) if k != "version" else v, {}) for k, v in cols.items()}
+    return _group({"description": "ltpda_py history nodes, parents first",
+                   "node_id": "sha256 of op, version, params, input ids (40 hex)"}, data)
 
 
 def _blob_dataset(nodes: Any, hashes: dict[str, str]) -> tuple[Any, dict[str, Any]]:
-    import xarray as xr
-
     data: dict[str, Any] = {}
     enc: dict[str, Any] = {}
     aliases: dict[str, str] = {}
@@ -300,7 +346,7 @@ def _blob_dataset(nodes: Any, hashes: dict[str, str]) -> tuple[Any, dict[str, An
                 data[vname] = (tuple(f"b{bid}_dim{i}" for i in range(arr.ndim)), values,
                                {"dtype": arr.dtype.str})
                 enc[vname] = _encoding(values)
-    return xr.Dataset(data, attrs={"aliases": dumps(aliases)}), enc
+    return _group({"aliases": dumps(aliases)}, data), enc
 
 
 # ------------------------------------------------------------------------------------------
@@ -319,195 +365,14 @@ def load(path: str | os.PathLike[str]) -> Any:
     FileNotFoundError
         If the file does not exist.
     FileFormatError
-        If the file is not a readable ltpda_py file (corrupt, truncated, foreign).
+        If the file is not a readable ltpda_py file (corrupt, truncated, foreign, crafted).
     TamperError
-        If data, parameters, blobs or the graph were edited (names the object or node).
+        If data, parameters, blobs, member names or the graph were edited (names the object
+        or node).
     """
-    import h5py
+    from ._read import read_file
 
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"path: {path} does not exist")
-    try:
-        handle = h5py.File(path, "r")
-    except Exception as exc:
-        raise FileFormatError(f"{path}: not a readable netCDF4/HDF5 file (corrupt or truncated?): {exc}") from None
-    try:
-        root = _H5Group(handle)
-        if root.attrs.get("ltpda_py_format") != FORMAT_VERSION or "history" not in handle:
-            raise FileFormatError(f"{path}: not an ltpda_py file (format {root.attrs.get('ltpda_py_format')!r})")
-        try:
-            arrays_by_hash: dict[str, np.ndarray] = {}
-            objects_raw = _read_objects(root[_ROOT], _ROOT, arrays_by_hash)
-            blobs = _read_blobs(root["blobs"].to_dataset(), arrays_by_hash, path)
-            nodes = _read_nodes(root["history"].to_dataset(), blobs, path)
-        except (OSError, KeyError, ValueError, TypeError) as exc:
-            if isinstance(exc, TamperError):
-                raise
-            raise FileFormatError(f"{path}: data could not be read (corrupt or truncated?): "
-                                  f"{type(exc).__name__}: {exc}") from None
-        return _build(objects_raw, nodes, str(path))
-    finally:
-        handle.close()
-
-
-class _H5Var:
-    """A dataset read eagerly: ``values`` and ``attrs`` (strings decoded)."""
-
-    __slots__ = ("attrs", "values")
-
-    def __init__(self, dset: Any) -> None:
-        import h5py
-
-        self.values = dset.asstr()[()] if h5py.check_string_dtype(dset.dtype) else dset[()]
-        self.attrs = _attrs(dset.attrs)
-
-
-class _H5Group:
-    """Minimal read-only view of an HDF5 group with the xarray-like surface the reader uses.
-
-    Reading through h5py directly (the files are plain netCDF4/HDF5) avoids xarray's per-group
-    overhead: loading is several times faster for files with many objects.
-    """
-
-    def __init__(self, group: Any) -> None:
-        self.group = group
-        self.attrs = _attrs(group.attrs)
-
-    def __getitem__(self, key: str) -> Any:
-        item = self.group[key]
-        return _H5Group(item) if hasattr(item, "keys") else _H5Var(item)
-
-    def __contains__(self, key: str) -> bool:
-        return key in self.group
-
-    @property
-    def data_vars(self) -> list[str]:
-        return [k for k in self.group if not hasattr(self.group[k], "keys")]
-
-    def to_dataset(self) -> _H5Group:
-        return self
-
-
-def _attrs(attrs: Any) -> dict[str, Any]:
-    out = {}
-    for key, value in attrs.items():
-        if key.startswith("_Netcdf4") or key in ("DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME"):
-            continue
-        if isinstance(value, bytes):
-            value = value.decode("utf-8")
-        elif isinstance(value, np.ndarray) and value.size == 1:
-            value = value.reshape(()).item()
-        out[key] = value
-    return out
-
-
-def _read_objects(node: Any, gpath: str, arrays_by_hash: dict[str, np.ndarray]) -> dict[str, Any]:
-    attrs = dict(node.attrs)
-    kind = attrs.get("ltpda_type")
-    if kind not in AO_TYPES:
-        raise FileFormatError(f"group {gpath}: unknown ltpda_type {kind!r}")
-    raw: dict[str, Any] = {"kind": kind, "attrs": attrs, "path": gpath}
-    if _object_hash(attrs) != attrs.get("object_hash"):
-        raise TamperError(f"object {attrs.get('name')!r} ({gpath}): its name, units, metadata or history "
-                          "reference do not match the stored object hash; the file was edited")
-    if kind == "Collection":
-        names = json.loads(attrs["members"])
-        raw["members"] = [(n, _read_objects(node[_group_name(n)], f"{gpath}/{_group_name(n)}", arrays_by_hash))
-                          for n in names]
-        return raw
-    ds = node.to_dataset()
-    hashes = json.loads(attrs["data_hashes"])
-    complex_vars = set(json.loads(attrs.get("complex_vars", "[]")))
-    dtypes = json.loads(attrs.get("dtypes", "{}"))
-    arrays: dict[str, np.ndarray] = {}
-    for key, stored_hash in hashes.items():
-        if key in complex_vars:
-            arr = ds[f"{key}_real"].values + 1j * ds[f"{key}_imag"].values
-        else:
-            arr = ds[key].values
-        arr = np.asarray(arr, dtype=np.dtype(dtypes.get(key, arr.dtype.str)), order="C")
-        if blob_id(arr) != stored_hash:
-            raise TamperError(f"object {attrs.get('name')!r} ({gpath}): data array {key!r} does not match "
-                              "its stored hash; the data were edited")
-        arr.setflags(write=False)
-        arrays[key] = arr
-        arrays_by_hash[stored_hash] = arr
-    raw["arrays"] = arrays
-    return raw
-
-
-def _read_blobs(ds: Any, arrays_by_hash: dict[str, np.ndarray], path: Path) -> dict[str, np.ndarray]:
-    blobs: dict[str, np.ndarray] = {}
-    for vname in ds.data_vars:
-        if not _BLOB_VAR_RE.match(vname) or vname.endswith("_imag"):
-            continue
-        if vname.endswith("_real"):
-            bid = vname[1:-5]
-            arr = ds[vname].values + 1j * ds[f"b{bid}_imag"].values
-        else:
-            bid = vname[1:]
-            arr = ds[vname].values
-        arr = np.asarray(arr, dtype=np.dtype(ds[vname].attrs.get("dtype", arr.dtype.str)), order="C")
-        if blob_id(arr) != bid:
-            raise TamperError(f"{path}: literal data blob {bid[:12]} does not match its hash; it was edited")
-        arr.setflags(write=False)
-        blobs[bid] = arr
-    for bid, location in json.loads(ds.attrs.get("aliases", "{}")).items():
-        if bid not in arrays_by_hash:
-            raise TamperError(f"{path}: blob {bid[:12]} refers to {location}, whose data no longer match")
-        blobs[bid] = arrays_by_hash[bid]
-    return blobs
-
-
-def _read_nodes(ds: Any, blobs: dict[str, np.ndarray], path: Path) -> dict[str, Node]:
-    nodes: dict[str, Node] = {}
-    ids = ds["id"].values if "id" in ds else []
-    cols = {k: ds[k].values for k in ("op", "params", "inputs", "provenance", "version")} if len(ids) else {}
-    for i, nid in enumerate(ids):
-        nid = str(nid)
-        op = str(cols["op"][i])
-        params = str(cols["params"][i])
-        try:
-            inputs_raw = json.loads(str(cols["inputs"][i]))
-            inputs = tuple((nodes[pid], sel) for pid, sel in inputs_raw)
-        except KeyError as exc:
-            raise TamperError(f"{path}: history node {nid[:12]} ({op}) refers to an unknown or later node "
-                              f"{str(exc)[:14]}; the graph was edited") from None
-        except (ValueError, TypeError):
-            raise TamperError(f"{path}: history node {nid[:12]} ({op}) has unreadable inputs") from None
-        node_blobs = {}
-        for bid in _BLOB_RE.findall(params):
-            if bid not in blobs:
-                raise TamperError(f"{path}: history node {nid[:12]} ({op}) needs blob {bid[:12]}, which is missing")
-            node_blobs[bid] = blobs[bid]
-        try:
-            prov = json.loads(str(cols["provenance"][i]))
-        except ValueError:
-            prov = {}
-        try:
-            node = Node(op, int(cols["version"][i]), params, inputs, node_blobs, prov, id=nid)
-        except TamperError as exc:
-            raise TamperError(f"{path}: {exc}") from None
-        nodes[nid] = node
-    return nodes
-
-
-def _build(raw: dict[str, Any], nodes: dict[str, Node], source: str) -> Any:
-    attrs = raw["attrs"]
-    nid = attrs.get("history_node")
-    if nid not in nodes:
-        raise TamperError(f"object {attrs.get('name')!r} ({raw['path']}): its history node "
-                          f"{str(nid)[:12]} is not in the history table")
-    hist = History(nodes[nid], json.loads(attrs.get("history_selector", "null")), source)
-    cls = AO_TYPES[raw["kind"]]
-    name, description = attrs.get("name", ""), attrs.get("description", "")
-    if raw["kind"] == "Collection":
-        members = {key: _build(m, nodes, source) for key, m in raw["members"]}
-        return Collection._make(members=members, name=name, description=description)._with_history(hist)
-    meta = json.loads(attrs.get("meta", "{}"))
-    obj = cls._from_stored(raw["arrays"], meta, attrs.get("units", ""), name, description)
-    return obj._with_history(hist)
+    return read_file(Path(path))
 
 
 def read_blob(path: str | os.PathLike[str], blob: str) -> np.ndarray:

@@ -157,7 +157,10 @@ def test_plain_xarray_opens_every_group(tmp_path):
     finally:
         ds.close()
     with xr.open_dataset(path, group="data/Q", engine="h5netcdf") as q:
-        assert q["y"].attrs["units"] == "mK(1/2)"
+        # CF spelling on the variable (UDUNITS-2 has no rational powers: it refuses "^(1/2)"
+        # instead of misreading astropy's "mK(1/2)"); astropy's exact string beside it
+        assert q["y"].attrs["units"] == "mK^(1/2)"
+        assert q.attrs["ltpda_units"] == "mK(1/2)"
     with xr.open_dataset(path, group="history", engine="h5netcdf") as h:
         ids = [str(v) for v in h["id"].values]
         assert set(ids) == {n.id for n in coll.history.nodes()} | {
@@ -200,17 +203,22 @@ def test_fletcher32_checksums_enabled(saved_chain):
 
 
 def test_failed_save_leaves_old_file_intact(tmp_path, monkeypatch):
+    """The disk fails half-way through the write: library error, old file and nothing else left."""
+    import errno
+
+    import ltpda_py.io._fsio as fsio
+
     path = tmp_path / "r.nc"
     lp.save(lp.TimeSeries([1.0, 2.0], name="old"), path)
     before = path.read_bytes()
+    real_write = os.write
 
-    def crash(filepath, *args, **kwargs):
-        with open(filepath, "wb") as fh:
-            fh.write(b"\x89HDF half-written")
-        raise OSError("disk full (simulated)")
+    def half_then_full(fd, data):
+        real_write(fd, bytes(data[: len(data) // 2]))
+        raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(netcdf_module, "_write", crash)
-    with pytest.raises(OSError, match="simulated"):
+    monkeypatch.setattr(fsio.os, "write", half_then_full)
+    with pytest.raises(lp.FileWriteError, match="No space left"):
         lp.save(lp.TimeSeries([3.0, 4.0, 5.0], name="new"), path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.nc"], "temporary file left behind"

@@ -1,0 +1,124 @@
+"""The file-system side of saving: atomic replace, permissions, symlinks, stale temporaries.
+
+:func:`write_atomic` puts a complete file image on disk under a temporary name
+``.<name>.XXXXXXXX.tmp`` in the target's folder and renames it over the target. Only Python
+file I/O touches the disk, so a full disk or a file-size limit is an ordinary
+:class:`~ltpda_py.core.errors.FileWriteError` (the HDF5 library never sees the failure, which
+would leave it in a state that crashes the process at its next garbage collection), and the
+previous file stays as it was.
+
+* Permissions: the new file gets ``0o666 & ~umask``, like any file a program creates.
+* Symlinks: saving to a symlink writes through to the file it points to (the link stays).
+* Stale temporaries: a write killed mid-way leaves its temporary file behind. The next save to
+  the same target removes such files: only names of exactly that pattern for that target,
+  only regular files, and only those no live writer holds (each writer keeps an exclusive
+  ``flock`` on its temporary file until it is renamed).
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import re
+import stat
+import tempfile
+from pathlib import Path
+
+from ..core.errors import FileWriteError
+
+__all__ = ["resolve_target", "write_atomic", "stale_temporaries", "current_umask"]
+
+
+def resolve_target(path: Path) -> Path:
+    """The file a save to ``path`` replaces: ``path`` itself, or the end of its symlink chain."""
+    if path.is_symlink():
+        return Path(os.path.realpath(path))
+    return path
+
+
+def current_umask() -> int:
+    """The process umask, read without changing it where the system allows."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)  # pragma: no cover - non-Linux
+    os.umask(mask)  # pragma: no cover
+    return mask  # pragma: no cover
+
+
+def _temp_pattern(target: Path) -> re.Pattern[str]:
+    # tempfile.mkstemp names: prefix + 8 characters of [a-z0-9_] + suffix
+    return re.compile(rf"^\.{re.escape(target.name)}\.[a-z0-9_]{{8}}\.tmp$")
+
+
+def stale_temporaries(target: Path) -> list[Path]:
+    """Temporary files of interrupted saves to ``target`` (regular files no writer holds)."""
+    import fcntl
+
+    pattern = _temp_pattern(target)
+    out: list[Path] = []
+    try:
+        entries = list(os.scandir(target.parent))
+    except OSError:
+        return out
+    for entry in entries:
+        if not pattern.match(entry.name):
+            continue
+        try:
+            if not stat.S_ISREG(entry.stat(follow_symlinks=False).st_mode):
+                continue
+            fd = os.open(entry.path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            continue  # a live writer holds it
+        finally:
+            os.close(fd)
+        out.append(Path(entry.path))
+    return out
+
+
+def write_atomic(target: Path, data: memoryview | bytes) -> None:
+    """Write ``data`` to ``target`` atomically (see the module docstring).
+
+    Raises
+    ------
+    FileWriteError
+        If the data cannot be written (disk full, file-size limit, permissions...); the
+        previous file at ``target`` is unchanged and no temporary file is left.
+    """
+    import fcntl
+
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise FileWriteError(f"path: cannot create a file in {target.parent}: {exc.strerror or exc}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        for old in stale_temporaries(target):
+            if old.name != Path(tmp).name:
+                old.unlink(missing_ok=True)
+        view = memoryview(data).cast("B")
+        while view.nbytes:
+            written = os.write(fd, view)
+            if written <= 0:  # pragma: no cover - os.write raises instead
+                raise OSError(errno.EIO, "write returned no progress")
+            view = view[written:]
+        os.fchmod(fd, 0o666 & ~current_umask())
+        os.replace(tmp, target)  # still locked: no cleaner can take it before the rename
+    except BaseException as exc:
+        os.close(fd)
+        Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            reason = exc.strerror or str(exc)
+            raise FileWriteError(f"path: could not write {target} ({reason}); the previous file, "
+                                 "if any, is unchanged") from None
+        raise
+    os.close(fd)

@@ -1,0 +1,82 @@
+"""Crafting files whose hashes are all valid again after an edit (what an attacker can do).
+
+The content hashes of a file are not signatures: anyone can recompute them. Tests use
+:func:`reseal` to make an edited file pass every hash check at load, so that what they test is
+the defence behind the hashes (script quoting, replay limits, member/name ties...).
+"""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+
+from ltpda_py.core.canonical import blob_id
+from ltpda_py.core.history import node_id
+from ltpda_py.io._layout import object_hash
+
+
+def _attrs(group) -> dict:
+    out = {}
+    for k, v in group.attrs.items():
+        if isinstance(v, bytes):
+            v = v.decode()
+        elif isinstance(v, np.ndarray) and v.size == 1:
+            v = v.reshape(()).item()
+        out[k] = v
+    return out
+
+
+def _strings(ds) -> list[str]:
+    return [v.decode() if isinstance(v, bytes) else str(v) for v in ds[()]]
+
+
+def reseal_history(f: h5py.File) -> dict[str, str]:
+    """Recompute every node id (parents first) and the references to them; return old -> new."""
+    h = f["history"]
+    ids, ops, params, inputs = (_strings(h[k]) for k in ("id", "op", "params", "inputs"))
+    versions = [int(v) for v in h["version"][()]]
+    renamed: dict[str, str] = {}
+    for i in range(len(ids)):
+        ins = [[renamed.get(p, p), s] for p, s in json.loads(inputs[i])]
+        inputs[i] = json.dumps(ins, separators=(",", ":"))
+        new = node_id(ops[i], versions[i], params[i], tuple((p, s) for p, s in ins))
+        renamed[ids[i]] = new
+        ids[i] = new
+    h["id"][...] = np.array(ids, dtype=object)
+    h["inputs"][...] = np.array(inputs, dtype=object)
+    return renamed
+
+
+def reseal_group(group, renamed: dict[str, str] | None = None) -> str:
+    """Recompute data hashes, member hashes and the object hash of an object group (recursively)."""
+    attrs = _attrs(group)
+    if renamed and attrs.get("history_node") in renamed:
+        group.attrs["history_node"] = renamed[attrs["history_node"]]
+    if attrs.get("ltpda_type") == "Collection":
+        names = json.loads(attrs["members"])
+        hashes = {n: reseal_group(group[n.replace("%", "%25").replace("/", "%2F")], renamed) for n in names}
+        group.attrs["member_hashes"] = json.dumps(hashes, sort_keys=True, separators=(",", ":"))
+    elif "data_hashes" in attrs:
+        dtypes = json.loads(attrs.get("dtypes", "{}"))
+        complex_vars = set(json.loads(attrs.get("complex_vars", "[]")))
+        hashes = {}
+        for key in json.loads(attrs["data_hashes"]):
+            if key in complex_vars:
+                arr = np.empty(group[f"{key}_real"].shape, dtype=dtypes.get(key, "<c16"))
+                arr.real, arr.imag = group[f"{key}_real"][()], group[f"{key}_imag"][()]
+            else:
+                arr = np.ascontiguousarray(group[key][()], dtype=dtypes.get(key))
+            hashes[key] = blob_id(arr)
+        group.attrs["data_hashes"] = json.dumps(hashes, sort_keys=True, separators=(",", ":"))
+    new = object_hash(_attrs(group))
+    group.attrs["object_hash"] = new
+    return new
+
+
+def reseal(path) -> None:
+    """Make every hash of the file at ``path`` valid again."""
+    with h5py.File(path, "r+") as f:
+        renamed = reseal_history(f)
+        reseal_group(f["data"], renamed)
