@@ -9,6 +9,9 @@ Examples
     ltpda script out/results.nc --object F_x > rebuild_F_x.py
     ltpda history out/results.nc --object F_x --format dot > F_x.dot
     ltpda info out/results.nc
+
+Any failure ends with a one-line message ``ltpda <command>: error: ...`` on stderr and exit
+status 2 (130 when interrupted); ``--debug`` (anywhere on the command line) shows the traceback.
 """
 
 from __future__ import annotations
@@ -71,7 +74,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     failures = 0
     print(f"{'object':<{width}}  {'node':<12}  result")
     try:
-        outcomes = replay_many([o for _, o in pairs], rtol=args.rtol, atol=args.atol, rerecord=args.rerecord)
+        outcomes = replay_many([o for _, o in pairs], rtol=args.rtol, atol=args.atol, rerecord=args.rerecord,
+                               max_elements=args.max_elements)
     except LtpdaError as exc:
         print(f"replay failed: {exc}")
         return 1
@@ -133,6 +137,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ltpda`` command."""
     p = argparse.ArgumentParser(prog="ltpda", description="Traceable LTPDA-style analysis: run, replay, inspect.")
+    p.add_argument("--debug", action="store_true", help="show the full traceback of an error (any position)")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a pipeline and save its results with history")
     r.add_argument("pipeline")
@@ -145,6 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--atol", type=float, default=0.0)
     rp.add_argument("--rerecord", action="store_true",
                     help="re-run every node through the recording wrapper and require identical node ids")
+    rp.add_argument("--max-elements", type=float, default=None,
+                    help="refuse a node estimated to make more elements (default: LTPDA_REPLAY_MAX_ELEMENTS or 1e9)")
     rp.set_defaults(func=cmd_replay)
     s = sub.add_parser("script", help="print a Python script that rebuilds an object")
     s.add_argument("file")
@@ -165,14 +172,33 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``ltpda`` console script."""
-    from .core.errors import LtpdaError
-
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (LtpdaError, FileNotFoundError, TypeError, ValueError) as exc:
-        print(f"ltpda {args.command}: error: {exc}", file=sys.stderr)
+    except SystemExit:
+        raise
+    except KeyboardInterrupt:
+        print(f"ltpda {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        print(f"ltpda {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    from .core.errors import LtpdaError
+
+    text = " ".join(str(exc).split()) or "(no message)"
+    if isinstance(exc, (LtpdaError, FileNotFoundError, FileExistsError)):
+        return text
+    return f"{type(exc).__name__}: {text}"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -19,6 +19,7 @@ import ast
 import importlib.util
 import inspect
 import json
+import re
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -26,30 +27,61 @@ from types import ModuleType
 from typing import Any
 
 from .core.collection import Collection
+from .core.errors import LtpdaError, PipelineError
 from .io.netcdf import save
 
 __all__ = ["load_pipeline", "parse_settings", "run_pipeline"]
 
 
 def load_pipeline(path: str | Path) -> ModuleType:
-    """Import a pipeline module from a file path."""
+    """Import a pipeline module from a file path.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` is not a file.
+    PipelineError
+        If the module cannot be imported (syntax error, an exception at import) or defines no
+        ``run()``.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"pipeline: {path} is not a file")
     name = f"ltpda_pipeline_{path.stem}"
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
-        raise ImportError(f"pipeline: cannot import {path}")
+        raise PipelineError(f"pipeline: cannot import {path} (not a Python file?)")
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+    except SyntaxError as exc:
+        sys.modules.pop(name, None)
+        raise PipelineError(f"pipeline: {path} has a syntax error at line {exc.lineno}: {exc.msg}") from exc
+    except Exception as exc:
+        sys.modules.pop(name, None)
+        raise PipelineError(f"pipeline: importing {path} raised {type(exc).__name__}: {exc}") from exc
     if not callable(getattr(module, "run", None)):
-        raise AttributeError(f"pipeline: {path} defines no run(**params) entry function")
+        raise PipelineError(f"pipeline: {path} defines no run(**params) entry function")
     return module
 
 
+_BARE_WORD = re.compile(r"^[A-Za-z_][\w.\-/:+]*$")
+
+
 def parse_settings(items: list[str]) -> dict[str, Any]:
-    """Parse ``key=value`` strings; values are Python literals where they parse, else strings."""
+    """Parse ``key=value`` strings.
+
+    A value is a Python literal (``0.02``, ``[1, 2]``, ``"text"``, ``True``); a bare word
+    (``EH1``, ``out/run1``: letters, digits, ``_ . - / : +``, starting with a letter) is taken
+    as a string. Anything else that does not parse (``[1,2``) is an error, never silently a
+    string.
+
+    Raises
+    ------
+    ValueError
+        For a malformed item or value.
+    """
     out: dict[str, Any] = {}
     for item in items:
         if "=" not in item:
@@ -59,9 +91,13 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
         if not key.isidentifier():
             raise ValueError(f"--set: {key!r} is not a parameter name")
         try:
-            out[key] = ast.literal_eval(text)
-        except (ValueError, SyntaxError):
-            out[key] = text
+            out[key] = ast.literal_eval(text.strip())
+        except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError) as exc:
+            if not _BARE_WORD.match(text.strip()):
+                reason = exc.msg if isinstance(exc, SyntaxError) else type(exc).__name__
+                raise ValueError(f"--set {key}: {text!r} is not a Python literal ({reason}); write strings "
+                                 f"with quotes, e.g. --set {key}='\"...\"'") from None
+            out[key] = text.strip()
     return out
 
 
@@ -81,19 +117,32 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
         raise TypeError(f"--set: unknown pipeline parameter(s) {unknown}; the pipeline takes {known}")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    results = module.run(**settings)
+    try:
+        results = module.run(**settings)
+    except Exception as exc:
+        if isinstance(exc, LtpdaError):
+            raise PipelineError(f"pipeline {Path(path).name}: run() failed: {type(exc).__name__}: {exc}") from exc
+        raise PipelineError(f"pipeline {Path(path).name}: run() raised {type(exc).__name__}: {exc}") from exc
     if not isinstance(results, Collection):
         if not isinstance(results, Mapping):
-            raise TypeError("pipeline run() must return a Collection or a mapping name -> analysis object")
+            raise PipelineError(f"pipeline {Path(path).name}: run() must return a Collection or a mapping "
+                                f"name -> analysis object, got {type(results).__name__}")
         from .core.collection import _collection
 
         objs = []
         for key, obj in results.items():
+            if not isinstance(key, str) or not getattr(type(obj), "_ltpda_ao", False):
+                raise PipelineError(f"pipeline {Path(path).name}: run() returned {type(obj).__name__} for "
+                                    f"{key!r}; every value must be an analysis object with history")
             objs.append(obj if obj.name == key else obj.with_name(key))
         results = _collection(objs, name=Path(path).stem)
     file = save(results, outdir / "results.nc")
-    figures = list(module.figures(results, outdir)) if callable(getattr(module, "figures", None)) else []
-    summary = module.summary(results) if callable(getattr(module, "summary", None)) else {}
+    try:
+        figures = list(module.figures(results, outdir)) if callable(getattr(module, "figures", None)) else []
+        summary = module.summary(results) if callable(getattr(module, "summary", None)) else {}
+    except Exception as exc:
+        raise PipelineError(f"pipeline {Path(path).name}: figures()/summary() raised {type(exc).__name__}: {exc} "
+                            f"(the results are saved in {file})") from exc
     if summary:
         (outdir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return {"results": results, "file": file, "figures": figures, "summary": summary}

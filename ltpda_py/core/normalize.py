@@ -58,11 +58,22 @@ def seed_arg(value: Any) -> int:
 
 
 def name_arg(value: Any) -> str:
-    """A name: a string (``None`` becomes ``""``)."""
+    """A name: a string (``None`` becomes ``""``) that a file can store.
+
+    Refused: NUL characters and lone surrogates (not storable as UTF-8 text), and the names
+    ``"."`` and ``".."`` (reserved path components in HDF5 and file systems).
+    """
     if value is None:
         return ""
     if not isinstance(value, str):
         raise ShapeError(f"name: expected a string, got {type(value).__name__}")
     if "\x00" in value:
         raise ShapeError("name: must not contain NUL characters")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise ShapeError(f"name: {value!r} is not valid Unicode text ({exc.reason} at position {exc.start}); "
+                         "files store names as UTF-8") from None
+    if value in (".", ".."):
+        raise ShapeError(f"name: {value!r} is reserved (a path component); choose another name")
     return value

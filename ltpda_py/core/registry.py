@@ -45,6 +45,9 @@ class OpSpec:
     public_path: str
     multi_output: bool = False
     normalize: Mapping[str, Callable[[Any], Any]] = field(default_factory=dict)
+    #: Optional estimate of the number of output elements from the call arguments (a dict);
+    #: replay refuses a node whose estimate exceeds its limit (:mod:`ltpda_py.core.replay`).
+    size: Callable[[Mapping[str, Any]], float] | None = None
 
 
 _REGISTRY: dict[str, dict[int, OpSpec]] = {}
@@ -67,6 +70,7 @@ def operation(
     multi_output: bool = False,
     normalize: Mapping[str, Callable[[Any], Any]] | None = None,
     public_path: str | None = None,
+    size: Callable[[Mapping[str, Any]], float] | None = None,
 ) -> Callable[[F], F]:
     """Register a function as a history-recording operation.
 
@@ -85,6 +89,10 @@ def operation(
         passed on (e.g. unit strings to canonical form, ``seed=None`` to a drawn seed).
     public_path
         How exported scripts call the operation (default: ``lp.<module path>.<name>``).
+    size
+        Optional function of the bound arguments (a dict) estimating the number of output
+        elements; replay checks it against its limit before running a node. Without it replay
+        uses a generic rule (``fs * nsecs``, ``fs * total``...).
     """
 
     def decorate(func: F) -> F:
@@ -134,7 +142,7 @@ def operation(
             return _attach(result, node, multi_output, label)
 
         path = public_path or _default_path(func)
-        spec = OpSpec(name, version, func, wrapper, sig, path, multi_output, norm)
+        spec = OpSpec(name, version, func, wrapper, sig, path, multi_output, norm, size)
         versions = _REGISTRY.setdefault(name, {})
         if version in versions and versions[version].impl.__qualname__ != func.__qualname__:
             raise RuntimeError(f"operation {name} v{version} registered twice")

@@ -6,12 +6,23 @@ with the node's recorded parameters. The recomputed node must have the same id a
 one (it does by construction unless the installation's operations bind parameters
 differently), and the recomputed data are compared with the stored data: bit-exact by
 default (``rtol=0``), or within an explicit tolerance for replays in another environment.
+
+A file whose hashes were recomputed can still ask for any recorded computation, for example
+``noise.white`` with ``nsecs = 1e13``. Before a node runs, replay estimates the number of
+elements it will make, from the operation's own estimator (``size=`` of
+:func:`~ltpda_py.core.registry.operation`) or from a generic rule on the recorded parameters
+(``fs * nsecs``, ``fs * total``, ``fs * duration``), and refuses above
+:data:`MAX_ELEMENTS` (default ``10**9`` elements, 8 GB of float64; set the environment
+variable ``LTPDA_REPLAY_MAX_ELEMENTS`` or pass ``max_elements=``). The recorded parameters
+must be exactly those of the operation.
 """
 
 from __future__ import annotations
 
 import inspect
-from collections.abc import Iterable
+import math
+import os
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -20,7 +31,40 @@ from .errors import ReplayError
 from .history import Node, Selector
 from .registry import lookup, run_unrecorded
 
-__all__ = ["replay", "replay_many", "compare", "select_output"]
+__all__ = ["replay", "replay_many", "compare", "select_output", "estimate_elements", "MAX_ELEMENTS"]
+
+
+def _env_limit() -> int:
+    text = os.environ.get("LTPDA_REPLAY_MAX_ELEMENTS", "")
+    try:
+        return int(float(text)) if text else 10**9
+    except ValueError:
+        return 10**9
+
+
+#: Largest number of elements one replayed node may make (see the module docstring).
+MAX_ELEMENTS = _env_limit()
+
+_LENGTH_PARAMS = ("nsecs", "total", "duration")
+
+
+def _number(value: Any) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return float(value)
+
+
+def estimate_elements(spec: Any, args: Mapping[str, Any]) -> float | None:
+    """Estimated number of elements a call of ``spec`` with ``args`` makes, or None if unknown."""
+    if spec.size is not None:
+        return float(spec.size(args))
+    fs = _number(args.get("fs"))
+    if fs is None:
+        return None
+    lengths = [x for x in (_number(args.get(k)) for k in _LENGTH_PARAMS) if x is not None]
+    if not lengths:
+        return None
+    return abs(fs) * max(abs(x) for x in lengths)
 
 
 def select_output(result: Any, selector: Selector, node: Node) -> Any:
@@ -36,8 +80,9 @@ def select_output(result: Any, selector: Selector, node: Node) -> Any:
 class _Runner:
     """Runs nodes once each, in topological order, freeing results nobody needs any more."""
 
-    def __init__(self, roots: list[Node], rerecord: bool = False) -> None:
+    def __init__(self, roots: list[Node], rerecord: bool = False, max_elements: float | None = None) -> None:
         self.rerecord = rerecord
+        self.max_elements = MAX_ELEMENTS if max_elements is None else max_elements
         order: list[Node] = []
         seen: set[str] = set()
         for root in roots:
@@ -64,6 +109,14 @@ class _Runner:
         spec = lookup(node.op, node.version)
         inputs = [select_output(self.results[parent.id], sel, parent) for parent, sel in node.inputs]
         args = node.call_arguments(inputs)
+        if set(args) != set(spec.signature.parameters):
+            raise ReplayError(f"node {node.id[:12]} ({node.op} v{node.version}): recorded parameters "
+                              f"{sorted(args)} are not those of the operation {sorted(spec.signature.parameters)}")
+        size = estimate_elements(spec, args)
+        if size is not None and not (math.isfinite(size) and size <= self.max_elements):
+            raise ReplayError(f"node {node.id[:12]} ({node.op} v{node.version}) would make about {size:.3g} "
+                              f"elements, above the replay limit of {self.max_elements:.3g} "
+                              "(LTPDA_REPLAY_MAX_ELEMENTS or max_elements=); not run")
         ordered = {p: args[p] for p in spec.signature.parameters if p in args}
         bound = inspect.BoundArguments(spec.signature, ordered)  # type: ignore[arg-type]
         try:
@@ -132,7 +185,7 @@ def compare(stored: Any, new: Any, *, rtol: float = 0.0, atol: float = 0.0, wher
 
 
 def replay_many(objects: Iterable[Any], *, rtol: float = 0.0, atol: float = 0.0,
-                rerecord: bool = False) -> list[tuple[Any, Any, str | None]]:
+                rerecord: bool = False, max_elements: float | None = None) -> list[tuple[Any, Any, str | None]]:
     """Replay several objects sharing one run of every common node.
 
     By default each node's implementation runs on its recorded (already canonical) parameters
@@ -143,10 +196,11 @@ def replay_many(objects: Iterable[Any], *, rtol: float = 0.0, atol: float = 0.0,
 
     Returns ``(stored, new, difference-or-None)`` per object, in the order given. Nodes run in
     topological order and each result is freed as soon as its last consumer has run, so memory
-    stays at the working set of the pipeline, not its whole history.
+    stays at the working set of the pipeline, not its whole history. A node estimated to make
+    more than ``max_elements`` elements (default :data:`MAX_ELEMENTS`) is refused.
     """
     objs = list(objects)
-    runner = _Runner([o.history.node for o in objs], rerecord)
+    runner = _Runner([o.history.node for o in objs], rerecord, max_elements)
     by_root: dict[str, list[int]] = {}
     for i, o in enumerate(objs):
         by_root.setdefault(o.history.node.id, []).append(i)
@@ -161,7 +215,8 @@ def replay_many(objects: Iterable[Any], *, rtol: float = 0.0, atol: float = 0.0,
     return out  # type: ignore[return-value]
 
 
-def replay(obj: Any, *, rtol: float = 0.0, atol: float = 0.0, rerecord: bool = False) -> Any:
+def replay(obj: Any, *, rtol: float = 0.0, atol: float = 0.0, rerecord: bool = False,
+           max_elements: float | None = None) -> Any:
     """Re-create ``obj`` from its history alone and check it against ``obj``.
 
     Parameters
@@ -172,6 +227,8 @@ def replay(obj: Any, *, rtol: float = 0.0, atol: float = 0.0, rerecord: bool = F
         Tolerances of the comparison; ``0`` (default) demands bit-identical data.
     rerecord
         Re-run every node through the recording wrapper and require identical node ids.
+    max_elements
+        Refuse a node estimated to make more elements (default :data:`MAX_ELEMENTS`).
 
     Returns
     -------
@@ -180,11 +237,12 @@ def replay(obj: Any, *, rtol: float = 0.0, atol: float = 0.0, rerecord: bool = F
     Raises
     ------
     ReplayError
-        Naming the node whose output differs, or that failed to run.
+        Naming the node whose output differs, that failed to run, or that would exceed the
+        size limit.
     UnknownOperationError
         If an operation (or version) of the history is not known to this installation.
     """
-    ((_, new, diff),) = replay_many([obj], rtol=rtol, atol=atol, rerecord=rerecord)
+    ((_, new, diff),) = replay_many([obj], rtol=rtol, atol=atol, rerecord=rerecord, max_elements=max_elements)
     if diff:
         node = obj.history.node
         raise ReplayError(f"replay of {obj.name!r} diverges at node {node.id[:12]} ({node.op} v{node.version}): {diff}")

@@ -5,6 +5,11 @@ recorded parameters, so running it rebuilds the object bit-identically. Literal 
 inlined (exact: Python float ``repr`` round-trips) up to ``inline_limit`` elements; larger ones
 are read from the saved file with :func:`ltpda_py.io.read_blob`, which checks their hash.
 Variable names come from object names or node ids, never from timestamps.
+
+Nothing read from a file is pasted into the script as text: every value is validated (a
+number, a string, a unit, a fraction of two integers, a blob id, an input index...) and
+written as the ``repr`` of the validated Python value, so a crafted file cannot make the
+exported script run code; an invalid value is a :class:`~ltpda_py.TamperError`.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core.errors import TamperError
 from ..core.history import History, Node
 from ..core.registry import lookup
 
@@ -29,12 +35,19 @@ def _ident(text: str) -> str:
     return out + "_" if keyword.iskeyword(out) else out
 
 
+_NONFINITE = {"nan": "float('nan')", "inf": "float('inf')", "-inf": "float('-inf')"}
+_BLOB_ID = re.compile(r"^[0-9a-f]{40}$")
+
+
 def _num(x: Any) -> str:
+    """Source of a plain value: bool, None, int, float, complex or str (``repr``, exact)."""
     if isinstance(x, float) and not np.isfinite(x):
-        return f"float('{x}')"
+        return _NONFINITE[repr(x)]
     if isinstance(x, complex):
         return f"complex({_num(x.real)}, {_num(x.imag)})"
-    return repr(x)
+    if x is None or isinstance(x, (bool, int, float, str)):
+        return repr(x)
+    raise TamperError(f"history parameter value of type {type(x).__name__} cannot be written to a script")
 
 
 def _nested(values: Any) -> str:
@@ -64,28 +77,45 @@ class _Writer:
                 ((key, val),) = canon.items()
                 if key.startswith("$"):
                     return self.tag(key, val, inputs, node)
-            return "{" + ", ".join(f"{k!r}: {self.value(v, inputs, node)}" for k, v in canon.items()) + "}"
+            return "{" + ", ".join(f"{str(k)!r}: {self.value(v, inputs, node)}" for k, v in canon.items()) + "}"
         return _num(canon)
 
     def tag(self, key: str, val: Any, inputs: list[str], node: Node) -> str:
+        bad = TamperError(f"history node {node.id[:12]} ({node.op}): invalid {key} value {str(val)[:60]!r}; "
+                          "the file was crafted or edited")
         if key == "$in":
+            if isinstance(val, bool) or not isinstance(val, int) or not 0 <= val < len(inputs):
+                raise bad
             return inputs[val]
         if key == "$blob":
+            if not isinstance(val, str) or not _BLOB_ID.match(val) or val not in node.blobs:
+                raise bad
             return self.array(node.blobs[val], val)
         if key == "$float":
-            return f"float('{val}')"
+            if not isinstance(val, str) or val not in _NONFINITE:
+                raise bad
+            return _NONFINITE[val]
         if key == "$complex":
+            if not isinstance(val, list) or len(val) != 2:
+                raise bad
             return f"complex({self.value(val[0], inputs, node)}, {self.value(val[1], inputs, node)})"
         if key == "$unit":
+            if not isinstance(val, str):
+                raise bad
             self.imports.add("import astropy.units as u")
             return f"u.Unit({val!r})" if val else "u.dimensionless_unscaled"
         if key == "$fraction":
+            if (not isinstance(val, list) or len(val) != 2
+                    or any(isinstance(v, bool) or not isinstance(v, int) for v in val) or val[1] == 0):
+                raise bad
             self.imports.add("from fractions import Fraction")
-            return f"Fraction({val[0]}, {val[1]})"
+            return f"Fraction({int(val[0])!r}, {int(val[1])!r})"
         if key == "$tuple":
+            if not isinstance(val, list):
+                raise bad
             items = [self.value(v, inputs, node) for v in val]
             return "(" + ", ".join(items) + ("," if len(items) == 1 else "") + ")"
-        raise ValueError(f"unknown tag {key!r}")
+        raise TamperError(f"history node {node.id[:12]} ({node.op}): unknown tag {key!r}")
 
 
 def _call_arguments(sig: inspect.Signature, params: dict[str, Any], render: Any) -> list[str]:
@@ -108,6 +138,8 @@ def _call_arguments(sig: inspect.Signature, params: dict[str, Any], render: Any)
 
 
 def _ref(var: str, selector: Any) -> str:
+    if selector is not None and (isinstance(selector, bool) or not isinstance(selector, (str, int))):
+        raise TamperError(f"output selector {str(selector)[:60]!r} is not a member name or index")
     return var if selector is None else f"{var}[{selector!r}]"
 
 
@@ -141,6 +173,10 @@ def history_script(hist: History, *, name: str | None = None, blob_file: str | N
         spec = lookup(node.op, node.version)
         inputs = [_ref(names[p.id], sel) for p, sel in node.inputs]
         params = node.params
+        if not isinstance(params, dict) or set(params) != set(spec.signature.parameters):
+            raise TamperError(f"history node {node.id[:12]} ({node.op} v{node.version}): recorded parameters "
+                              f"{sorted(params) if isinstance(params, dict) else params!r} are not those of the "
+                              f"operation {sorted(spec.signature.parameters)}")
         args = _call_arguments(spec.signature, params, lambda v, i=inputs, n=node: writer.value(v, i, n))
         given = params.get("name")
         label = given if isinstance(given, str) and given else node.op.split(".")[-1]
