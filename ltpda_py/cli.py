@@ -110,12 +110,12 @@ def cmd_history(args: argparse.Namespace) -> int:
     if args.format == "png" and not args.output:
         raise SystemExit("ltpda history: --format png needs --output FILE.png")
     if args.output:
-        write_graph(obj.history, args.output, args.format)
+        write_graph(obj if args.format == "prov" else obj.history, args.output, args.format)
         print(f"wrote {args.output}")
     elif args.format == "dot":
         sys.stdout.write(to_dot(obj.history))
     elif args.format == "prov":
-        print(json.dumps(to_prov(obj.history), indent=1))
+        print(json.dumps(to_prov(obj), indent=1))
     else:
         nx.write_graphml(obj.history.graph(), sys.stdout.buffer)
     return 0

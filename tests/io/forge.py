@@ -14,7 +14,11 @@ import numpy as np
 
 from ltpda_py.core.canonical import blob_id
 from ltpda_py.core.history import node_id
-from ltpda_py.io._layout import object_hash
+
+try:
+    from ltpda_py.io._layout import object_hash
+except ImportError:  # the release before format 2 (used to show that the new tests fail there)
+    from ltpda_py.io.netcdf import _object_hash as object_hash
 
 
 def _attrs(group) -> dict:
@@ -36,12 +40,15 @@ def reseal_history(f: h5py.File) -> dict[str, str]:
     """Recompute every node id (parents first) and the references to them; return old -> new."""
     h = f["history"]
     ids, ops, params, inputs = (_strings(h[k]) for k in ("id", "op", "params", "inputs"))
-    versions = [int(v) for v in h["version"][()]]
     renamed: dict[str, str] = {}
     for i in range(len(ids)):
-        ins = [[renamed.get(p, p), s] for p, s in json.loads(inputs[i])]
+        try:  # rows the test made unreadable on purpose are left as they are
+            version = int(h["version"][i])
+            ins = [[renamed.get(p, p), s] for p, s in json.loads(inputs[i])]
+        except (ValueError, TypeError):
+            continue
         inputs[i] = json.dumps(ins, separators=(",", ":"))
-        new = node_id(ops[i], versions[i], params[i], tuple((p, s) for p, s in ins))
+        new = node_id(ops[i], version, params[i], tuple((p, s) for p, s in ins))
         renamed[ids[i]] = new
         ids[i] = new
     h["id"][...] = np.array(ids, dtype=object)
@@ -54,8 +61,11 @@ def reseal_group(group, renamed: dict[str, str] | None = None) -> str:
     attrs = _attrs(group)
     if renamed and attrs.get("history_node") in renamed:
         group.attrs["history_node"] = renamed[attrs["history_node"]]
-    if attrs.get("ltpda_type") == "Collection":
-        names = json.loads(attrs["members"])
+    try:
+        names = json.loads(attrs["members"]) if attrs.get("ltpda_type") == "Collection" else None
+    except ValueError:  # left unreadable on purpose
+        names = None
+    if isinstance(names, list):
         hashes = {n: reseal_group(group[n.replace("%", "%25").replace("/", "%2F")], renamed) for n in names}
         group.attrs["member_hashes"] = json.dumps(hashes, sort_keys=True, separators=(",", ":"))
     elif "data_hashes" in attrs:
