@@ -47,7 +47,7 @@ from ..core.series import FrequencySeries, TimeSeries, XYData
 from ..core.units import parse_unit, unit_div, unit_mul, unit_str
 from ._cf import cf_time_attrs, cf_units_string
 from ._fsio import resolve_target, write_atomic
-from ._layout import FORMAT_VERSION, ROOT, group_name
+from ._layout import FORMAT_VERSION, MAX_DEPTH, ROOT, group_name
 from ._layout import object_hash as _object_hash
 
 __all__ = ["save", "load", "read_blob", "FORMAT_VERSION"]
@@ -181,8 +181,11 @@ def _check_storable(obj: Any, text: str, what: str) -> None:
                          f"(not valid Unicode text: {exc.reason})") from None
 
 
-def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: dict, hashes: dict) -> str:
+def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: dict, hashes: dict,
+                   depth: int = 0) -> str:
     """Add the groups of ``obj`` (and its members) under ``gpath``; return its object hash."""
+    if depth > MAX_DEPTH:
+        raise ShapeError(f"obj: collections nested deeper than {MAX_DEPTH} levels cannot be saved ({gpath})")
     hist = obj.history
     if hist is None:
         raise TamperError(f"object {obj.name!r} has no history and cannot be saved")
@@ -203,7 +206,8 @@ def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: di
         member_hashes = {}
         for key, member in obj.items():
             _check_storable(obj, key, "member name")
-            member_hashes[key] = _object_groups(member, f"{gpath}/{group_name(key)}", groups, encoding, nodes, hashes)
+            member_hashes[key] = _object_groups(member, f"{gpath}/{group_name(key)}", groups, encoding, nodes, hashes,
+                                                depth + 1)
         attrs["member_hashes"] = dumps(member_hashes)
         attrs["object_hash"] = _object_hash(attrs)
         groups[gpath] = _group(attrs)
