@@ -220,3 +220,87 @@ def test_bad_set_and_missing_file(repo_root, tmp_path, capsys):
     assert "amplitud" in capsys.readouterr().err
     assert main(["replay", str(tmp_path / "missing.nc")]) != 0
     assert main(["info", str(tmp_path / "missing.nc")]) != 0
+
+
+# ------------------------------------------------------------------ failures are one line (issue 9)
+
+_BROKEN = {
+    "raises": "def run(x=1):\n    raise RuntimeError('sensor 3 missing\\nsecond line')\n",
+    "syntax": "def run(:\n    pass\n",
+    "no_run": "VALUE = 1\n",
+    "non_objects": "def run():\n    return {'a': 1.0}\n",
+    "not_mapping": "def run():\n    return [1, 2]\n",
+    "import_error": "import no_such_module_io9\ndef run():\n    return {}\n",
+    "library_error": ("import ltpda_py as lp\ndef run():\n"
+                      "    return {'a': lp.TimeSeries([1.0], units='K') + lp.TimeSeries([1.0], units='s')}\n"),
+}
+_EXPECT = {"raises": "sensor 3 missing second line", "syntax": "syntax error at line 1", "no_run": "no run(",
+           "non_objects": "returned float for 'a'", "not_mapping": "got list", "import_error": "no_such_module_io9",
+           "library_error": "UnitError"}
+
+
+@pytest.mark.parametrize("kind", sorted(_BROKEN))
+def test_run_on_a_broken_pipeline_is_one_line_and_nonzero(kind, tmp_path, capsys):
+    pipe = tmp_path / f"broken_{kind}.py"
+    pipe.write_text(_BROKEN[kind])
+    code = main(["run", str(pipe), "--out", str(tmp_path / "out")])
+    captured = capsys.readouterr()
+    assert code == 2
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("ltpda run: error:") and _EXPECT[kind] in lines[0]
+    assert "Traceback" not in captured.err
+
+
+def test_debug_shows_the_traceback(tmp_path, capsys):
+    pipe = tmp_path / "broken.py"
+    pipe.write_text(_BROKEN["raises"])
+    assert main(["run", str(pipe), "--out", str(tmp_path / "o"), "--debug"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "RuntimeError: sensor 3 missing" in err
+    assert err.strip().splitlines()[-1].startswith("ltpda run: error:")
+
+
+def test_broken_pipeline_in_subprocess_exit_status(tmp_path, subprocess_env):
+    pipe = tmp_path / "broken.py"
+    pipe.write_text(_BROKEN["syntax"])
+    proc = subprocess.run([sys.executable, "-m", "ltpda_py.cli", "run", str(pipe), "--out", str(tmp_path)],
+                          capture_output=True, text=True, env=subprocess_env, timeout=120)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("value", ["[1,2", "(1,", "{'a': 1", "1 2", "'unterminated", "1e", "a b"])
+def test_malformed_set_values_are_errors_not_strings(value, repo_root, tmp_path, capsys):
+    from ltpda_py.pipeline import parse_settings
+
+    with pytest.raises(ValueError, match="not a Python literal"):
+        parse_settings([f"amp={value}"])
+    code = main(["run", str(repo_root / DEMO), "--set", f"amplitude={value}", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "amplitude" in err
+
+
+def test_set_values_that_parse(tmp_path):
+    from ltpda_py.pipeline import parse_settings
+
+    assert parse_settings(["a=[1, 2]", "b=0.02", "c=EH1", "d='x y'", "e=out/run-1", "f=True", "g=None"]) == {
+        "a": [1, 2], "b": 0.02, "c": "EH1", "d": "x y", "e": "out/run-1", "f": True, "g": None}
+
+
+def test_info_on_corrupt_file_is_one_line(demo_run, tmp_path, capsys):
+    bad = tmp_path / "trunc.nc"
+    data = (demo_run / "results.nc").read_bytes()
+    bad.write_bytes(data[: len(data) // 3])
+    assert main(["info", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "ltpda info: error:" in err
+
+
+def test_prov_from_cli_is_readable_by_prov(demo_run, tmp_path):
+    prov_model = pytest.importorskip("prov.model")
+    out = tmp_path / "p.json"
+    assert main(["history", str(demo_run / "results.nc"), "--object", "P_total", "--format", "prov",
+                 "-o", str(out)]) == 0
+    doc = prov_model.ProvDocument.deserialize(content=out.read_text(), format="json")
+    names = {str(v) for r in doc.get_records() for k, v in r.attributes if str(k) == "ltpda:name"}
+    assert "P_total" in names
