@@ -9,7 +9,7 @@ from typing import Any
 from ..core.canonical import dumps
 
 __all__ = ["FORMAT_VERSION", "READABLE_FORMATS", "ROOT", "MAX_DEPTH", "group_name", "legacy_group_name",
-           "object_hash", "HASHED_ATTRS"]
+           "object_hash", "HASHED_ATTRS", "USERBLOCK", "userblock", "verify_userblock"]
 
 #: Format written. 2: CF unit spelling in ``units`` and astropy's in ``ltpda_units``, CF time
 #: coordinate, injective group names, member hashes of collections.
@@ -47,3 +47,45 @@ def object_hash(attrs: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:40]
 
 
+
+
+# ------------------------------------------------------------------------------------------
+# user block: a whole-file checksum ahead of the HDF5 data
+# ------------------------------------------------------------------------------------------
+#: Size of the HDF5 user block that opens every format-2 file. HDF5 (and so h5py, netCDF-C,
+#: xarray) skips it and finds the superblock at offset 512.
+USERBLOCK = 512
+_UB_MAGIC = b"ltpda_py userblock 1\n"
+
+
+def userblock(image: memoryview) -> bytes:
+    """The user block for a file image: magic, CRC-32 and length of the bytes after it.
+
+    CRC-32 detects random corruption (bit rot, truncation, a torn copy) before the HDF5
+    library parses the file; it is not a security hash (the content hashes are).
+    """
+    import zlib
+
+    body = image[USERBLOCK:]
+    text = _UB_MAGIC + f"crc32 {zlib.crc32(body):08x} {body.nbytes}\n".encode()
+    return text + bytes(USERBLOCK - len(text))
+
+
+def verify_userblock(path: Any) -> bool | None:
+    """True if the file's checksum matches, False if it does not, None if it has no user block."""
+    import zlib
+
+    with open(path, "rb") as fh:
+        head = fh.read(USERBLOCK)
+        if not head.startswith(_UB_MAGIC):
+            return None
+        try:
+            _, crc_text, length_text = head[len(_UB_MAGIC):].split(b"\n", 1)[0].split(b" ")
+            crc, length = int(crc_text, 16), int(length_text)
+        except ValueError:
+            return False
+        crc_now, size = 0, 0
+        while chunk := fh.read(1 << 24):
+            crc_now = zlib.crc32(chunk, crc_now)
+            size += len(chunk)
+    return crc_now == crc and size == length

@@ -29,7 +29,9 @@ from ._layout import (
     group_name,
     legacy_group_name,
     object_hash,
+    verify_userblock,
 )
+from ._probe import probe
 
 __all__ = ["read_file"]
 
@@ -43,6 +45,12 @@ def read_file(path: Path) -> Any:
 
     if not path.exists():
         raise FileNotFoundError(f"path: {path} does not exist")
+    try:
+        intact = verify_userblock(path)
+    except OSError as exc:
+        raise FileFormatError(f"{path}: cannot be read: {exc}") from None
+    if not intact:  # edited, corrupt, format 1 or foreign: let a child process try HDF5 first
+        probe(path)
     try:
         handle = h5py.File(path, "r")
     except Exception as exc:

@@ -47,7 +47,7 @@ from ..core.series import FrequencySeries, TimeSeries, XYData
 from ..core.units import parse_unit, unit_div, unit_mul, unit_str
 from ._cf import cf_time_attrs, cf_units_string
 from ._fsio import resolve_target, write_atomic
-from ._layout import FORMAT_VERSION, MAX_DEPTH, ROOT, group_name
+from ._layout import FORMAT_VERSION, MAX_DEPTH, ROOT, USERBLOCK, group_name, userblock
 from ._layout import object_hash as _object_hash
 
 __all__ = ["save", "load", "read_blob", "FORMAT_VERSION"]
@@ -106,7 +106,9 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = True) -> P
                       "Conventions": "CF-1.8"}, "vars": {}, "dims": {}}
     image = io.BytesIO()
     _write(image, {"": root, **groups}, encoding)
-    write_atomic(target, image.getbuffer())
+    buffer = image.getbuffer()
+    buffer[:USERBLOCK] = userblock(buffer)
+    write_atomic(target, buffer)
     return path
 
 
@@ -121,7 +123,7 @@ def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, An
     import h5netcdf
     import h5py
 
-    with h5netcdf.File(target, "w") as f:
+    with h5netcdf.File(target, "w", userblock_size=USERBLOCK) as f:
         for gpath, ds in groups.items():
             grp = f
             for part in gpath.split("/") if gpath else []:
