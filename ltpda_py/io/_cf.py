@@ -33,7 +33,7 @@ import numpy as np
 
 from ..core.units import DIMENSIONLESS
 
-__all__ = ["cf_units_string", "cf_time_attrs", "cf_epoch"]
+__all__ = ["cf_units_string", "cf_time_attrs", "cf_epoch", "write_time_index", "TIME_CHUNK"]
 
 # astropy unit -> UDUNITS-2 symbol (same meaning, checked against cf_units in tests/io/test_cf.py)
 _SAFE: dict[u.UnitBase, str] = {
@@ -134,3 +134,30 @@ def cf_time_attrs(fs: float, t0: float, epoch: str | None, n: int) -> tuple[np.n
     if epoch:
         attrs["calendar"] = "standard"
     return index, attrs
+
+
+#: Chunk length of the time coordinate (2**16 samples: the low two bytes of the index repeat
+#: in every chunk, so every chunk's compressed stream shares one prefix).
+TIME_CHUNK = 1 << 16
+
+
+def write_time_index(dset: Any, n: int) -> None:
+    """Fill an int32 dataset (chunks of :data:`TIME_CHUNK`, filters shuffle + deflate) with 0..n-1.
+
+    Deflating 4 bytes per sample costs more than writing the data itself, but the byte planes
+    of a shuffled chunk of ``k = c * 2**16 + j`` are ``j & 255``, ``j >> 8`` (the same in every
+    chunk) and two constants (``c & 255``, ``c >> 8``). The deflate state after the common
+    planes is computed once and copied for each chunk, which then only compresses two constant
+    runs; the chunks are written with HDF5's direct chunk write. The result is byte-for-byte a
+    normal shuffle + deflate chunk (any reader decodes it).
+    """
+    import zlib
+
+    j = np.arange(TIME_CHUNK, dtype=np.uint32)
+    common = np.concatenate([(j & 0xFF).astype(np.uint8), (j >> 8).astype(np.uint8)]).tobytes()
+    base = zlib.compressobj(1)
+    head = base.compress(common)
+    for c in range((n + TIME_CHUNK - 1) // TIME_CHUNK):
+        comp = base.copy()
+        tail = comp.compress(bytes([c & 0xFF]) * TIME_CHUNK + bytes([(c >> 8) & 0xFF]) * TIME_CHUNK) + comp.flush()
+        dset.id.write_direct_chunk((c * TIME_CHUNK,), head + tail)

@@ -45,7 +45,7 @@ from ..core.errors import FileInUseError, LtpdaError, ShapeError, TamperError
 from ..core.history import Node, provenance_json
 from ..core.series import FrequencySeries, TimeSeries, XYData
 from ..core.units import parse_unit, unit_div, unit_mul, unit_str
-from ._cf import cf_time_attrs, cf_units_string
+from ._cf import TIME_CHUNK, cf_time_attrs, cf_units_string, write_time_index
 from ._fsio import resolve_target, write_atomic
 from ._layout import FORMAT_VERSION, MAX_DEPTH, ROOT, USERBLOCK, group_name, userblock
 from ._layout import object_hash as _object_hash
@@ -141,8 +141,13 @@ def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, An
                     if e.get("compression"):
                         options.update(compression=e["compression"], compression_opts=e["compression_opts"],
                                        shuffle=True)
-                v = grp.create_variable(vname, dims, dtype=dtype, **options)
-                v[...] = values.astype(object) if values.dtype.kind == "U" else values
+                if e.get("time_index"):  # CF time coordinate: written chunk by chunk, see _cf
+                    v = grp.create_variable(vname, dims, dtype=np.int32, chunks=(TIME_CHUNK,), compression="gzip",
+                                            compression_opts=1, shuffle=True)
+                    write_time_index(v._h5ds, values.shape[0])
+                else:
+                    v = grp.create_variable(vname, dims, dtype=dtype, **options)
+                    v[...] = values.astype(object) if values.dtype.kind == "U" else values
                 for key, value in attrs.items():
                     v.attrs[key] = value
             for key, value in ds["attrs"].items():
@@ -256,7 +261,9 @@ def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: di
     if isinstance(obj, TimeSeries):
         index, tattrs = cf_time_attrs(obj.fs, obj.t0, obj.epoch, len(obj))
         variables["time"] = (("time",), index, tattrs)
-        enc["time"] = {**_encoding(index), "compression": "gzip", "compression_opts": 1}
+        big = TIME_CHUNK <= index.size < 2**31
+        small = {**_encoding(index), "compression": "gzip", "compression_opts": 1}
+        enc["time"] = {"time_index": True} if big else small
         attrs["time_coordinate"] = "t = t0 + k / fs (s)"
     groups[gpath] = _group(attrs, variables)
     encoding[gpath] = enc

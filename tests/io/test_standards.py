@@ -223,3 +223,17 @@ def test_unedited_selector_loads(tmp_path):
     back = lp.load(lp.save(parts[1], tmp_path / "p.nc"))
     assert back.history.selector == parts[1].history.selector
     assert lp.replay(back).y.tobytes() == parts[1].y.tobytes()
+
+
+@pytest.mark.parametrize("n", [65535, 65536, 3 * 65536 + 7])
+def test_long_time_coordinate_is_the_exact_sample_index(n, tmp_path):
+    """Chunks written directly (shared deflate prefix, see io/_cf.py) decode as a plain index."""
+    ts = lp.TimeSeries(np.zeros(n), fs=8.0, t0=-3.0, name="long")
+    lp.save(ts, tmp_path / "l.nc")
+    with h5py.File(tmp_path / "l.nc", "r") as f:
+        k = f["data/time"][()]
+        assert f["data/time"].compression == "gzip" and f["data/time"].shuffle
+        assert k.dtype == np.int32
+        np.testing.assert_array_equal(k, np.arange(n))
+    with xr.open_dataset(tmp_path / "l.nc", group="data", engine="h5netcdf") as ds:
+        np.testing.assert_allclose(ds["time"].values, -3.0 + np.arange(n) / 8.0, rtol=1e-15, atol=1e-12)
