@@ -237,3 +237,18 @@ def test_long_time_coordinate_is_the_exact_sample_index(n, tmp_path):
         np.testing.assert_array_equal(k, np.arange(n))
     with xr.open_dataset(tmp_path / "l.nc", group="data", engine="h5netcdf") as ds:
         np.testing.assert_allclose(ds["time"].values, -3.0 + np.arange(n) / 8.0, rtol=1e-15, atol=1e-12)
+
+
+def test_netcdf_c_reads_the_file_with_its_user_block(tmp_path):
+    """ncdump (netCDF-C, Debian package netcdf-bin) opens the file despite the 512-byte user block."""
+    import shutil
+    import subprocess
+
+    ncdump = shutil.which("ncdump")
+    if ncdump is None:
+        pytest.skip("ncdump (netcdf-bin) not installed")
+    ts = lp.TimeSeries(np.arange(5.0), fs=2.0, t0=1.0, units="m / (Hz(1/2) s2)", name="x")
+    lp.save(ts, tmp_path / "x.nc")
+    out = subprocess.run([ncdump, "-h", str(tmp_path / "x.nc")], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert 'y:units = "m Hz^(-1/2) s-2"' in out.stdout and 'time:axis = "T"' in out.stdout
