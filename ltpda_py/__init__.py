@@ -54,10 +54,12 @@ __all__ = [
     "TamperError", "TimeSeries", "UnitError", "UnknownOperationError", "XYData", "apply_ufunc", "core",
     "dsp", "io", "join", "load", "noise", "operation", "registered", "replay", "replay_many", "save",
     "split", "Filter", "filters", "fit", "spectral", "timeops", "ssm", "StateSpaceModel", "assemble", "lpf", "waveform",
-    "diff", "show", "view", "exec", "analysis",
-    "matfile", "read_ltpda",
+    "diff", "show", "view", "exec", "matfile", "read_ltpda",
 ]
 
+from .core.errors import FileWriteError, PipelineError
+
+__all__ += ["FileWriteError", "PipelineError"]
 
 def __getattr__(name: str):
     """The optional repository loads on first use: ``lp.repo`` (extra ``repo``)."""

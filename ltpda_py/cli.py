@@ -9,6 +9,9 @@ Examples
     ltpda script out/results.nc --object F_x > rebuild_F_x.py
     ltpda history out/results.nc --object F_x --format dot > F_x.dot
     ltpda info out/results.nc
+
+Any failure ends with a one-line message ``ltpda <command>: error: ...`` on stderr and exit
+status 2 (130 when interrupted); ``--debug`` (anywhere on the command line) shows the traceback.
 """
 
 from __future__ import annotations
@@ -83,9 +86,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
             outcomes = replay_with([o for _, o in pairs], rtol=args.rtol, atol=args.atol,
                                    cache=ResultCache(args.cache) if args.cache else None,
-                                   executor="dask" if args.executor == "dask" or args.scheduler else None)
+                                   executor="dask" if args.executor == "dask" or args.scheduler else None,
+                                   max_elements=args.max_elements)
         else:
-            outcomes = replay_many([o for _, o in pairs], rtol=args.rtol, atol=args.atol, rerecord=args.rerecord)
+            outcomes = replay_many([o for _, o in pairs], rtol=args.rtol, atol=args.atol, rerecord=args.rerecord,
+                                   max_elements=args.max_elements)
     except LtpdaError as exc:
         print(f"replay failed: {exc}")
         return 1
@@ -126,12 +131,12 @@ def cmd_history(args: argparse.Namespace) -> int:
         show(obj).save(out if out.suffix.lower() == f".{args.format}" else out.with_suffix(f".{args.format}"))
         print(f"wrote {args.output}")
     elif args.output:
-        write_graph(obj.history, args.output, args.format)
+        write_graph(obj if args.format == "prov" else obj.history, args.output, args.format)
         print(f"wrote {args.output}")
     elif args.format == "dot":
         sys.stdout.write(to_dot(obj.history))
     elif args.format == "prov":
-        print(json.dumps(to_prov(obj.history), indent=1))
+        print(json.dumps(to_prov(obj), indent=1))
     else:
         nx.write_graphml(obj.history.graph(), sys.stdout.buffer)
     return 0
@@ -290,6 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="count", default=0,
                    help="log progress messages (-v: info, -vv: debug)")
     p.add_argument("-q", "--quiet", action="store_true", help="only errors: no log messages, no progress bars")
+    p.add_argument("--debug", action="store_true", help="show the full traceback of an error (any position)")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a pipeline and save its results with history")
     r.add_argument("pipeline")
@@ -307,6 +313,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--executor", choices=["serial", "dask"], default="serial",
                     help="run independent branches of the history graph in parallel on Dask")
     rp.add_argument("--scheduler", help="Dask scheduler address (tcp://host:8786); default a local cluster")
+    rp.add_argument("--max-elements", type=float, default=None,
+                    help="refuse a node estimated to make more elements (default: LTPDA_REPLAY_MAX_ELEMENTS or 1e9)")
     rp.set_defaults(func=cmd_replay)
     s = sub.add_parser("script", help="print a Python script that rebuilds an object")
     s.add_argument("file")
@@ -397,15 +405,34 @@ def _configure_output(verbose: int, quiet: bool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``ltpda`` console script."""
-    from .core.errors import LtpdaError
-
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     args = build_parser().parse_args(argv)
     _configure_output(args.verbose, args.quiet)
     try:
         return int(args.func(args) or 0)
-    except (LtpdaError, FileNotFoundError, TypeError, ValueError) as exc:
-        print(f"ltpda {args.command}: error: {exc}", file=sys.stderr)
+    except SystemExit:
+        raise
+    except KeyboardInterrupt:
+        print(f"ltpda {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        print(f"ltpda {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    from .core.errors import LtpdaError
+
+    text = " ".join(str(exc).split()) or "(no message)"
+    if isinstance(exc, (LtpdaError, FileNotFoundError, FileExistsError)):
+        return text
+    return f"{type(exc).__name__}: {text}"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -18,6 +18,8 @@ __all__ = [
     "FileFormatError",
     "FileInUseError",
     "UnsupportedError",
+    "FileWriteError",
+    "PipelineError",
 ]
 
 
@@ -62,3 +64,11 @@ class FileInUseError(LtpdaError, OSError):
 
 class UnsupportedError(LtpdaError, TypeError):
     """A numpy function or conversion that analysis objects do not support (use ``.y``)."""
+
+
+class FileWriteError(LtpdaError, OSError):
+    """A file that could not be written (disk full, size limit, permissions); nothing replaced."""
+
+
+class PipelineError(LtpdaError, RuntimeError):
+    """A pipeline that cannot be run: unreadable, no ``run()``, raised, or returned non-objects."""

@@ -12,7 +12,6 @@ result to the cache. The stored objects are then compared with the replayed ones
 
 from __future__ import annotations
 
-import inspect
 import time
 from collections.abc import Iterable
 from typing import Any
@@ -20,8 +19,7 @@ from typing import Any
 from ..core.errors import ReplayError
 from ..core.history import Node
 from ..core.progress import get_logger, progress
-from ..core.registry import lookup, run_unrecorded
-from ..core.replay import compare, select_output
+from ..core.replay import compare, execute_node, select_output
 from .cache import ResultCache
 from .executor import Executor, blas_threads, get_executor
 from .transport import from_payload, to_payload
@@ -50,20 +48,8 @@ def plan(roots: list[Node], cache: ResultCache | None) -> tuple[list[Node], set[
     return [n for n in order if not (n.id in seen or seen.add(n.id))], cached
 
 
-def run_node(node: Node, inputs: list[Any]) -> Any:
-    """Run one node's registered operation on already-selected ``inputs``; attach the node."""
-    spec = lookup(node.op, node.version)
-    args = node.call_arguments(inputs)
-    ordered = {p: args[p] for p in spec.signature.parameters if p in args}
-    bound = inspect.BoundArguments(spec.signature, ordered)  # type: ignore[arg-type]
-    try:
-        return run_unrecorded(spec, node, bound.args, bound.kwargs)
-    except Exception as exc:
-        raise ReplayError(f"replaying node {node.id[:12]} ({node.op} v{node.version}) failed: "
-                          f"{type(exc).__name__}: {exc}") from exc
-
-
-def _compute_on_worker(node_rec: dict[str, Any], blas_threads: int | None, *inputs: Any) -> dict[str, Any]:
+def _compute_on_worker(node_rec: dict[str, Any], blas_threads: int | None, max_elements: float | None,
+                       *inputs: Any) -> dict[str, Any]:
     """Task body on a worker: input payloads → run the node → result payload.
 
     ``inputs`` are the payloads of the selected outputs of the parent nodes (in input order),
@@ -77,14 +63,15 @@ def _compute_on_worker(node_rec: dict[str, Any], blas_threads: int | None, *inpu
                 tuple((x.history.node, sel) for x, (_, sel) in zip(selected, node_rec["inputs"])),
                 node_rec["blobs"], id=node_rec["id"])
     with threadpool_limits(limits=blas_threads, user_api="blas"):
-        result = run_node(node, selected)
+        result = execute_node(node, selected, max_elements=max_elements)
     if isinstance(result, tuple):
         raise ReplayError(f"node {node.id[:12]} ({node.op}) returns a tuple; replay it with the serial executor")
     return to_payload(result)
 
 
 def replay_with(objects: Iterable[Any], *, rtol: float = 0.0, atol: float = 0.0, cache: ResultCache | None = None,
-                executor: Executor | str | None = None) -> list[tuple[Any, Any, str | None]]:
+                executor: Executor | str | None = None,
+                max_elements: float | None = None) -> list[tuple[Any, Any, str | None]]:
     """Replay several objects through ``executor``, reading and filling ``cache``.
 
     Parameters
@@ -99,6 +86,8 @@ def replay_with(objects: Iterable[Any], *, rtol: float = 0.0, atol: float = 0.0,
         if none is given).
     executor : Executor, "serial" or "dask", optional
         Default serial.
+    max_elements : float, optional
+        Replay limit on a node's estimated output size (see :func:`ltpda_py.core.replay.execute_node`).
 
     Returns
     -------
@@ -110,7 +99,8 @@ def replay_with(objects: Iterable[Any], *, rtol: float = 0.0, atol: float = 0.0,
         roots = [o.history.node for o in objs]
         order, cached = plan(roots, cache)
         log.info("replay: %d nodes to run, %d from the cache", len(order), len(cached))
-        results = _run_parallel(order, cache, ex) if ex.parallel else _run_serial(order, cache)
+        results = (_run_parallel(order, cache, ex, max_elements) if ex.parallel
+                   else _run_serial(order, cache, max_elements))
         out = []
         for o in objs:
             node = o.history.node
@@ -127,7 +117,7 @@ def replay_with(objects: Iterable[Any], *, rtol: float = 0.0, atol: float = 0.0,
             ex.close()
 
 
-def _run_serial(order: list[Node], cache: ResultCache | None) -> dict[str, Any]:
+def _run_serial(order: list[Node], cache: ResultCache | None, max_elements: float | None) -> dict[str, Any]:
     results: dict[str, Any] = {}
 
     def fetch(node: Node) -> Any:
@@ -141,7 +131,7 @@ def _run_serial(order: list[Node], cache: ResultCache | None) -> dict[str, Any]:
     for node in progress(order, desc="replay", unit="node"):
         inputs = [select_output(fetch(p), sel, p) for p, sel in node.inputs]
         start = time.perf_counter()
-        result = run_node(node, inputs)
+        result = execute_node(node, inputs, max_elements=max_elements)
         results[node.id] = result
         if cache is not None and not isinstance(result, tuple) and time.perf_counter() - start >= cache.min_seconds:
             cache.put(result)
@@ -154,7 +144,8 @@ def _select_on_worker(payload: dict[str, Any], selector: Any) -> dict[str, Any]:
     return to_payload(select_output(whole, selector, whole.history.node))
 
 
-def _run_parallel(order: list[Node], cache: ResultCache | None, ex: Executor) -> dict[str, Any]:
+def _run_parallel(order: list[Node], cache: ResultCache | None, ex: Executor,
+                  max_elements: float | None) -> dict[str, Any]:
     """One task per node; parents' payloads flow between workers; results come back as objects."""
     handles: dict[str, Any] = {}
     selected: dict[tuple[str, str], Any] = {}
@@ -177,7 +168,7 @@ def _run_parallel(order: list[Node], cache: ResultCache | None, ex: Executor) ->
                 deps.append(selected[key])
         rec = {"id": node.id, "op": node.op, "version": node.version, "params_json": node.params_json,
                "blobs": dict(node.blobs), "inputs": [[p.id, s] for p, s in node.inputs]}
-        handles[node.id] = ex.submit(_compute_on_worker, rec, threads, *deps)
+        handles[node.id] = ex.submit(_compute_on_worker, rec, threads, max_elements, *deps)
     results = {}
     for node in progress(order, desc="replay", unit="node"):
         obj = from_payload(ex.result(handles[node.id]))
