@@ -144,3 +144,59 @@ def assert_same_object(a, b) -> None:
 @pytest.fixture(scope="session")
 def same_object():
     return assert_same_object
+
+
+# --- exec (sweeps, executors) ------------------------------------------------------------
+TINY = '''
+import ltpda_py as lp
+
+
+def run(sigma=1.0, seed=1, scale=2.0, opts=None):
+    opts = opts or {}
+    n = lp.noise.white(fs=10.0, nsecs=200.0, sigma=sigma, seed=seed, units="m", name="n")
+    s = (n * scale + lp.Constant(opts.get("offset", 0.0), units="m")).with_name("s")
+    return {"n": n, "s": s, "rms": s.rms().with_name("rms"), "m": n.mean().with_name("m"),
+            "p": s.psd(nfft=400).with_name("p")}
+
+
+def summary(results):
+    return {"rms": float(results["rms"].value)}
+'''
+
+
+@pytest.fixture
+def tiny_pipeline(tmp_path):
+    path = tmp_path / "tiny.py"
+    path.write_text(TINY)
+    return path
+
+
+@pytest.fixture(scope="module")
+def dask_executor():
+    pytest.importorskip("distributed", reason="dask.distributed is in the test extra")
+    from ltpda_py.exec import DaskExecutor
+
+    ex = DaskExecutor(n_workers=2)
+    yield ex
+    ex.close()
+
+
+# --- repo (SQLite always; PostgreSQL when .ci/run started one: LTPDA_TEST_PG_URL) ----------
+@pytest.fixture(params=["sqlite", "postgresql"])
+def db_url(request, tmp_path):
+    pytest.importorskip("sqlalchemy", reason="the repository needs the 'repo' extra")
+    if request.param == "sqlite":
+        return None  # the default: SQLite inside the repository folder
+    url = os.environ.get("LTPDA_TEST_PG_URL")
+    if not url:
+        if os.environ.get("CI"):
+            pytest.fail("CI must run the PostgreSQL tests: .ci/run sets LTPDA_TEST_PG_URL")
+        pytest.skip("no PostgreSQL server (bash .ci/postgres.sh start DIR, then set LTPDA_TEST_PG_URL)")
+    import sqlalchemy as sa
+
+    from ltpda_py.repo import schema
+
+    engine = sa.create_engine(url)
+    schema.metadata.drop_all(engine)
+    engine.dispose()
+    return url
