@@ -80,10 +80,10 @@ def test_decoded_netcdf_round_trip(tmp_path):
     ts = lp.TimeSeries(np.arange(20.0), fs=4.0, t0=2.5, epoch="2016-03-01", units="m", name="x")
     path = tmp_path / "da.nc"
     da = ts.to_xarray()
-    da["t"].attrs["units"] = "seconds since 2016-03-01T00:00:00"  # CF: xarray decodes it to datetime64
+    da["time"].attrs["units"] = "seconds since 2016-03-01T00:00:00"  # CF: xarray decodes it to datetime64
     da.to_netcdf(path, engine="h5netcdf")
     with xr.open_dataarray(path, engine="h5netcdf") as back_da:
-        assert back_da["t"].dtype.kind == "M"
+        assert back_da["time"].dtype.kind == "M"
         back = lp.TimeSeries.from_xarray(back_da)
     assert (back.fs, back.t0, back.epoch) == (4.0, 2.5, "2016-03-01T00:00:00Z")
 

@@ -171,7 +171,9 @@ class AnalysisObject(metaclass=_AOMeta):
     def __repr__(self) -> str:
         units = getattr(self, "_units", None)
         ustr = f" [{unit_str(units) or '1'}]" if isinstance(units, u.UnitBase) else ""
-        return f"<{type(self).__name__} {self._name!r}{ustr} {self._summary()}>"
+        hist = self._history
+        htxt = f" | {hist.node.op} {hist.node.id[:12]}, {len(hist)} node(s)" if hist is not None else ""
+        return f"<{type(self).__name__} {self._name!r}{ustr} {self._summary()}{htxt}>"
 
     def _summary(self) -> str:
         return ""

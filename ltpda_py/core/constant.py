@@ -66,7 +66,13 @@ class Constant(AnalysisObject):
                          description=description)
 
     def _summary(self) -> str:
-        return f"value={self._value!r}" if self._value.size <= 4 else f"shape={self._value.shape}"
+        if self._value.size != 1:
+            return f"shape={self._value.shape}"
+        v = self._value.reshape(()).item()
+        text = f"{v:.6g}" if not isinstance(v, complex) else f"{v.real:.6g}{v.imag:+.6g}j"
+        if self._dy is not None:
+            text += f" ± {float(np.asarray(self._dy).reshape(())):.3g}"
+        return f"value={text}"
 
     def __array_ufunc__(self, ufunc: np.ufunc, method: str, *inputs: Any, **kwargs: Any) -> Any:
         from .arithmetic import array_ufunc

@@ -162,13 +162,13 @@ class TimeSeries(Series):
         import xarray as xr
 
         units = unit_str(self._units)
-        coords: dict[str, Any] = {"t": ("t", self.t, {"units": "s", "standard_name": "time", "axis": "T"})}
+        coords: dict[str, Any] = {"time": ("time", self.t, {"units": "s", "standard_name": "time", "axis": "T"})}
         if self._dy is not None:
-            coords["dy"] = ("t", np.array(self._dy), {"units": units, "long_name": "standard uncertainty"})
+            coords["dy"] = ("time", np.array(self._dy), {"units": units, "long_name": "standard uncertainty"})
         attrs = {"units": units, "long_name": self._description or self._name, "fs": self._fs, "t0": self._t0}
         if self._epoch is not None:
             attrs["epoch"] = self._epoch
-        return xr.DataArray(np.array(self._y), dims=("t",), coords=coords, name=self._name or None, attrs=attrs)
+        return xr.DataArray(np.array(self._y), dims=("time",), coords=coords, name=self._name or None, attrs=attrs)
 
     @classmethod
     def from_xarray(cls, da: Any, *, units: str | None = None, name: str | None = None) -> TimeSeries:
@@ -269,6 +269,11 @@ class FrequencySeries(Series):
     def fs(self) -> float | None:
         """Sampling frequency of the source data in Hz, or None."""
         return self._fs
+
+    def _summary(self) -> str:
+        if not len(self):
+            return "n=0"
+        return f"n={len(self)} f={float(self._f[0]):g}…{float(self._f[-1]):g} Hz"
 
     def _data_arrays(self) -> dict[str, np.ndarray]:
         out = {"f": self._f, **super()._data_arrays()}

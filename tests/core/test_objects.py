@@ -280,9 +280,9 @@ def test_timeseries_to_xarray():
     )
     da = ts.to_xarray()
     np.testing.assert_array_equal(da.values, [1.0, 2.0, 3.0])
-    np.testing.assert_array_equal(da["t"].values, 1.0 + np.arange(3) / 4.0)
+    np.testing.assert_array_equal(da["time"].values, 1.0 + np.arange(3) / 4.0)
     assert da.attrs["units"] == "K" and da.attrs["long_name"] == "temperature" and da.name == "T"
-    assert da["t"].attrs["units"] == "s"
+    assert da["time"].attrs["units"] == "s"
     da.values[0] = 100.0  # the DataArray is a copy; the AO is untouched
     assert ts.y[0] == 1.0
 

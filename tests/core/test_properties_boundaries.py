@@ -131,7 +131,7 @@ def test_xarray_round_trip_is_exact_or_refused(raw, t0):
     if y.size < 2:
         return
     da.attrs = {"units": unit}  # the coordinate alone: a grid that reproduces it, or a refusal
-    t = da["t"].values
+    t = da["time"].values
     try:
         alone = lp.TimeSeries.from_xarray(da)
     except lp.ShapeError as exc:
