@@ -260,6 +260,25 @@ class StateSpaceModel(AnalysisObject):
 
         return to_control(self)
 
+    def to_xarray(self) -> Any:
+        """An :class:`xarray.Dataset` of A, B, C, D labelled by state, input and output names.
+
+        Coordinates ``state``/``state_to``, ``input``, ``output`` carry the port names and
+        their units (``state_units``, ``input_units``, ``output_units``); ``dt`` (s, or NaN for
+        continuous time) and the name are attributes. Not recorded.
+        """
+        import xarray as xr
+
+        states, ins, outs = list(self._states), list(self._inputs), list(self._outputs)
+        return xr.Dataset(
+            {"A": (("state_to", "state"), np.array(self._A)), "B": (("state_to", "input"), np.array(self._B)),
+             "C": (("output", "state"), np.array(self._C)), "D": (("output", "input"), np.array(self._D))},
+            coords={"state": states, "state_to": states, "input": ins, "output": outs,
+                    "state_units": ("state", [unit_str(x) or "1" for x in self._state_units]),
+                    "input_units": ("input", [unit_str(x) or "1" for x in self._input_units]),
+                    "output_units": ("output", [unit_str(x) or "1" for x in self._output_units])},
+            attrs={"name": self._name, "dt": np.nan if self._dt is None else float(self._dt)})
+
     def _summary(self) -> str:
         kind = f"dt={self._dt:g} s" if self._dt is not None else "continuous"
         return f"{self.n_states} states, {len(self._inputs)} in, {len(self._outputs)} out, {kind}"

@@ -67,3 +67,16 @@ def test_estimate_and_collection_to_xarray():
     tree = lp.Collection([_ts(), lp.Constant(2.0, units="s", name="c")]).to_xarray()
     assert set(tree.children) == {"a_x", "c"}
     assert tree["c"].dataset["c"].attrs["units"] == "s"
+
+
+def test_ssm_to_xarray_labels_matrices_by_port():
+    A = np.array([[-1.0, 0.5], [0.0, -2.0]])
+    B = np.array([[1.0], [0.0]])
+    C = np.array([[0.0, 3.0]])
+    m = lp.StateSpaceModel(A, B, C, np.zeros((1, 1)), dt=0.5, inputs=["P"], outputs=["T"], states=["a", "b"],
+                           input_units=["W"], output_units=["K"], state_units=["K", "K"])
+    ds = m.to_xarray()
+    assert float(ds["A"].sel(state_to="a", state="b")) == 0.5
+    assert float(ds["C"].sel(output="T", state="b")) == 3.0
+    np.testing.assert_array_equal(ds["B"].values, B)
+    assert list(ds["input_units"].values) == ["W"] and ds.attrs["dt"] == 0.5
