@@ -239,10 +239,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         table = sweep(args.pipeline, grid=grid, samples=args.samples, seed=args.seed, vary=vary or None,
                       base=parse_settings(args.set or []), keys=args.keys.split(",") if args.keys else None,
-                      out=args.out, executor=executor, cache=args.cache)
+                      out=args.out, executor=executor, cache=args.cache,
+                      repository=_repository(args) if args.repo else None)
     finally:
         executor.close()
-    print(f"{len(table['member'].value)} members; table saved to {Path(args.out) / 'sweep.nc'}")
+    print(f"{len(table['member'].value)} members; table saved to {Path(args.out) / 'sweep.nc'}, "
+          f"spread plotted in {Path(args.out) / 'sweep_spread.png'}")
     for key in table.names:
         v = table[key].value
         print(f"  {key:<28} mean {v.mean():.6g}  std {v.std(ddof=1) if v.size > 1 else 0.0:.3g}  [{table[key].units}]")
@@ -371,6 +373,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--executor", choices=["serial", "dask"], default="serial")
     sw.add_argument("--scheduler", help="Dask scheduler address (tcp://host:8786); default a local cluster")
     sw.add_argument("--cache", metavar="DIR", help="result cache shared by the members")
+    sw.add_argument("--repo", help="submit every member's results to this repository folder")
+    sw.add_argument("--db", help="database URL of that repository (default: SQLite in the folder)")
     sw.add_argument("--out", default="sweep")
     sw.set_defaults(func=cmd_sweep)
     i = sub.add_parser("info", help="list the objects of a file")

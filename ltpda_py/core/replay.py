@@ -29,6 +29,7 @@ import numpy as np
 
 from .errors import ReplayError
 from .history import Node, Selector
+from .progress import progress
 from .registry import lookup, run_unrecorded
 
 __all__ = ["replay", "replay_many", "compare", "select_output", "execute_node", "estimate_elements", "MAX_ELEMENTS"]
@@ -222,7 +223,7 @@ def replay_many(objects: Iterable[Any], *, rtol: float = 0.0, atol: float = 0.0,
     for i, o in enumerate(objs):
         by_root.setdefault(o.history.node.id, []).append(i)
     out: list[tuple[Any, Any, str | None] | None] = [None] * len(objs)
-    for node in runner.order:
+    for node in progress(runner.order, desc="replay", unit="node", min_items=50):
         result = runner.run_node(node)
         for i in by_root.get(node.id, ()):
             obj = objs[i]

@@ -35,7 +35,7 @@ from ..io.netcdf import load, save
 from .cache import ResultCache
 from .executor import Executor, get_executor
 
-__all__ = ["Distribution", "member_settings", "sweep", "sweep_table"]
+__all__ = ["Distribution", "member_settings", "spread_figure", "sweep", "sweep_table"]
 
 log = get_logger("sweep")
 
@@ -185,6 +185,28 @@ def sweep_table(objects: list, parameters: list, keys: list, name: str = "sweep"
     return make_collection(cols, name=name, description=description)
 
 
+def spread_figure(table: Collection, keys: Sequence[str], path: Path) -> Path:
+    """Histogram of each result column of a sweep table (the spread over the members)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = [k for k in keys if k in table]
+    fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(4.2 * max(1, len(keys)), 3.4), squeeze=False)
+    for ax, key in zip(axes[0], keys):
+        v = np.asarray(table[key].value, dtype=float)
+        ax.hist(v, bins=max(5, min(30, v.size // 3)), color="#457b9d")
+        ax.axvline(v.mean(), color="k", lw=1)
+        sd = v.std(ddof=1) if v.size > 1 else 0.0
+        ax.set(title=f"{key}: mean {v.mean():.4g}, sd {sd:.2g}", xlabel=f"{key} [{table[key].units}]",
+               ylabel="members")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def _frozen(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
@@ -200,7 +222,7 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
           seed: int | None = None, vary: Mapping[str, Distribution | str] | None = None,
           base: Mapping[str, Any] | None = None, keys: Sequence[str] | None = None, out: str | Path = "sweep",
           executor: Executor | str | None = None, cache: ResultCache | str | Path | None = None,
-          name: str = "sweep") -> Collection:
+          repository: Any = None, plot: bool = True, name: str = "sweep") -> Collection:
     """Run a pipeline for every member of a grid or of a seeded Monte-Carlo sample.
 
     Parameters
@@ -217,6 +239,12 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
         Output folder: ``member_NNNN/`` per member and ``sweep.nc`` (the table, with history).
     executor : Executor, "serial" or "dask"
         Where members run (default serial); results are the same bits either way.
+    repository : Repository, optional
+        Submit every member's results to this :class:`ltpda_py.repo.Repository`, with the
+        sweep's name as experiment and the member's settings in the description (so members
+        are found by their parameters: ``repo.search(op=..., params={...})``).
+    plot : bool
+        Write ``out/sweep_spread.png``: a histogram of each result column over the members.
     cache : ResultCache, str or Path, optional
         Result-cache folder shared by the members (a second run of the same sweep reads
         every expensive result from it).
@@ -252,6 +280,13 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
     table = sweep_table(objects, [dict(s) for s in flat], list(keys), name=name,
                         description=f"sweep of {Path(pipeline).name}: {len(flat)} members")
     save(table, out / "sweep.nc")
+    if repository is not None:
+        for i, (m, s) in enumerate(zip(members, flat)):
+            for obj in m.values():
+                repository.submit(obj, experiment=name, keywords=["sweep", f"member_{i:04d}"],
+                                  description=json.dumps(s, sort_keys=True, default=float))
+    if plot:
+        spread_figure(table, list(keys), out / "sweep_spread.png")
     (out / "sweep.json").write_text(json.dumps(
         {"pipeline": str(pipeline), "members": [{"settings": s, "file": r["file"], "summary": r["summary"]}
                                                 for s, r in zip(flat, runs)]}, indent=1, default=float))

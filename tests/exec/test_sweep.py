@@ -71,3 +71,18 @@ def test_cli_sweep(tmp_path, tiny_pipeline, capsys):
     assert main(["replay", str(tmp_path / "cli" / "sweep.nc")]) == 0
     assert main(["sweep", str(tiny_pipeline), "--vary", "sigma=bad", "--samples", "2", "--seed", "1",
                  "--out", str(tmp_path / "x")]) == 2
+
+
+def test_members_go_to_the_repository_and_the_spread_is_plotted(tmp_path, tiny_pipeline):
+    pytest.importorskip("sqlalchemy")
+    from ltpda_py.repo import Repository
+
+    repo = Repository(tmp_path / "repo")
+    sweep(tiny_pipeline, grid={"sigma": [1.0, 2.0, 3.0]}, keys=["rms"], out=tmp_path / "sw", repository=repo,
+          name="sig")
+    assert (tmp_path / "sw" / "sweep_spread.png").read_bytes()[:4] == b"\x89PNG"
+    found = repo.search(experiment="sig", op="noise.white", params={"sigma": 2.0}, name="rms")
+    assert len(found) == 1 and json.loads(found[0].description) == {"sigma": 2.0}
+    member = lp.load(tmp_path / "sw" / "member_0001" / "results.nc")
+    assert repo.get(found[0].id).history.node.id == member["rms"].history.node.id
+    assert len(repo.search(experiment="sig", keyword="member_0002")) == len(member.names)
