@@ -77,3 +77,14 @@ def name_arg(value: Any) -> str:
     if value in (".", ".."):
         raise ShapeError(f"name: {value!r} is reserved (a path component); choose another name")
     return value
+
+
+def choice(argument: str, choices: tuple[str, ...]):
+    """Normaliser that accepts only one of ``choices`` (refused with a ShapeError naming ``argument``)."""
+
+    def check(value: Any) -> str:
+        if value not in choices:
+            raise ShapeError(f"{argument}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
+        return value
+
+    return check

@@ -22,6 +22,7 @@ from scipy.interpolate import PchipInterpolator
 
 from ..core.ao import frozen
 from ..core.errors import ShapeError
+from ..core.normalize import choice as _choice
 from ..core.normalize import positive_float
 from ..core.registry import operation
 from ..core.series import TimeSeries
@@ -40,15 +41,6 @@ def _width(value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1 or value % 2 == 0:
         raise ShapeError(f"width: expected an odd int >= 1 (samples in the centred window), got {value!r}")
     return int(value)
-
-
-def _choice(argument: str, choices: tuple[str, ...]):
-    def check(value: Any) -> str:
-        if value not in choices:
-            raise ShapeError(f"{argument}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
-        return value
-
-    return check
 
 
 def _running(y: np.ndarray, width: int, method: str) -> np.ndarray:

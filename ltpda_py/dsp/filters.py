@@ -21,6 +21,7 @@ import numpy as np
 
 from ..core.ao import AnalysisObject, frozen
 from ..core.errors import ShapeError
+from ..core.normalize import choice as _choice
 from ..core.normalize import name_arg, positive_float
 from ..core.registry import operation
 from ..core.series import FrequencySeries, TimeSeries
@@ -190,15 +191,6 @@ def _check_fc(fc: Any, btype: str, fs: float) -> list[float]:
     if want == 2 and not edges[0] < edges[1]:
         raise ShapeError(f"fc: band edges must be increasing, got {fc!r}")
     return edges
-
-
-def _choice(argument: str, choices: tuple[str, ...]):
-    def check(value: Any) -> str:
-        if value not in choices:
-            raise ShapeError(f"{argument}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
-        return value
-
-    return check
 
 
 def _order_arg(argument: str, lo: int, hi: int):

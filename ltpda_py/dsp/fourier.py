@@ -18,28 +18,18 @@ the same values and the units are right.
 
 from __future__ import annotations
 
-from typing import Any
-
 import astropy.units as u
 import numpy as np
 import scipy.fft as sp_fft
 
 from ..core.ao import frozen
 from ..core.errors import ShapeError
+from ..core.normalize import choice as _choice
 from ..core.registry import operation
 from ..core.series import FrequencySeries, TimeSeries
 from ..core.units import unit_div, unit_mul
 
 __all__ = ["fft", "ifft"]
-
-
-def _choice(argument: str, choices: tuple[str, ...]):
-    def check(value: Any) -> str:
-        if value not in choices:
-            raise ShapeError(f"{argument}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
-        return value
-
-    return check
 
 
 @operation("dsp.fft", 1, normalize={"kind": _choice("kind", ("one", "plain"))})

@@ -18,6 +18,7 @@ from ..core.ao import frozen
 from ..core.collection import make_collection
 from ..core.constant import Constant
 from ..core.errors import ShapeError, UnitError
+from ..core.normalize import choice as _choice
 from ..core.normalize import finite_float, positive_float
 from ..core.registry import operation
 from ..core.series import TimeSeries
@@ -43,15 +44,6 @@ def _int(argument: str, lo: int):
 def _opt_int(argument: str, lo: int):
     base = _int(argument, lo)
     return lambda v: None if v is None else base(v)
-
-
-def _choice(argument: str, choices: tuple[str, ...]):
-    def check(value: Any) -> str:
-        if value not in choices:
-            raise ShapeError(f"{argument}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
-        return value
-
-    return check
 
 
 # ----------------------------------------------------------------------------- decimation

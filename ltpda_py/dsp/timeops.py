@@ -24,6 +24,7 @@ import numpy as np
 from ..core.ao import frozen
 from ..core.constant import Constant
 from ..core.errors import ShapeError
+from ..core.normalize import choice as _choice
 from ..core.normalize import finite_float, positive_float
 from ..core.registry import operation
 from ..core.series import TimeSeries, XYData
@@ -56,15 +57,6 @@ def _int_arg(argument: str, lo: int, hi: int | None = None):
             rng = f"in {lo}..{hi}" if hi is not None else f">= {lo}"
             raise ShapeError(f"{argument}: expected an int {rng}, got {value!r}")
         return int(value)
-
-    return check
-
-
-def _choice(argument: str, choices: tuple[str, ...]):
-    def check(value: Any) -> str:
-        if value not in choices:
-            raise ShapeError(f"{argument}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
-        return value
 
     return check
 
