@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import hashlib
 import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
-from ..core.errors import LtpdaError
+from ..core.errors import FileInUseError, LtpdaError
 from ..core.progress import get_logger
 from ..io.netcdf import load, save
 
@@ -72,20 +73,26 @@ class ResultCache:
             return None
         try:
             obj = load(path)
-            made_by = obj.history.node.id if obj.history is not None else None
-            if made_by != node_id:
-                raise LtpdaError(f"entry holds the result of node {str(made_by)[:12]}")
-        except (LtpdaError, OSError, KeyError, ValueError) as exc:
-            log.warning("cache entry %s for node %s dropped: %s", path.name[:12], node_id[:12], exc)
-            path.unlink(missing_ok=True)
+        except FileInUseError:  # another process holds it right now: a miss, not a damaged entry
             self.misses += 1
             return None
+        except (LtpdaError, OSError, KeyError, ValueError) as exc:
+            return self._drop(path, node_id, str(exc))
+        made_by = obj.history.node.id if obj.history is not None else None
+        if made_by != node_id:
+            return self._drop(path, node_id, f"entry holds the result of node {str(made_by)[:12]}")
         try:
             os.utime(path)  # recently used
         except OSError:  # pragma: no cover - a concurrent eviction; the object is already read
             pass
         self.hits += 1
         return obj
+
+    def _drop(self, path: Path, node_id: str, why: str) -> None:
+        log.warning("cache entry %s for node %s dropped: %s", path.name[:12], node_id[:12], why)
+        path.unlink(missing_ok=True)
+        self.misses += 1
+        return None
 
     def put(self, obj: Any) -> Path:
         """Store ``obj`` under the id of the node that made it; returns the entry's file."""
@@ -96,7 +103,15 @@ class ResultCache:
             raise LtpdaError("obj: cache the whole output of a multi-output node, not one member")
         path = self.path(hist.node.id)
         path.parent.mkdir(parents=True, exist_ok=True)
-        save(obj, path)
+        # a private temporary name, then an atomic rename: concurrent writers of the same entry
+        # never open the same file, and a reader only ever sees a complete one
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".put.", suffix=".nc")
+        os.close(fd)
+        try:
+            save(obj, tmp)
+            os.replace(tmp, path)
+        finally:
+            Path(tmp).unlink(missing_ok=True)
         self.evict()
         return path
 
