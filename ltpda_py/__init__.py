@@ -45,7 +45,7 @@ from .matfile import read_ltpda
 from .ssm import StateSpaceModel, assemble
 from .view import show
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "AnalysisObject", "analysis", "Collection", "Constant", "FileFormatError", "FileInUseError", "FrequencySeries",
