@@ -6,6 +6,7 @@ uncertainty is computed and tested.
 """
 
 from ._estimate import correlation, evaluate
+from .etfe import etfe
 from .fdfit import fdfit, relative_errors, window_variance_factor
 from .fisher import fisher, fisher_matrix
 from .linlsq import linlsqsvd
@@ -17,5 +18,5 @@ from .xfit import xfit
 __all__ = [
     "xfit", "linlsqsvd", "fdfit", "whiten1D", "whitening_filter", "noise_projection", "fisher", "mcmc",
     "evaluate", "correlation", "relative_errors", "window_variance_factor", "fisher_matrix", "minimum_phase_taps",
-    "corner_plot",
+    "corner_plot", "etfe",
 ]
