@@ -139,6 +139,27 @@ def test_etfe_of_the_noise_free_response_is_the_frequency_response(files):
     assert abs(h.y[peak] / want[peak] - 1) < 1e-7
 
 
+def test_ltpdas_window_would_bias_damp(files, fit):
+    """Why no window: LTPDA's preprocess multiplies input and output by its default window (BH92
+    over the whole record) before the DFT. A window does not commute with the oscillator (decay
+    time 20 s), so the ratio is no longer H: the same fit then gives DAMP = 0.10818, 17 σ of the
+    unwindowed fit from the truth (K 0.10017, 1.3 σ). Unwindowed, the ratio is H to 8.5e-6
+    (test above)."""
+    from ltpda_py.dsp.windows import get_window
+
+    w = get_window("bh92", len(files["in"]))
+    grid = {"fs": 10.0, "t0": files["in"].t0, "epoch": files["in"].epoch}
+    win_in = lp.TimeSeries(np.asarray(files["in"].y) * w, name="in*w", **grid)
+    win_out = lp.TimeSeries(np.asarray(files["out"].y) * w, units="m", name="out*w", **grid)
+    noise_psd = lp.dsp.spectral.psd(files["noise"], navs=5, detrend_order=1)
+    h = etfe(win_in, win_out, noise_psd, fmin=1e-4, fmax=0.5, input_units="kg m s^-2", noise_units="m")
+    biased = fdfit(h, MODEL, p0={"K": 0.1, "DAMP": 0.1}, units=UNITS, fixed=FIXED, bounds=BOUNDS, weights="data")
+    j, i = list(biased.names).index("DAMP"), list(fit.names).index("DAMP")
+    sig = np.sqrt(fit.cov[i][i])
+    assert (biased.values[j] - TRUTH["DAMP"]) / sig > 10
+    assert abs(fit.values[i] - TRUTH["DAMP"]) < 3 * sig
+
+
 def test_etfe_errors_are_calibrated_by_pulls():
     """Output = white noise of known σ and input = a burst: Re and Im of Ĥ/(dy/√2) are unit
     normal over the bins (the exact PSD 2σ²/fs given as a flat spectrum). Measured over 3998
