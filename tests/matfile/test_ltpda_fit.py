@@ -143,7 +143,7 @@ def test_ltpdas_window_would_bias_damp(files, fit):
     """Why no window: LTPDA's preprocess multiplies input and output by its default window (BH92
     over the whole record) before the DFT. A window does not commute with the oscillator (decay
     time 20 s), so the ratio is no longer H: the same fit then gives DAMP = 0.10818, 17 σ of the
-    unwindowed fit from the truth (K 0.10017, 1.3 σ). Unwindowed, the ratio is H to 8.5e-6
+    unwindowed fit from the truth (K 0.10017, 1.2 σ). Unwindowed, the ratio is H to 8.5e-6
     (test above)."""
     from ltpda_py.dsp.windows import get_window
 
