@@ -58,8 +58,8 @@ def covariance(jw: np.ndarray, names: Sequence[str], *, scale: float = 1.0) -> t
 
     Parameters
     ----------
-    jw : ndarray (n, k)
-        Whitened Jacobian (rows divided by the data's standard uncertainties).
+    jw : ndarray
+        Whitened Jacobian, n data × k parameters (rows divided by the data's standard uncertainties).
     names : list of str
         Parameter names, for the error message of a degenerate fit.
     scale : float

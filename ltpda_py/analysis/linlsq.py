@@ -62,7 +62,7 @@ def svd_solve(a: np.ndarray, y: np.ndarray, dy: np.ndarray | None, rcond: float 
     -------
     dict
         ``values, cov, chi2, dof, rank, singular_values, condition, null_space`` (null vectors
-        as columns, in the original parameter scaling, each scaled to max |entry| 1).
+        as columns, in the original parameter scaling, each scaled to a largest absolute entry of 1).
     """
     n, k = a.shape
     w = np.ones(n) if dy is None else 1.0 / dy

@@ -174,6 +174,8 @@ class TimeSeries(Series):
     def from_xarray(cls, da: Any, *, units: str | None = None, name: str | None = None) -> TimeSeries:
         """A TimeSeries (a new literal leaf) from an evenly sampled 1-D DataArray or a saved group.
 
+        See :mod:`ltpda_py.core.xarray_interop` for the exact rules.
+
         Parameters
         ----------
         da : xarray.DataArray or xarray.Dataset
@@ -191,8 +193,6 @@ class TimeSeries(Series):
             If the sampling is unknown, uneven, or the attributes and coordinate disagree.
         UnitError
             If the coordinate is not a time or the units cannot be converted.
-
-        See :mod:`ltpda_py.core.xarray_interop` for the exact rules.
         """
         from .xarray_interop import timeseries_fields
 

@@ -202,10 +202,10 @@ def colored(
         Length in s (``fs * nsecs`` whole samples).
     psd : FrequencySeries or dict
         Target one-sided PSD. A FrequencySeries (real, >= 0; its units must convert to
-        ``units``²/Hz) is interpolated log-log at the synthesis frequencies (held constant
+        (``units``)²/Hz) is interpolated log-log at the synthesis frequencies (held constant
         beyond its range; a 0 Hz point is ignored). Or a model given as data, see
         :func:`psd_model`: ``{"kind": "powerlaw", "level": S0, "exponent": a}`` is
-        ``S0 (f / 1 Hz)^a`` in ``units``²/Hz.
+        ``S0 (f / 1 Hz)^a`` in (``units``)²/Hz.
     units : str
         Units of the output.
     seed : int or None

@@ -3,16 +3,16 @@
 The operations on :class:`~ltpda_py.StateSpaceModel` objects used to live here; they now
 live in one module per concept (issue 10):
 
-==========================  ===================================================
-module                      operations
-==========================  ===================================================
-:mod:`.timebase`            ``discretize``, ``to_continuous``
-:mod:`.interconnect`        ``select``, ``append``, ``series``, ``parallel``, ``feedback``
-:mod:`.reduction`           ``minreal``, ``balred``
-:mod:`.analysis`            ``is_stable``, ``poles``, ``zeros``, ``dcgain``
-:mod:`.responses`           ``frequency_response`` (``bode``), ``step``, ``impulse``
-:mod:`.simulation`          ``simulate``
-==========================  ===================================================
+===================================  ===========================================================
+module                               operations
+===================================  ===========================================================
+:mod:`~ltpda_py.ssm.timebase`        ``discretize``, ``to_continuous``
+:mod:`~ltpda_py.ssm.interconnect`    ``select``, ``append``, ``series``, ``parallel``, ``feedback``
+:mod:`~ltpda_py.ssm.reduction`       ``minreal``, ``balred``
+:mod:`~ltpda_py.ssm.analysis`        ``is_stable``, ``poles``, ``zeros``, ``dcgain``
+:mod:`~ltpda_py.ssm.responses`       ``frequency_response`` (``bode``), ``step``, ``impulse``
+:mod:`~ltpda_py.ssm.simulation`      ``simulate``
+===================================  ===========================================================
 
 ``from ltpda_py.ssm.ops import simulate`` keeps working and gives the same objects (the
 registered operations, with unchanged names and versions). New code should import from

@@ -15,7 +15,7 @@ the facet temperatures ``T_<facet>`` and the sensor temperatures ``TS_<wall>_<k>
 Everything is plain numpy; a later step wraps the matrices into a ``StateSpaceModel``.
 
 Modelling choices (all parameters live in ``data/eh1_thermal.json``, each overridable)
--------------------------------------------------------------------------------------
+--------------------------------------------------------------------------------------
 * **Nodes.** One node per EH facet of the geometry (``6 N²``); each wall is a molybdenum
   plate of thickness ``wall_thickness`` over the facet's (inner) area, so a node's heat
   capacity is ``density * specific_heat * wall_thickness * area``. Corner and edge volume
@@ -59,7 +59,7 @@ Physical values: molybdenum (ρ = 10220 kg/m³, c = 251 J/kg/K, k = 138 W/m/K), 
 T0 through 26.2 mW/K. Modes: whole housing 24 700 s; wall dipoles 321–327 s (x, y, z);
 quadrupoles 215 s; in-wall modes ≤ 7 s. On the Table-4 run (N = 2, face means):
 +X reaches 36 mK after the first H1 pulse while −X reaches 7 mK; +X falls only to 23 mK
-while H2 heats; both keep climbing (−X peaks at 78 mK at 4000 s); |T(+X) − T(−X)| peaks
+while H2 heats; both keep climbing (−X peaks at 78 mK at 4000 s); ``|T(+X) − T(−X)|`` peaks
 at 29 mK, falls to 2 % of the mean 1000 s after the heaters stop and below 0.5 % after
 1500 s; the common temperature then decays to 30 mK at 20000 s. The amplitude follows
 from energy: the run injects 40 J and, with a decay time ≫ 4000 s, almost all of it is still
