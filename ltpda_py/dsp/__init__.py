@@ -10,6 +10,7 @@ from . import members as members
 from . import methods as methods  # attaches the dsp methods to core's classes
 from . import pzmodel as pzmodel
 from . import reductions as reductions
+from . import spectral_v1 as spectral_v1  # version 1 of the estimators, to replay old files
 from . import spectrogram as spectrogram
 from . import timegrid as timegrid
 from .filters import Filter
@@ -18,4 +19,4 @@ from .select import join, split
 __all__ = ["noise", "waveform", "select", "split", "join", "spectral", "timeops", "filters", "fit", "plot",
            "Filter"]
 __all__ += ["cleaning", "confidence", "correlation", "dtfe", "fourier", "members", "pzmodel", "reductions",
-            "spectrogram", "timegrid"]
+            "spectral_v1", "spectrogram", "timegrid"]

@@ -101,6 +101,7 @@ __all__ = [
 
 Grid = Literal["ltpda", "paper"]
 Scaling = Literal["density", "spectrum"]
+Convention = Literal["ltpda", "scipy"]
 
 
 class LogSpectrumResult(NamedTuple):
@@ -144,6 +145,7 @@ class _Setup(NamedTuple):
     olap: float
     order: int
     grid: str
+    v1_starts: bool = False
 
 
 def _setup(
@@ -161,6 +163,7 @@ def _setup(
     Kmin: int,
     fmin: float | None,
     fmax: float | None,
+    v1_starts: bool = False,
 ) -> _Setup:
     fs = check_fs(fs)
     order = check_order(detrend_order)
@@ -175,7 +178,7 @@ def _setup(
         n, fs, olap_, Kdes=Kdes, Jdes=Jdes, Lmin=Lmin, bmin=bmin, grid=grid,
         Kmin=Kmin, fmin=fmin, fmax=fmax,
     )  # fmt: skip
-    return _Setup(fs, plan, win, psll, olap_, order, grid)
+    return _Setup(fs, plan, win, psll, olap_, order, grid, bool(v1_starts))
 
 
 def _workers(nf: int) -> int:
@@ -196,9 +199,13 @@ def _workers(nf: int) -> int:
 
 
 def _estimate(
-    s: _Setup, x: np.ndarray, y: np.ndarray | None, kind: str, scaling: str = "density"
+    s: _Setup, x: np.ndarray, y: np.ndarray | None, kind: str, scaling: str = "density",
+    uncertainty: bool = True, convention: str = "ltpda",
 ) -> LogSpectrumResult:
     """Core loop over frequencies. ``kind`` in {"psd", "cpsd", "tfe", "coh"}.
+
+    ``uncertainty=False`` leaves ``relvar`` None; ``convention="scipy"`` gives the cross
+    spectrum ``<conj(X) Y>`` (both as version 1 of the operations).
 
     Frequencies are shared round-robin between threads (:func:`_workers`); the numerical
     work (window, kernel rows, BLAS products) releases the GIL."""
@@ -207,7 +214,7 @@ def _estimate(
     nf = plan.f.size
     cplx = kind in ("cpsd", "tfe")
     values = np.empty(nf, dtype=complex if cplx else float)
-    relvar = np.empty(nf) if kind == "psd" else None
+    relvar = np.empty(nf) if kind == "psd" and uncertainty else None
     enbw = np.empty(nf)
     navs = np.empty(nf, dtype=np.int64)
 
@@ -215,7 +222,7 @@ def _estimate(
         work = _Work()
         for j in range(first, nf, step):
             length = int(plan.L[j])
-            starts = _segment_starts(n, length, s.olap, s.grid)
+            starts = _segment_starts(n, length, s.olap, s.grid, s.v1_starts)
             col = _columns(float(plan.m[j]), length, s.win, s.psll, s.order, work)
             xk = _dft_segments(x, starts, col)
             navs[j] = starts.size
@@ -224,14 +231,15 @@ def _estimate(
             if kind == "psd":
                 norm = 2.0 / (s.fs * col.s2) if scaling == "density" else 2.0 / col.s1**2
                 values[j] = pxx * norm
-                relvar[j] = lpsd_relvar(col.cols, starts)
+                if relvar is not None:
+                    relvar[j] = lpsd_relvar(col.cols, starts)
                 continue
             assert y is not None
             yk = _dft_segments(y, starts, col)
             pxy = np.mean(np.conjugate(xk) * yk)
             if kind == "cpsd":  # LTPDA's convention: <X conj(Y)>
                 norm = 2.0 / (s.fs * col.s2) if scaling == "density" else 2.0 / col.s1**2
-                values[j] = np.conjugate(pxy) * norm
+                values[j] = (np.conjugate(pxy) if convention == "ltpda" else pxy) * norm
             elif kind == "tfe":
                 values[j] = pxy / pxx
             else:
@@ -260,9 +268,12 @@ _PARAMS = """
     olap : float, optional
         Overlap fraction in [0, 1); default: the window's recommended overlap.
     detrend_order : int, default 0
-        Polynomial removed from each segment: -1 none, 0 mean, 1..3.
+        Polynomial removed from each segment: -1 none, 0 mean, 1..9.
     Kdes, Jdes, Lmin, bmin, grid, Kmin, fmin, fmax
         Frequency plan, see :func:`lpsd_frequencies`.
+    v1_starts : bool, default False
+        Segment starts of version 1 of the LPSD operations (to replay old files; see
+        :func:`ltpda_py.dsp._lpsd_plan._segment_starts`).
 """
 
 
@@ -283,6 +294,8 @@ def lpsd(
     Kmin: int = 1,
     fmin: float | None = None,
     fmax: float | None = None,
+    uncertainty: bool = True,
+    v1_starts: bool = False,
 ) -> LogSpectrumResult:
     """Power spectral density on a logarithmic frequency axis (LPSD).
 
@@ -294,6 +307,8 @@ def lpsd(
     scaling : {{"density", "spectrum"}}, default "density"
         :math:`2\\langle|X|^2\\rangle/(f_s S_2)` [x²/Hz] or
         :math:`2\\langle|X|^2\\rangle/S_1^2` [x²].
+    uncertainty : bool, default True
+        Compute ``relvar``; False leaves it None (version 1 of ``dsp.lpsd``).
 
     Returns
     -------
@@ -308,8 +323,8 @@ def lpsd(
     xa = check_data(x, "x")
     check_choice(scaling, "scaling", ("density", "spectrum"))
     s = _setup(xa.size, fs, window, psll, olap, detrend_order, Kdes, Jdes, Lmin, bmin, grid,
-               Kmin, fmin, fmax)  # fmt: skip
-    return _estimate(s, xa, None, "psd", scaling)
+               Kmin, fmin, fmax, v1_starts)  # fmt: skip
+    return _estimate(s, xa, None, "psd", scaling, uncertainty=uncertainty)
 
 
 def lcpsd(
@@ -330,6 +345,8 @@ def lcpsd(
     Kmin: int = 1,
     fmin: float | None = None,
     fmax: float | None = None,
+    convention: Convention = "ltpda",
+    v1_starts: bool = False,
 ) -> LogSpectrumResult:
     """Cross spectral density :math:`\\langle X \\bar Y\\rangle` on a log axis (LTPDA's convention).
 
@@ -342,6 +359,9 @@ def lcpsd(
         Real, finite 1-D series of equal length.
     {params}
     scaling : {{"density", "spectrum"}}, default "density"
+    convention : {{"ltpda", "scipy"}}, default "ltpda"
+        :math:`\\langle X \\bar Y\\rangle`, or :math:`\\langle \\bar X Y\\rangle` as
+        :func:`scipy.signal.csd` (version 1 of ``dsp.lcpsd``).
 
     Returns
     -------
@@ -350,9 +370,10 @@ def lcpsd(
     """
     xa, ya = check_pair(x, y)
     check_choice(scaling, "scaling", ("density", "spectrum"))
+    check_choice(convention, "convention", ("ltpda", "scipy"))
     s = _setup(xa.size, fs, window, psll, olap, detrend_order, Kdes, Jdes, Lmin, bmin, grid,
-               Kmin, fmin, fmax)  # fmt: skip
-    return _estimate(s, xa, ya, "cpsd", scaling)
+               Kmin, fmin, fmax, v1_starts)  # fmt: skip
+    return _estimate(s, xa, ya, "cpsd", scaling, convention=convention)
 
 
 def ltfe(
@@ -372,6 +393,7 @@ def ltfe(
     Kmin: int = 1,
     fmin: float | None = None,
     fmax: float | None = None,
+    v1_starts: bool = False,
 ) -> LogSpectrumResult:
     """Transfer function :math:`P_{{xy}}/P_{{xx}}` from ``x`` to ``y`` on a log axis.
 
@@ -387,7 +409,7 @@ def ltfe(
     """
     xa, ya = check_pair(x, y)
     s = _setup(xa.size, fs, window, psll, olap, detrend_order, Kdes, Jdes, Lmin, bmin, grid,
-               Kmin, fmin, fmax)  # fmt: skip
+               Kmin, fmin, fmax, v1_starts)  # fmt: skip
     return _estimate(s, xa, ya, "tfe")
 
 
@@ -408,6 +430,7 @@ def lcohere(
     Kmin: int = 1,
     fmin: float | None = None,
     fmax: float | None = None,
+    v1_starts: bool = False,
 ) -> LogSpectrumResult:
     """Magnitude-squared coherence :math:`|P_{{xy}}|^2/(P_{{xx}}P_{{yy}})` on a log axis.
 
@@ -423,7 +446,7 @@ def lcohere(
     """
     xa, ya = check_pair(x, y)
     s = _setup(xa.size, fs, window, psll, olap, detrend_order, Kdes, Jdes, Lmin, bmin, grid,
-               Kmin, fmin, fmax)  # fmt: skip
+               Kmin, fmin, fmax, v1_starts)  # fmt: skip
     return _estimate(s, xa, ya, "coh")
 
 

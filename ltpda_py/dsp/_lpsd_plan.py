@@ -193,8 +193,13 @@ def lpsd_frequencies(
     return _plan_paper(n, fs, olap, jdes, kdes, kmin, fmin, fmax)
 
 
-def _segment_starts(n: int, length: int, olap: float, grid: str) -> np.ndarray:
-    """Start indices of the segments of one frequency (int64, increasing)."""
+def _segment_starts(n: int, length: int, olap: float, grid: str, v1_starts: bool = False) -> np.ndarray:
+    """Start indices of the segments of one frequency (int64, increasing).
+
+    ``v1_starts`` (``grid="ltpda"`` only): the starts of version 1 of the LPSD operations,
+    ``round((k + 1) shift - shift)`` from a cumulative sum; kept to replay files made with it.
+    They differ from LTPDA's running sum in the last bit, which moves a start that falls on
+    half a sample by one sample."""
     if grid == "paper":
         d = max(int(np.rint((1.0 - olap) * length)), 1)
         return np.arange((n - length) // d + 1, dtype=np.int64) * d
@@ -207,6 +212,10 @@ def _segment_starts(n: int, length: int, olap: float, grid: str) -> np.ndarray:
     # The running sum is accumulated sequentially (np.add.accumulate), exactly as the C loop:
     # start_k is the sum of k shifts, not (k + 1) shifts minus one shift, which differs in the
     # last bit and moves a start that falls on half a sample by one sample.
+    if v1_starts:
+        acc = np.cumsum(np.full(navg, shift)) - shift
+        acc[0] = 0.0
+        return _round_half_up(acc).astype(np.int64)
     acc = np.zeros(navg)
     if navg > 1:
         np.cumsum(np.full(navg - 1, shift), out=acc[1:])

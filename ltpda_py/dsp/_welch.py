@@ -35,6 +35,7 @@ __all__ = ["SpectrumResult", "coherency", "cpsd", "mscohere", "psd", "tfe"]
 
 Average = Literal["mean", "median"]
 Scaling = Literal["density", "spectrum"]
+Convention = Literal["ltpda", "scipy"]
 WindowArg = str | np.ndarray
 
 
@@ -282,7 +283,7 @@ _DOC_PARAMS = """
         recommended overlap (0.5 for a window array). The overlap in samples is
         ``round(overlap * nfft)``.
     detrend_order : int, default 0
-        Polynomial removed from each segment: -1 none, 0 mean, 1 linear, 2, 3.
+        Polynomial removed from each segment: -1 none, 0 mean, 1 linear, ..., 9.
     average : {"mean", "median"}, default "mean"
         How the segment periodograms are combined (median is bias-corrected).
     scaling : {"density", "spectrum"}, default "density"
@@ -303,6 +304,7 @@ def psd(
     average: Average = "mean",
     scaling: Scaling = "density",
     psll: float | None = None,
+    uncertainty: bool = True,
 ) -> SpectrumResult:
     """One-sided power spectral density by Welch's method.
 
@@ -311,10 +313,14 @@ def psd(
     x : array_like
         Real, finite 1-D series.
     {params}
+    uncertainty : bool, default True
+        Compute ``relvar`` (mean average only). False: ``relvar`` is None, as version 1 of
+        ``dsp.psd`` had no standard errors.
+
     Returns
     -------
     SpectrumResult
-        ``(f, values, enbw, navs)``; ``values`` real, [x]²/Hz or [x]².
+        ``(f, values, enbw, navs, relvar)``; ``values`` real, [x]²/Hz or [x]².
 
     Raises
     ------
@@ -336,7 +342,7 @@ def psd(
     p = spec.real**2
     p += spec.imag**2
     vals = _average(p, s.average) * _scale_vector(s.nfft, s.win, s.fs, s.scaling)
-    relvar = welch_relvar(s.win, s.nfft, s.noverlap, p.shape[0]) if s.average == "mean" else None
+    relvar = welch_relvar(s.win, s.nfft, s.noverlap, p.shape[0]) if uncertainty and s.average == "mean" else None
     return _result(s, vals, p.shape[0])._replace(relvar=relvar)
 
 
@@ -361,6 +367,7 @@ def cpsd(
     average: Average = "mean",
     scaling: Scaling = "density",
     psll: float | None = None,
+    convention: Convention = "ltpda",
 ) -> SpectrumResult:
     """One-sided cross spectral density :math:`P_{{xy}} = \\langle X \\bar Y \\rangle` (LTPDA's convention).
 
@@ -373,15 +380,21 @@ def cpsd(
     x, y : array_like
         Real, finite 1-D series of equal length.
     {params}
+    convention : {{"ltpda", "scipy"}}, default "ltpda"
+        ``"ltpda"``: :math:`\\langle X \\bar Y\\rangle`; ``"scipy"``:
+        :math:`\\langle \\bar X Y\\rangle` as :func:`scipy.signal.csd` (version 1 of
+        ``dsp.cpsd``).
+
     Returns
     -------
     SpectrumResult
         ``values`` complex, [x][y]/Hz or [x][y].
     """
     xa, ya = check_pair(x, y)
+    check_choice(convention, "convention", ("ltpda", "scipy"))
     s = _setup(xa.size, fs, nfft, window, overlap, detrend_order, average, scaling, psll)
     _, _, pyx = _cross(xa, ya, s)
-    pxy = np.conjugate(pyx)  # X conj(Y), as LTPDA
+    pxy = np.conjugate(pyx) if convention == "ltpda" else pyx  # X conj(Y), as LTPDA
     vals = _average(pxy, s.average) * _scale_vector(s.nfft, s.win, s.fs, s.scaling)
     return _result(s, vals, pxy.shape[0])
 

@@ -120,13 +120,16 @@ def _psll(window: Any, psll: float | None) -> float | None:
 
 
 def welch_nfft(n: int, navs: int, window: Any = "bh92", overlap: float | None = None,
-               psll: float | None = None) -> int:
+               psll: float | None = None, v1: bool = False) -> int:
     """Segment length that gives ``navs`` Welch segments of ``n`` samples (LTPDA's rule).
 
     As LTPDA's ``process_spectral_options``: start at ``round(n / (navs (1 - ξ) + ξ))``
     (ξ: the overlap, default the window's recommended one) and count down until
     ``floor((n - nfft) / (nfft - round(ξ nfft))) + 1 >= navs``. For ``n = 1234``,
     ``navs = 5`` and BH92 (ξ = 0.661) this gives 637.
+
+    ``v1=True``: the rule of version 1 of the Welch operations (kept to replay old files),
+    which counts down from ``floor(n / (navs (1 - ξ) + ξ)) + 2`` instead.
 
     Raises
     ------
@@ -142,7 +145,10 @@ def welch_nfft(n: int, navs: int, window: Any = "bh92", overlap: float | None = 
         nov = min(int(np.floor(ov * m + 0.5)), m - 1)
         return (n - m) // (m - nov) + 1
 
-    m = min(n, int(np.floor(n / (navs * (1.0 - ov) + ov) + 0.5)))  # LTPDA: round, then count down
+    if v1:
+        m = min(n, int(n / (navs * (1.0 - ov) + ov)) + 2)
+    else:
+        m = min(n, int(np.floor(n / (navs * (1.0 - ov) + ov) + 0.5)))  # LTPDA: round, then count down
     while m >= 2 and count(m) < navs:
         m -= 1
     if m < 2:
@@ -151,7 +157,7 @@ def welch_nfft(n: int, navs: int, window: Any = "bh92", overlap: float | None = 
 
 
 def _welch_setup(ts: TimeSeries, nfft: int | None, navs: int | None, window: Any, overlap: float | None,
-                 psll: float | None) -> tuple[int | None, float | None]:
+                 psll: float | None, v1: bool = False) -> tuple[int | None, float | None]:
     psll = _psll(window, psll)
     if nfft is not None and navs is not None:
         raise ShapeError("nfft, navs: give the segment length or the number of averages, not both")
@@ -161,7 +167,7 @@ def _welch_setup(ts: TimeSeries, nfft: int | None, navs: int | None, window: Any
         nfft = window.size if nfft is None else nfft
     elif navs is not None:
         try:
-            nfft = welch_nfft(len(ts), navs, window, overlap, psll)
+            nfft = welch_nfft(len(ts), navs, window, overlap, psll, v1)
         except ValueError as exc:
             raise ShapeError(str(exc)) from None
     return nfft, psll
