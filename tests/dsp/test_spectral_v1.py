@@ -16,6 +16,7 @@ from scipy import signal
 
 import ltpda_py as lp
 from ltpda_py.cli import main
+from ltpda_py.core.replay import compare
 from ltpda_py.dsp import spectral, spectral_v1
 from ltpda_py.dsp.windows import get_window, recommended_overlap
 
@@ -95,7 +96,7 @@ def test_the_fixtures_tell_version_1_from_version_2(old_spectra):
         else:
             kinds.setdefault("nfft rule", set()).add(op)
     assert kinds["conjugate"] == {"cpsd", "lcpsd"}
-    assert {"psd", "tfe"} <= kinds["nfft rule"]
+    assert {"psd", "asd", "tfe"} <= kinds["nfft rule"]
     assert {"lpsd", "lasd", "ltfe", "lcohere"} <= kinds["lpsd starts"]
 
 
@@ -161,3 +162,14 @@ def test_v1_keeps_its_detrend_range(op):
         v1(x, detrend_order=4)
     assert getattr(spectral, op)(x, detrend_order=4).history.node.version == 2  # v2 takes 0..9
     assert v1(x, detrend_order=-1).dy is None
+
+
+def test_exported_script_of_an_old_object_calls_v1_and_rebuilds_it(old_spectra):
+    stored = old_spectra["lcpsd_small"]
+    code = stored.history.to_script(name="result", blob_file=str(SPECTRAL))
+    assert "lp.dsp.spectral_v1.lcpsd_v1(" in code
+    scope: dict = {}
+    exec(compile(code, "<script>", "exec"), scope)
+    rebuilt = scope["result"]
+    assert rebuilt.history.node.id == stored.history.node.id
+    assert compare(stored, rebuilt) is None

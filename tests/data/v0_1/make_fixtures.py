@@ -54,6 +54,7 @@ def spectral() -> lp.Collection:
     out["asd_nfft100_d3_nuttall4b"] = sp.asd(xo, nfft=100, detrend_order=3, window="nuttall4b")
     out["psd_navs4_rect"] = sp.psd(xo, navs=4, window="rectangular")
     out["psd_navs17"] = sp.psd(x, navs=17)  # v1 nfft 193, LTPDA's rule 192
+    out["asd_navs5_kaiser"] = sp.asd(x, navs=5, window="kaiser")  # v1 nfft 638, LTPDA's rule 637
     out["tfe_navs8_hann"] = sp.tfe(x, y, navs=8, window="hanning")  # v1 nfft 275, LTPDA's rule 274
     out["psd_winarray"] = sp.psd(x, window=np.hanning(160))
     out["psd_spectrum_navs7_hann"] = sp.psd(xo, navs=7, window="hanning", scaling="spectrum")
