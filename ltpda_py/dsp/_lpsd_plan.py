@@ -208,14 +208,14 @@ def _segment_starts(n: int, length: int, olap: float, grid: str, v1_starts: bool
     navg = int(_round_half_up((n - length) * ovfact / length + 1.0))
     shift = 1.0 if navg == 1 else (n - length) / (navg - 1)
     shift = max(shift, 1.0)
-    # LTPDA ltpda_dft.c: start = 0; for each segment { istart = round(start); start += shift; }
-    # The running sum is accumulated sequentially (np.add.accumulate), exactly as the C loop:
-    # start_k is the sum of k shifts, not (k + 1) shifts minus one shift, which differs in the
-    # last bit and moves a start that falls on half a sample by one sample.
     if v1_starts:
         acc = np.cumsum(np.full(navg, shift)) - shift
         acc[0] = 0.0
         return _round_half_up(acc).astype(np.int64)
+    # LTPDA ltpda_dft.c: start = 0; for each segment { istart = round(start); start += shift; }
+    # The running sum is accumulated sequentially (np.add.accumulate), exactly as the C loop:
+    # start_k is the sum of k shifts, not (k + 1) shifts minus one shift, which differs in the
+    # last bit and moves a start that falls on half a sample by one sample.
     acc = np.zeros(navg)
     if navg > 1:
         np.cumsum(np.full(navg - 1, shift), out=acc[1:])

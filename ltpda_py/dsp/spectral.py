@@ -126,7 +126,8 @@ def welch_nfft(n: int, navs: int, window: Any = "bh92", overlap: float | None = 
     As LTPDA's ``process_spectral_options``: start at ``round(n / (navs (1 - ξ) + ξ))``
     (ξ: the overlap, default the window's recommended one) and count down until
     ``floor((n - nfft) / (nfft - round(ξ nfft))) + 1 >= navs``. For ``n = 1234``,
-    ``navs = 5`` and BH92 (ξ = 0.661) this gives 637.
+    ``navs = 5`` and the Kaiser window (200 dB, ξ = 0.766) this gives 637 (version 1: 638);
+    with BH92 (ξ = 0.661) both give 523.
 
     ``v1=True``: the rule of version 1 of the Welch operations (kept to replay old files),
     which counts down from ``floor(n / (navs (1 - ξ) + ξ)) + 2`` instead.

@@ -173,3 +173,9 @@ def test_exported_script_of_an_old_object_calls_v1_and_rebuilds_it(old_spectra):
     rebuilt = scope["result"]
     assert rebuilt.history.node.id == stored.history.node.id
     assert compare(stored, rebuilt) is None
+
+
+def test_v1_nfft_rule_is_the_reported_old_one():
+    # issue 12's reported case: N = 1234, navs = 5 at 76.6 % overlap gave 638 with the old rule
+    assert spectral.welch_nfft(1234, 5, "hanning", overlap=0.766, v1=True) == 638
+    assert spectral.welch_nfft(1234, 5, "hanning", overlap=0.766) == 637
