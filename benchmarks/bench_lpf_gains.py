@@ -1,6 +1,6 @@
 """Benchmark: LPF radiation-pressure and radiometer gain matrices — time and convergence.
 
-Usage: ``python benchmarks/bench_lpf_gains.py [--no-reference] [--no-baseline]``
+Usage: ``python benchmarks/bench_lpf_gains.py [--no-reference] [--no-baseline] [--first-run]``
 
 Prints, for the default 48-facet geometry, with a cold operator cache each time:
 
@@ -17,12 +17,21 @@ Prints, for the default 48-facet geometry, with a cold operator cache each time:
    4 mm mesh, pair-by-pair assembly and one dense solve of the full radiosity system per
    effect, its time and its error against the reference.
 4. The textbook uniform-radiosity-per-temperature-facet result and its error.
+5. **First run** (``--first-run``): in a child process with an empty numba cache
+   (``NUMBA_CACHE_DIR`` a fresh temporary directory), the seconds numba spends compiling the
+   view-factor kernels the gains need (numba's ``numba:compile`` events) and the wall time of
+   the first operators; then the same in a second child with that cache filled.  Both
+   children compute the coarse gains and must agree bit for bit (correctness assertion).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -44,6 +53,49 @@ def _both_estimates(g, h, levels):
             exchange.gain_estimate("radiometer", g, h, levels=levels))
 
 
+_FIRST_RUN_CHILD = r"""
+import json, time
+import numpy as np
+from numba.core import event
+from ltpda_py.lpf import exchange
+from ltpda_py.lpf.geometry import Geometry
+with event.install_recorder("numba:compile") as rec:
+    t = time.perf_counter()
+    g = exchange.radiation_pressure_gains(Geometry(), extrapolate=False)
+    wall = time.perf_counter() - t
+depth, total = 0, 0.0
+for ts, ev in rec.buffer:  # top-level compile intervals only (nested ones are inside them)
+    if ev.is_start:
+        depth += 1
+        if depth == 1:
+            t0 = ts
+    else:
+        depth -= 1
+        if depth == 0:
+            total += ts - t0
+print(json.dumps({"compile": total, "wall": wall, "gains": g.tobytes().hex()}))
+"""
+
+
+def first_run() -> dict[str, float]:
+    """Numba compile seconds of the gains' kernels with an empty cache, then a filled one."""
+    env = dict(os.environ)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+    res = []
+    with tempfile.TemporaryDirectory() as cache:
+        env["NUMBA_CACHE_DIR"] = cache
+        for _ in range(2):
+            p = subprocess.run([sys.executable, "-c", _FIRST_RUN_CHILD], env=env, check=True,
+                               capture_output=True, text=True)
+            res.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    assert res[0]["gains"] == res[1]["gains"], "gains differ between cold and warm numba cache"
+    print(f"first run (empty numba cache): {res[0]['compile']:.2f} s of compilation, first "
+          f"gains (M = 1) {res[0]['wall']:.2f} s; with the cache filled: "
+          f"{res[1]['compile']:.2f} s, {res[1]['wall']:.2f} s   target <= 5 s of compilation")
+    return {"compile_cold": res[0]["compile"], "compile_warm": res[1]["compile"]}
+
+
 def _fmt(rel):
     return f"forces {rel[0]:.1e}, torques {rel[1]:.1e}"
 
@@ -52,10 +104,14 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-reference", action="store_true")
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--first-run", action="store_true",
+                    help="also measure numba compilation with an empty cache (child processes)")
     args = ap.parse_args(argv)
     g = Geometry()
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
     out: dict[str, float] = {}
+    if args.first_run:
+        out.update(first_run())
 
     (rp, rm), t_def = _cold(lambda: (exchange.radiation_pressure_gains(g), exchange.radiometer_gains(g)))
     sizes = [exchange.build_mesh(g, exchange.DEFAULT_H, refine=k).size for k in exchange.DEFAULT_LEVELS]

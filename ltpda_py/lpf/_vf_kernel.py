@@ -164,12 +164,17 @@ def _classify(rest, n2, lo1, hi1, lo2, hi2, a, b, c2, eu, ev, u, v, out):  # pra
 
 
 if HAVE_NUMBA:
-    _npmin = numba.njit(cache=True, inline="always", error_model="numpy")(_npmin)
-    _npmax = numba.njit(cache=True, inline="always", error_model="numpy")(_npmax)
-    _slab = numba.njit(cache=True, inline="always", error_model="numpy")(_slab)
-    _point_scales = numba.njit(cache=True, inline="always", error_model="numpy")(_point_scales)
-    _bound = numba.njit(cache=True, inline="always", error_model="numpy")(_bound)
-    _silhouette_angles = numba.njit(cache=True, inline="always", error_model="numpy")(_silhouette_angles)
+    # The helpers are compiled once each and called (LLVM inlines them in the kernels).
+    # ``inline="always"`` (numba IR inlining, the first version) re-typed every helper at
+    # each of its ~40 call sites: the same machine arithmetic (the gains agree bit for bit)
+    # and the same kernel speed, but 1.7-1.8x the compile time in a fresh environment
+    # (docs/performance.md, "First run").
+    _npmin = numba.njit(cache=True, error_model="numpy")(_npmin)
+    _npmax = numba.njit(cache=True, error_model="numpy")(_npmax)
+    _slab = numba.njit(cache=True, error_model="numpy")(_slab)
+    _point_scales = numba.njit(cache=True, error_model="numpy")(_point_scales)
+    _bound = numba.njit(cache=True, error_model="numpy")(_bound)
+    _silhouette_angles = numba.njit(cache=True, error_model="numpy")(_silhouette_angles)
     _classify = numba.njit(cache=True, nogil=True, error_model="numpy")(_classify)
 
 
@@ -268,7 +273,7 @@ def _events(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, e1, e2):  # pragma: no cov
 
 
 if HAVE_NUMBA:
-    _nan_argext = numba.njit(cache=True, inline="always", error_model="numpy")(_nan_argext)
+    _nan_argext = numba.njit(cache=True, error_model="numpy")(_nan_argext)
     _events = numba.njit(cache=True, nogil=True, error_model="numpy")(_events)
 
 
