@@ -62,12 +62,15 @@ def chunk_states(seed: int, facet: int, n_chunks: int) -> np.ndarray:
     return out
 
 
-@numba.njit(inline="always", cache=True)
+# The helpers below are plain compiled functions (LLVM inlines them into the kernel);
+# numba IR inlining (``inline="always"``, the first version) gave the same bits and speed
+# but 2.1x the compile time in a fresh environment (docs/performance.md, "First run").
+@numba.njit(cache=True)
 def _rotl(x: np.uint64, k: np.uint64) -> np.uint64:
     return (x << k) | (x >> (np.uint64(64) - k))
 
 
-@numba.njit(inline="always", cache=True)
+@numba.njit(cache=True)
 def _uniform(s: np.ndarray) -> float:
     """Next double in [0, 1) from the xoshiro256** state ``s`` (uint64[4], updated)."""
     s0 = s[0]
@@ -89,7 +92,7 @@ def _uniform(s: np.ndarray) -> float:
     return np.float64(result >> np.uint64(11)) * _TWO_M53
 
 
-@numba.njit(inline="always", cache=True)
+@numba.njit(cache=True)
 def _nan_min(a: float, b: float) -> float:
     """``numpy.minimum`` of two scalars (NaN propagates)."""
     r = a if a < b else b
@@ -97,7 +100,7 @@ def _nan_min(a: float, b: float) -> float:
     return a if a != a else r
 
 
-@numba.njit(inline="always", cache=True)
+@numba.njit(cache=True)
 def _nan_max(a: float, b: float) -> float:
     """``numpy.maximum`` of two scalars (NaN propagates)."""
     r = a if a > b else b
@@ -105,13 +108,13 @@ def _nan_max(a: float, b: float) -> float:
     return a if a != a else r
 
 
-@numba.njit(inline="always", cache=True)
+@numba.njit(cache=True)
 def _sign(v: float) -> float:
     """``numpy.sign`` of a scalar (0 for 0, NaN for NaN)."""
     return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else (v if v != v else 0.0))
 
 
-@numba.njit(inline="always", cache=True)
+@numba.njit(cache=True)
 def _cosine_direction(s: np.ndarray, axis: int, sign: float) -> tuple[float, float, float]:
     """Lambertian direction about ``sign · e_axis`` (Malley's method, as the numpy kernel)."""
     while True:
