@@ -59,8 +59,9 @@ Speed (numerical choices, third version)
   with numpy (timed on 1e5 rays, extrapolated linearly), ≈ 10-11×; the radiometer (ρ = 0.8,
   ≈ 5 hits per ray) 0.8 s vs 9 s.  Tracing all 48 facets (``symmetry=False``): 34 s and 7 s.
   About 50 ns per surface hit per thread.  The first call in a fresh environment compiles
-  the kernel (≈ 17 s); later processes load it from numba's on-disk cache (``cache=True``,
-  ≈ 0.2 s).
+  the kernel (12.5 s at load 6.7 on the 2 shared cores, 2.1x less than with the helpers
+  IR-inlined, measured side by side; docs/performance.md, "First run"); later processes
+  load it from numba's on-disk cache (``cache=True``, ≈ 0.2 s).
 """
 
 from __future__ import annotations
