@@ -73,8 +73,10 @@ from ._lpsd_kernel import (  # noqa: F401  (re-exported: the kernel's historical
     _runs,
     _runs_cost,
     _segment_products,
+    _use_numba,
     _Work,
 )
+from ._lpsd_numba import relvar as _relvar_compiled
 from ._lpsd_plan import (  # noqa: F401  (re-exported: the plan's historical import path)
     LpsdPlan,
     _check_int,
@@ -224,7 +226,7 @@ def _estimate(
             if kind == "psd":
                 norm = 2.0 / (s.fs * col.s2) if scaling == "density" else 2.0 / col.s1**2
                 values[j] = pxx * norm
-                relvar[j] = lpsd_relvar(col.cols, starts)
+                relvar[j] = _relvar_compiled(col.cols, starts) if _use_numba() else lpsd_relvar(col.cols, starts)
                 continue
             assert y is not None
             yk = _dft_segments(y, starts, col)

@@ -16,9 +16,26 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .windows import get_window
+from . import _lpsd_numba
+from .windows import get_window, kaiser_alpha
 
 __all__: list[str] = []
+
+#: Use the compiled kernels of :mod:`ltpda_py.dsp._lpsd_numba` (when numba is importable) for
+#: the segment sums and the Kaiser window. False selects the numpy/BLAS path, the reference
+#: the kernel tests compare against.
+_USE_NUMBA: bool = True
+
+
+def _use_numba() -> bool:
+    return _USE_NUMBA and _lpsd_numba.HAVE_NUMBA
+
+
+def _window(win_name: str, length: int, psll: float | None) -> np.ndarray:
+    """Window samples: the compiled Kaiser window (bit-identical to ``get_window``) or ``get_window``."""
+    if win_name == "kaiser" and length >= 2 and psll is not None and _use_numba():
+        return _lpsd_numba.kaiser(length, kaiser_alpha(psll))
+    return get_window(win_name, length, psll=psll)
 
 
 def _runs_cost(starts: np.ndarray, q: int) -> int:
@@ -231,7 +248,7 @@ def _columns(
     if not isinstance(work, _Work):  # a fresh workspace (callers passing a dict)
         work = _Work()
     if work.length != length:
-        w = get_window(win_name, length, psll=psll)
+        w = _window(win_name, length, psll)
         basis = None
         if order >= 1:
             t = np.linspace(-1.0, 1.0, length) if length > 1 else np.zeros(1)
@@ -255,5 +272,8 @@ def _columns(
 
 def _dft_segments(x: np.ndarray, starts: np.ndarray, col: _Columns) -> np.ndarray:
     """Detrended, windowed DFT of every segment at the plan's bin: complex (K,)."""
-    z = _segment_products(x, starts, col.cols)
+    if _use_numba():
+        z = _lpsd_numba.segment_products(x, starts, col.cols)
+    else:
+        z = _segment_products(x, starts, col.cols)
     return z[:, 0] - 1j * z[:, 1]

@@ -1,0 +1,313 @@
+"""Compiled LPSD segment sums (numba): the two kernel-row dot products of every segment.
+
+:func:`segment_products` computes ``Z[k, c] = x[s_k : s_k + L] . cols[c]`` for the two kernel
+rows of one frequency (detrend-projected ``w cos``, ``w sin``; see
+:mod:`ltpda_py.dsp._lpsd_kernel`), the same sums as the numpy/BLAS path
+:func:`ltpda_py.dsp._lpsd_kernel._segment_products`. Four segments are summed in one pass over
+the kernel rows (each row element is loaded once for four segments, the segments overlap, so
+their data stay in cache), and the inner loop is vectorised with reassociated partial sums
+(``fastmath`` reassoc/contract only: no assumption about NaN or infinities). The summation
+order therefore differs from BLAS's; ``tests/dsp/test_lpsd_kernel.py`` checks that the two
+paths agree to 1e-12 relative (of the root-sum-square of the terms) and that the spectra agree.
+Compiled once and cached on disk (``cache=True``); the numpy path is used when numba is not
+importable or :data:`ltpda_py.dsp._lpsd_kernel._USE_NUMBA` is false.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    import numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - numba is a dependency; kept for robustness
+    numba = None
+    HAVE_NUMBA = False
+
+__all__ = ["HAVE_NUMBA", "kaiser", "relvar", "segment_products"]
+
+
+def _products(x, starts, u, v, out):  # pragma: no cover - compiled
+    length = u.size
+    k = starts.size
+    g = 0
+    while g + 4 <= k:
+        s0, s1, s2, s3 = starts[g], starts[g + 1], starts[g + 2], starts[g + 3]
+        a0 = a1 = a2 = a3 = 0.0
+        b0 = b1 = b2 = b3 = 0.0
+        for n in range(length):
+            un = u[n]
+            vn = v[n]
+            x0 = x[s0 + n]
+            x1 = x[s1 + n]
+            x2 = x[s2 + n]
+            x3 = x[s3 + n]
+            a0 += x0 * un
+            b0 += x0 * vn
+            a1 += x1 * un
+            b1 += x1 * vn
+            a2 += x2 * un
+            b2 += x2 * vn
+            a3 += x3 * un
+            b3 += x3 * vn
+        out[g, 0] = a0
+        out[g, 1] = b0
+        out[g + 1, 0] = a1
+        out[g + 1, 1] = b1
+        out[g + 2, 0] = a2
+        out[g + 2, 1] = b2
+        out[g + 3, 0] = a3
+        out[g + 3, 1] = b3
+        g += 4
+    while g < k:
+        s0 = starts[g]
+        a0 = 0.0
+        b0 = 0.0
+        for n in range(length):
+            x0 = x[s0 + n]
+            a0 += x0 * u[n]
+            b0 += x0 * v[n]
+        out[g, 0] = a0
+        out[g, 1] = b0
+        g += 1
+
+
+if HAVE_NUMBA:
+    _f8c = numba.types.Array(numba.float64, 1, "C", readonly=True)  # the data of a frozen AO
+    _products = numba.njit(
+        numba.void(_f8c, _f8c.copy(dtype=numba.int64), _f8c, _f8c, numba.float64[:, ::1]),
+        cache=True, nogil=True, boundscheck=False, fastmath={"reassoc", "contract"},
+    )(_products)  # fmt: skip
+
+
+def segment_products(x: np.ndarray, starts: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """``Z[k, c] = x[starts[k] : starts[k] + L] . cols[c]``, shape (K, 2).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        C-contiguous float64 data (dimensionless here: the caller carries the units).
+    starts : numpy.ndarray
+        int64 segment starts with ``0 <= starts[k]`` and ``starts[k] + L <= x.size``.
+    cols : numpy.ndarray
+        (2, L) kernel rows, each row contiguous.
+
+    Returns
+    -------
+    numpy.ndarray
+        (K, 2) float64 sums.
+    """
+    length = cols.shape[1]
+    st = np.ascontiguousarray(starts, dtype=np.int64)
+    if cols.shape[0] != 2 or st.size == 0 or st[0] < 0 or st[-1] + length > x.size:
+        raise ValueError("segment_products: starts/cols do not fit the data")  # internal guard
+    out = np.empty((st.size, 2))
+    _products(np.ascontiguousarray(x, dtype=np.float64), st, np.ascontiguousarray(cols[0]),
+              np.ascontiguousarray(cols[1]), out)  # fmt: skip
+    return out
+
+
+# --------------------------------------------------------------------------- Kaiser window
+
+# Cephes i0 Chebyshev coefficients (as scipy.special.i0, numpy.i0): A on [0, 8], B on (8, inf).
+_I0A = np.array([
+    -4.4153416464793395e-18, 3.3307945188222384e-17, -2.431279846547955e-16,
+    1.715391285555133e-15, -1.1685332877993451e-14, 7.676185498604936e-14,
+    -4.856446783111929e-13, 2.95505266312964e-12, -1.726826291441556e-11,
+    9.675809035373237e-11, -5.189795601635263e-10, 2.6598237246823866e-09,
+    -1.300025009986248e-08, 6.046995022541919e-08, -2.670793853940612e-07,
+    1.1173875391201037e-06, -4.4167383584587505e-06, 1.6448448070728896e-05,
+    -5.754195010082104e-05, 0.00018850288509584165, -0.0005763755745385824,
+    0.0016394756169413357, -0.004324309995050576, 0.010546460394594998,
+    -0.02373741480589947, 0.04930528423967071, -0.09490109704804764,
+    0.17162090152220877, -0.3046826723431984, 0.6767952744094761,
+])
+_I0B = np.array([
+    -7.233180487874754e-18, -4.830504485944182e-18, 4.46562142029676e-17,
+    3.461222867697461e-17, -2.8276239805165836e-16, -3.425485619677219e-16,
+    1.7725601330565263e-15, 3.8116806693526224e-15, -9.554846698828307e-15,
+    -4.150569347287222e-14, 1.54008621752141e-14, 3.8527783827421426e-13,
+    7.180124451383666e-13, -1.7941785315068062e-12, -1.3215811840447713e-11,
+    -3.1499165279632416e-11, 1.1889147107846439e-11, 4.94060238822497e-10,
+    3.3962320257083865e-09, 2.266668990498178e-08, 2.0489185894690638e-07,
+    2.8913705208347567e-06, 6.889758346916825e-05, 0.0033691164782556943,
+    0.8044904110141088,
+])
+
+
+def _chbevl(x, coef):  # pragma: no cover - compiled
+    b0 = coef[0]
+    b1 = 0.0
+    b2 = 0.0
+    for i in range(1, coef.size):
+        b2 = b1
+        b1 = b0
+        b0 = x * b1 - b2 + coef[i]
+    return 0.5 * (b0 - b2)
+
+
+def _i0(x):  # pragma: no cover - compiled
+    """Cephes i0 in scipy's operation order (x >= 0)."""
+    if x <= 8.0:
+        return math.exp(x) * _chbevl(x / 2.0 - 2.0, _I0A)
+    return math.exp(x) * _chbevl(32.0 / x - 2.0, _I0B) / math.sqrt(x)
+
+
+def _cheb_block(y, coef, b0, b1, b2, lo, hi):  # pragma: no cover - compiled
+    """Chebyshev series (Cephes ``chbevl``) at ``y[lo:hi]`` into ``b0``/``b2``: the same operations
+    per element as the scalar recurrence, the elements stepped together (SIMD)."""
+    for j in range(lo, hi):
+        b0[j] = coef[0]
+        b1[j] = 0.0
+        b2[j] = 0.0
+    for i in range(1, coef.size):
+        c = coef[i]
+        for j in range(lo, hi):
+            t = b1[j]
+            b1[j] = b0[j]
+            b2[j] = t
+            b0[j] = y[j] * b0[j] - t + c
+
+
+def _kaiser_half(m, denom, beta, out):  # pragma: no cover - compiled
+    """``out[j] = i0(beta sqrt(max(1 - r^2, 0))) / i0(beta)``, ``r = 2 j / denom - 1``, j < m.
+
+    ``i0`` exactly as Cephes/scipy (``_i0``), evaluated in blocks: the argument grows with j,
+    so each block splits into a prefix on Cephes' [0, 8] series and a suffix on (8, inf)."""
+    ib = _i0(beta)
+    nb = 256
+    t = np.empty(nb)
+    y = np.empty(nb)
+    b0 = np.empty(nb)
+    b1 = np.empty(nb)
+    b2 = np.empty(nb)
+    for j0 in range(0, m, nb):
+        cnt = min(nb, m - j0)
+        split = 0
+        for j in range(cnt):
+            r = 2.0 * float(j0 + j) / denom - 1.0
+            q = 1.0 - r * r
+            if q < 0.0:
+                q = 0.0
+            tj = beta * math.sqrt(q)
+            t[j] = tj
+            if tj <= 8.0:
+                split = j + 1
+        for j in range(split):
+            y[j] = t[j] / 2.0 - 2.0
+        for j in range(split, cnt):
+            y[j] = 32.0 / t[j] - 2.0
+        _cheb_block(y, _I0A, b0, b1, b2, 0, split)
+        _cheb_block(y, _I0B, b0, b1, b2, split, cnt)
+        for j in range(split):
+            out[j0 + j] = math.exp(t[j]) * (0.5 * (b0[j] - b2[j])) / ib
+        for j in range(split, cnt):
+            out[j0 + j] = math.exp(t[j]) * (0.5 * (b0[j] - b2[j])) / math.sqrt(t[j]) / ib
+
+
+if HAVE_NUMBA:
+    _chbevl = numba.njit(cache=True, inline="always")(_chbevl)
+    _i0 = numba.njit(cache=True, inline="always")(_i0)
+    _cheb_block = numba.njit(cache=True, inline="always", boundscheck=False)(_cheb_block)
+    _kaiser_half = numba.njit("void(int64, float64, float64, float64[::1])", cache=True,
+                              nogil=True, boundscheck=False)(_kaiser_half)  # fmt: skip
+
+
+def kaiser(n: int, alpha: float) -> np.ndarray:
+    """Periodic Kaiser window of ``n >= 2`` samples, bit-identical to
+    :func:`ltpda_py.dsp.windows.get_window` ("kaiser", periodic): the same half grid, the same
+    Cephes ``i0`` operations (``scipy.special.i0``) and the same mirroring, compiled. Tested
+    element by element against ``get_window`` in ``tests/dsp/test_lpsd_kernel.py``."""
+    m = n // 2 + 1
+    half = np.empty(m)
+    _kaiser_half(m, float(n), float(np.pi * alpha), half)
+    w = np.empty(n)
+    w[:m] = half
+    tail = w[1:m][::-1]
+    w[m:] = tail[tail.size - (n - m) :]
+    return w
+
+
+# --------------------------------------------------------------------------- relative variance
+
+
+def _lag_dots(u, v, d):  # pragma: no cover - compiled
+    """|A(d)|², |B(d)|² of the kernel c = u - i v (as ``lpsd_relvar``'s ``dots``), one fused pass."""
+    uu = 0.0
+    vv = 0.0
+    uv = 0.0
+    vu = 0.0
+    for n in range(u.size - d):
+        u1 = u[n + d]
+        v1 = v[n + d]
+        u0 = u[n]
+        v0 = v[n]
+        uu += u1 * u0
+        vv += v1 * v0
+        uv += u1 * v0
+        vu += v1 * u0
+    return (uu + vv) ** 2 + (uv - vu) ** 2, (uu - vv) ** 2 + (uv + vu) ** 2
+
+
+def _relvar(u, v, starts):  # pragma: no cover - compiled
+    """:func:`ltpda_py.dsp._uncertainty.lpsd_relvar` compiled: the same terms in the same order."""
+    length = u.size
+    k = starts.size
+    a_sq, b_sq = _lag_dots(u, v, 0)
+    a0 = math.sqrt(a_sq)
+    total = k * (a_sq + b_sq)
+    if k > 1:
+        smin = starts[1] - starts[0]
+        smax = smin
+        for i in range(1, k - 1):
+            st = starts[i + 1] - starts[i]
+            smin = min(smin, st)
+            smax = max(smax, st)
+        for q in range(1, k):
+            lo = q * smin
+            hi = q * smax
+            if lo >= length:
+                break
+            if lo == hi:  # equally spaced starts: K - q pairs at one offset
+                a2, b2 = _lag_dots(u, v, lo)
+                total += 2 * (k - q) * (a2 + b2)
+                continue
+            counts = np.zeros(min(hi, length - 1) - lo + 1, dtype=np.int64)
+            for i in range(k - q):
+                dd = starts[i + q] - starts[i]
+                if dd < length:
+                    counts[dd - lo] += 1
+            for off in range(counts.size):
+                if counts[off] != 0:
+                    a2, b2 = _lag_dots(u, v, lo + off)
+                    total += 2 * counts[off] * (a2 + b2)
+    return total / (a0 * a0 * k * k)
+
+
+if HAVE_NUMBA:
+    _lag_dots = numba.njit(cache=True, inline="always", boundscheck=False,
+                           fastmath={"reassoc", "contract"})(_lag_dots)  # fmt: skip
+    _relvar = numba.njit(numba.float64(_f8c, _f8c, _f8c.copy(dtype=numba.int64)), cache=True,
+                         nogil=True, boundscheck=False)(_relvar)  # fmt: skip
+
+
+def relvar(cols: np.ndarray, starts: np.ndarray) -> float:
+    """Relative variance of one LPSD frequency, as :func:`ltpda_py.dsp._uncertainty.lpsd_relvar`.
+
+    Parameters
+    ----------
+    cols : numpy.ndarray
+        (2, L) kernel rows (``X = cols[0] . x - i cols[1] . x``).
+    starts : numpy.ndarray
+        Increasing segment starts (int64).
+
+    Returns
+    -------
+    float
+        :math:`\\operatorname{Var}\\hat S / S^2` for Gaussian noise flat over the bin.
+    """
+    return float(_relvar(np.ascontiguousarray(cols[0]), np.ascontiguousarray(cols[1]),
+                         np.ascontiguousarray(starts, dtype=np.int64)))  # fmt: skip
