@@ -1,0 +1,123 @@
+"""Compiled LPSD kernels (ltpda_py.dsp._lpsd_numba) against the numpy/BLAS path and exact sums."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import ltpda_py as lp
+from ltpda_py.dsp import _lpsd_kernel, _lpsd_numba
+from ltpda_py.dsp._lpsd import lcohere, lcpsd, lpsd, ltfe
+from ltpda_py.dsp._lpsd_kernel import _columns, _segment_products, _Work
+from ltpda_py.dsp._lpsd_plan import _segment_starts, lpsd_frequencies
+from ltpda_py.dsp._uncertainty import lpsd_relvar
+from ltpda_py.dsp.windows import get_window, kaiser_alpha, kaiser_rov
+
+pytestmark = pytest.mark.skipif(not _lpsd_numba.HAVE_NUMBA, reason="numba not importable")
+
+OLAP = kaiser_rov(kaiser_alpha(200.0))
+
+
+@pytest.fixture(scope="module")
+def data() -> np.ndarray:
+    return np.random.default_rng(5).normal(3.0, 1.0, 40000)  # with an offset: detrending matters
+
+
+def _cases(n: int, grid: str, order: int):
+    plan = lpsd_frequencies(n, 10.0, OLAP if grid == "ltpda" else 0.5, Jdes=200, grid=grid)
+    work = _Work()
+    for j in np.linspace(0, plan.f.size - 1, 40).astype(int):
+        L = int(plan.L[j])
+        starts = _segment_starts(n, L, OLAP if grid == "ltpda" else 0.5, grid)
+        yield starts, _columns(float(plan.m[j]), L, "kaiser", 200.0, order, work).cols.copy()
+
+
+@pytest.mark.parametrize("grid", ["ltpda", "paper"])
+@pytest.mark.parametrize("order", [-1, 0, 2])
+def test_segment_products_agree_with_blas_and_exact_sums(data, grid, order) -> None:
+    for starts, cols in _cases(data.size, grid, order):
+        zn = _lpsd_numba.segment_products(data, starts, cols)
+        zb = _segment_products(data, starts, cols)
+        L = cols.shape[1]
+        # Cauchy-Schwarz scale of each sum: |Z| <= ||x_seg|| ||row||
+        seg_norm = np.sqrt([np.sum(data[s : s + L] ** 2) for s in starts])
+        scale = seg_norm[:, None] * np.sqrt(np.sum(cols**2, axis=1))[None, :]
+        assert np.all(np.abs(zn - zb) <= 1e-12 * scale)
+        for k in sorted({0, starts.size // 2, starts.size - 1}):  # exact oracle: math.fsum
+            seg = data[starts[k] : starts[k] + L]
+            for c in range(2):
+                exact = math.fsum((seg * cols[c]).tolist())
+                assert abs(zn[k, c] - exact) <= 1e-13 * scale[k, c]
+
+
+def test_segment_products_segment_counts_not_multiple_of_four(data) -> None:
+    cols = np.random.default_rng(1).normal(size=(2, 37))
+    for k in range(1, 10):
+        starts = np.arange(k, dtype=np.int64) * 11
+        zn = _lpsd_numba.segment_products(data, starts, cols)
+        ref = np.array([[math.fsum((data[s : s + 37] * cols[c]).tolist()) for c in range(2)] for s in starts])
+        np.testing.assert_allclose(zn, ref, rtol=1e-13, atol=1e-13)
+
+
+def test_segment_products_refuses_segments_outside_the_data(data) -> None:
+    with pytest.raises(ValueError, match="do not fit"):
+        _lpsd_numba.segment_products(data[:100], np.array([0, 90]), np.ones((2, 20)))
+
+
+@pytest.mark.parametrize("psll", [30.0, 100.0, 200.0, 300.0])
+def test_compiled_kaiser_is_bit_identical_to_get_window(psll) -> None:
+    alpha = kaiser_alpha(psll)
+    for n in [2, 3, 4, 5, 16, 17, 255, 256, 257, 1000, 4097, 12345, 100001]:
+        np.testing.assert_array_equal(_lpsd_numba.kaiser(n, alpha), get_window("kaiser", n, psll=psll))
+
+
+@pytest.mark.parametrize("grid", ["ltpda", "paper"])
+@pytest.mark.parametrize("order", [-1, 0, 1])
+def test_compiled_relvar_agrees_with_lpsd_relvar(data, grid, order) -> None:
+    for starts, cols in _cases(data.size, grid, order):
+        a = _lpsd_numba.relvar(cols, starts)
+        b = lpsd_relvar(cols, starts)
+        assert a == pytest.approx(b, rel=1e-12)
+
+
+@pytest.mark.parametrize("order", [-1, 0, 1, 3])
+def test_estimators_agree_between_paths(data, order, monkeypatch) -> None:
+    """Zero-mean data: with a large offset both paths lose digits to the cancellation in the
+    detrended sums alike (bounded above against exact sums, scaled by Cauchy-Schwarz)."""
+    x = data[:20000] - 3.0
+    y = np.roll(x, 7) + np.random.default_rng(9).normal(0, 0.5, x.size)
+    fns = [lambda: lpsd(x, 10.0, detrend_order=order),
+           lambda: lpsd(x, 10.0, detrend_order=order, window="hanning", grid="paper", olap=0.5),
+           lambda: lcpsd(x, y, 10.0, detrend_order=order), lambda: ltfe(x, y, 10.0, detrend_order=order),
+           lambda: lcohere(x, y, 10.0, detrend_order=order)]  # fmt: skip
+    for fn in fns:
+        monkeypatch.setattr(_lpsd_kernel, "_USE_NUMBA", True)
+        a = fn()
+        monkeypatch.setattr(_lpsd_kernel, "_USE_NUMBA", False)
+        b = fn()
+        np.testing.assert_array_equal(a.f, b.f)
+        np.testing.assert_array_equal(a.navs, b.navs)
+        np.testing.assert_allclose(a.values, b.values, rtol=1e-12, atol=0)
+        if b.relvar is not None:
+            np.testing.assert_allclose(a.relvar, b.relvar, rtol=1e-12, atol=0)
+
+
+def test_numpy_path_keeps_the_stored_fingerprint_and_compiled_path_is_within_1e12(monkeypatch) -> None:
+    """The numpy path is the pre-kernel arithmetic, bit for bit (the stored fingerprint
+    ``lpsd``); the compiled path agrees with it to 1e-12 relative, values and dy."""
+    from tests.regression.snapshot import REF, _h
+
+    stored = json.loads(REF.read_text())["lpsd"]
+    wn = lp.noise.white(fs=10.0, nsecs=2000.0, sigma=1.0, units="m", seed=7, name="wn")
+    monkeypatch.setattr(_lpsd_kernel, "_USE_NUMBA", False)
+    ref = wn.lpsd()
+    assert _h(ref.y) == stored["y"] and _h(ref.f) == stored["f"]
+    monkeypatch.setattr(_lpsd_kernel, "_USE_NUMBA", True)
+    new = wn.lpsd()
+    assert new.history.node.id == stored["id"]
+    np.testing.assert_array_equal(np.asarray(new.f), np.asarray(ref.f))
+    np.testing.assert_allclose(np.asarray(new.y), np.asarray(ref.y), rtol=1e-12, atol=0)
+    np.testing.assert_allclose(np.asarray(new.dy), np.asarray(ref.dy), rtol=1e-12, atol=0)
