@@ -1,14 +1,17 @@
 """LPSD: the recorded operation ``lp.dsp.spectral.lpsd`` against the ``lpsd`` package (C core)
 and ``pylpsd``.
 
-Run: ``python benchmarks/bench_lpsd.py [n_samples] [--no-pylpsd]`` (default 1e6 samples;
+Run: ``python benchmarks/bench_lpsd.py [n_samples] [--reps=3] [--no-pylpsd]`` (default 1e6 samples;
 Jdes = 1000, Kdes = 100, Kaiser window with PSLL 200 dB and its recommended overlap, mean
 detrending — the defaults of LTPDA and of the ``lpsd`` package). Needs the ``bench`` extra.
 
-Timings (best of 2, runs interleaved so that load from other processes affects all alike)
+Timings (``--reps`` interleaved pairs, so that load from other processes affects both alike; the
+ratio is printed per pair as min and median, with the load average before and after)
     * ``AO lpsd``: ``lp.dsp.spectral.lpsd(ts)`` on a TimeSeries — the whole user call, with
       parameter recording, history node and the frozen FrequencySeries (single-threaded by
-      default; ``LTPDA_NUM_THREADS`` opts in to threads).
+      default; ``LTPDA_NUM_THREADS`` opts in to threads), with the compiled kernels of
+      ``ltpda_py.dsp._lpsd_numba``; the numpy/BLAS path is timed once beside it and its spectrum
+      and standard errors must agree to 1e-12 relative (asserted).
     * ``lpsd.lpsd``: the package's public call on a pandas Series (its Python driver — window
       and complex exponential per frequency — around the C ``dft`` core).
     * ``C driver``: the same per-frequency loop re-run here in double precision (the package
@@ -36,6 +39,7 @@ import numpy as np
 
 import ltpda_py as lp
 from ltpda_py.dsp import _lpsd as ours_mod
+from ltpda_py.dsp import _lpsd_kernel as kern
 from ltpda_py.dsp.windows import kaiser_alpha, kaiser_rov
 
 
@@ -84,55 +88,75 @@ def c_statistic_from_our_kernel(x: np.ndarray, fs: float, order: int) -> np.ndar
     return out
 
 
-def best(fn, repeats: int = 2):
-    t, res = np.inf, None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        res = fn()
-        t = min(t, time.perf_counter() - t0)
-    return res, t
+def load() -> str:
+    return "load average {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
 
 
 def main() -> None:
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     n = int(float(args[0])) if args else 1_000_000
+    reps = next((int(a.split("=")[1]) for a in sys.argv if a.startswith("--reps=")), 3)
     fs = 10.0
     ts = lp.noise.white(fs=fs, nsecs=n / fs, sigma=1.0, seed=0, units="m", name="x")
     x = np.array(ts.y)
     print(f"{n} samples, Jdes=1000, Kdes=100, Kaiser PSLL 200 dB, olap {kaiser_rov(kaiser_alpha(200)):.4f}, "
-          f"detrend order 0, LTPDA_NUM_THREADS={os.environ.get('LTPDA_NUM_THREADS', '1 (default)')}")
+          f"detrend order 0, LTPDA_NUM_THREADS={os.environ.get('LTPDA_NUM_THREADS', '1 (default)')}, "
+          f"compiled kernels: {kern._use_numba()}")
+    print(f"start: {load()} ({os.cpu_count()} CPUs)")
+    lp.dsp.spectral.lpsd(lp.noise.white(fs=fs, nsecs=100.0, seed=1, units="m"))  # compile / load the cache
     try:
         import pandas as pd
         from lpsd import lpsd as pkg_lpsd
     except ImportError:
         print("the 'lpsd' package is not importable: pip install 'ltpda_py[bench]'")
-        res, t_ao = best(lambda: lp.dsp.spectral.lpsd(ts))
-        print(f"AO lpsd: {t_ao:.2f} s ({res.f.size} frequencies)")
+        t0 = time.perf_counter()
+        res = lp.dsp.spectral.lpsd(ts)
+        print(f"AO lpsd: {time.perf_counter() - t0:.2f} s ({res.f.size} frequencies)")
         return
     series = pd.Series(x, index=np.arange(n) / fs)
-    t_ao = t_pkg = np.inf
-    for _ in range(2):  # interleaved
+    t_ao, t_pkg = [], []
+    for _ in range(reps):  # interleaved, so that load from other processes affects both alike
         t0 = time.perf_counter()
         res = lp.dsp.spectral.lpsd(ts)
         t1 = time.perf_counter()
         pkg = pkg_lpsd(series, sample_rate=fs)
         t2 = time.perf_counter()
-        t_ao, t_pkg = min(t_ao, t1 - t0), min(t_pkg, t2 - t1)
+        t_ao.append(t1 - t0)
+        t_pkg.append(t2 - t1)
+    t_ao_a, t_pkg_a = np.array(t_ao), np.array(t_pkg)
+    ratio = t_pkg_a / t_ao_a
+    print(f"after the interleaved runs: {load()}")
+    # the numpy/BLAS path (the pre-kernel arithmetic), once, for the spectrum comparison and its speed
+    kern._USE_NUMBA = False
+    t0 = time.perf_counter()
+    res_np = lp.dsp.spectral.lpsd(ts)
+    t_np = time.perf_counter() - t0
+    kern._USE_NUMBA = True
     f_c, p_c, navs_c, t_drv, t_c = run_c_driver(x, fs, 0)
-    print(f"\n{'':28}{'time [s]':>9} {'ratio other/AO':>15}")
-    print(f"{'AO lpsd (lp.dsp.spectral)':28}{t_ao:9.2f} {'':>15}")
-    print(f"{'lpsd.lpsd (public call)':28}{t_pkg:9.2f} {t_pkg / t_ao:15.2f}")
-    print(f"{'lpsd C driver (double)':28}{t_drv:9.2f} {t_drv / t_ao:15.2f}")
-    print(f"{'lpsd C dft calls only':28}{t_c:9.2f} {t_c / t_ao:15.2f}")
-    print(f"\n{res.f.size} frequencies")
+    print(f"\n{'':30}{'min [s]':>8} {'median [s]':>11}")
+    print(f"{'AO lpsd (lp.dsp.spectral)':30}{t_ao_a.min():8.2f} {np.median(t_ao_a):11.2f}")
+    print(f"{'lpsd.lpsd (public call, C core)':30}{t_pkg_a.min():8.2f} {np.median(t_pkg_a):11.2f}")
+    print(f"ratio lpsd.lpsd / AO lpsd, per interleaved pair ({reps} pairs): min {ratio.min():.2f}, "
+          f"median {np.median(ratio):.2f}, of the best times {t_pkg_a.min() / t_ao_a.min():.2f}")
+    print(f"once each: numpy path {t_np:.2f} s, lpsd C driver (double) {t_drv:.2f} s "
+          f"(of which C dft calls {t_c:.2f} s)")
+    print(f"end: {load()}")
+    rel_y = np.max(np.abs(res.y - res_np.y) / res_np.y)
+    rel_dy = np.max(np.abs(res.dy - res_np.dy) / res_np.dy)
+    print(f"\nmax rel diff compiled vs numpy path: y {rel_y:.2e}, dy {rel_dy:.2e}")
+    assert rel_y <= 1e-12 and rel_dy <= 1e-12, "compiled and numpy paths disagree"
+    print(f"{res.f.size} frequencies")
     same_plan = np.array_equal(f_c, res.f) and np.array_equal(navs_c, res.navs)
     print(f"same frequencies and navs as the C core: {same_plan}")
+    assert same_plan
     k1 = res.navs == 1
-    print(f"max rel diff AO lpsd vs C core where K = 1 ({int(k1.sum())} freqs): "
-          f"{np.max(np.abs(res.y[k1] - p_c[k1]) / p_c[k1]):.2e}")
+    rel_k1 = np.max(np.abs(res.y[k1] - p_c[k1]) / p_c[k1])
+    print(f"max rel diff AO lpsd vs C core where K = 1 ({int(k1.sum())} freqs): {rel_k1:.2e}")
     ref = c_statistic_from_our_kernel(x, fs, 0)
+    rel_all = np.max(np.abs(ref - p_c) / p_c)
     print(f"max rel diff vs C core, all {res.f.size} freqs (C's mean of segments 1..K-1 from our kernel): "
-          f"{np.max(np.abs(ref - p_c) / p_c):.2e}")
+          f"{rel_all:.2e}")
+    assert rel_k1 <= 1e-8 and rel_all <= 1e-8, "spectrum disagrees with the C core"
     pk = np.asarray(pkg["psd"], dtype=float)
     print(f"max rel diff AO lpsd vs lpsd.lpsd (complex64 output) where K = 1: "
           f"{np.max(np.abs(res.y[k1] - pk[k1]) / pk[k1]):.2e}")

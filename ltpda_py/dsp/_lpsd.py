@@ -238,7 +238,8 @@ def _estimate(
                 values[j] = pxy / pxx
             else:
                 pyy = np.mean(yk.real**2 + yk.imag**2)
-                values[j] = (pxy.real**2 + pxy.imag**2) / (pxx * pyy)
+                # <= 1 by Cauchy-Schwarz (= 1 for K = 1); min() drops a rounding excess of an ulp
+                values[j] = min((pxy.real**2 + pxy.imag**2) / (pxx * pyy), 1.0)
 
     nw = _workers(nf)
     if nw == 1:

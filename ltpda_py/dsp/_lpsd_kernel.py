@@ -258,6 +258,9 @@ def _columns(
     w = work.w
     buf = work.rows(length)
     cols = buf[:2]
+    if _use_numba() and order <= 0:
+        _lpsd_numba.kernel_rows(w, m, order == 0, cols, _BLK)
+        return _Columns(cols, work.s1, work.s2)
     c, s = _phase_cos_sin(m, length, buf[2:])
     np.multiply(w, c, out=cols[0])
     np.multiply(w, s, out=cols[1])

@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover - numba is a dependency; kept for robust
     numba = None
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "kaiser", "relvar", "segment_products"]
+__all__ = ["HAVE_NUMBA", "kaiser", "kernel_rows", "relvar", "segment_products"]
 
 
 def _products(x, starts, u, v, out):  # pragma: no cover - compiled
@@ -311,3 +311,53 @@ def relvar(cols: np.ndarray, starts: np.ndarray) -> float:
     """
     return float(_relvar(np.ascontiguousarray(cols[0]), np.ascontiguousarray(cols[1]),
                          np.ascontiguousarray(starts, dtype=np.int64)))  # fmt: skip
+
+
+# --------------------------------------------------------------------------- kernel rows
+
+
+def _rows(w, theta, blk, demean, out):  # pragma: no cover - compiled
+    """``out[0] = w cos(theta n)``, ``out[1] = w sin(theta n)``, minus their means if ``demean``.
+
+    The phases as :func:`ltpda_py.dsp._lpsd_kernel._phase_cos_sin`: directly up to ``4 blk``
+    samples, above by angle addition on blocks of ``blk`` (one pass, no temporaries)."""
+    length = w.size
+    if length <= 4 * blk:
+        for n in range(length):
+            ph = theta * n
+            out[0, n] = w[n] * math.cos(ph)
+            out[1, n] = w[n] * math.sin(ph)
+    else:
+        cf = np.empty(blk)
+        sf = np.empty(blk)
+        for i in range(blk):
+            cf[i] = math.cos(theta * i)
+            sf[i] = math.sin(theta * i)
+        tb = theta * blk
+        for b in range(-(-length // blk)):
+            cc = math.cos(tb * b)
+            sc = math.sin(tb * b)
+            n0 = b * blk
+            for i in range(min(blk, length - n0)):
+                n = n0 + i
+                out[0, n] = w[n] * (cc * cf[i] - sc * sf[i])
+                out[1, n] = w[n] * (sc * cf[i] + cc * sf[i])
+    if demean:
+        for c in range(2):
+            acc = 0.0
+            for n in range(length):
+                acc += out[c, n]
+            mu = acc / length
+            for n in range(length):
+                out[c, n] -= mu
+
+
+if HAVE_NUMBA:
+    _rows = numba.njit(numba.void(_f8c, numba.float64, numba.int64, numba.boolean, numba.float64[:, ::1]),
+                       cache=True, nogil=True, boundscheck=False)(_rows)  # fmt: skip
+
+
+def kernel_rows(w: np.ndarray, m: float, demean: bool, out: np.ndarray, blk: int) -> None:
+    """Windowed cosine and sine rows of bin ``m`` (``theta = 2 pi m / L``) into ``out`` (2, L),
+    minus their means if ``demean`` (detrending of order 0)."""
+    _rows(w, 2.0 * np.pi * m / w.size, blk, bool(demean), out)
