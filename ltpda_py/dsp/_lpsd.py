@@ -48,7 +48,12 @@ is at least :math:`L` — strided views of the data, multiplied by the kernel
 rows in BLAS products without a copy — so the cost is :math:`\\sum_j K_j L_j`
 multiply–adds with no gather. Every product is kept below OpenBLAS's
 multi-threading threshold and vector dot products use ``numpy.einsum``: threaded
-BLAS calls of these narrow shapes stall on a busy machine. The loop over
+BLAS calls of these narrow shapes stall on a busy machine. With numba (the default,
+:data:`ltpda_py.dsp._lpsd_kernel._USE_NUMBA`) the segment sums, the kernel rows (detrending
+of order <= 0), the Kaiser window and the standard errors run in the compiled kernels of
+:mod:`ltpda_py.dsp._lpsd_numba` instead: the window bit for bit as :func:`~ltpda_py.dsp.windows.get_window`, the
+sums in another (vectorised) order, within 1e-12 relative of the numpy path (tested in
+``tests/dsp/test_lpsd_kernel.py``; about 3e-14 on white noise). The loop over
 frequencies can be shared between threads (``LTPDA_NUM_THREADS``, default 1);
 the results are bit-identical for any number of threads.
 """

@@ -7,6 +7,10 @@ least :math:`L` — strided views of the data, multiplied by the kernel rows in 
 without a copy — so the cost is :math:`\\sum_j K_j L_j` multiply–adds with no gather. Every
 product is kept below OpenBLAS's multi-threading threshold and vector dot products use
 ``numpy.einsum``: threaded BLAS calls of these narrow shapes stall on a busy machine.
+
+That is the numpy path. By default (:data:`_USE_NUMBA`, numba importable) the sums, the kernel
+rows for detrending of order <= 0 and the Kaiser window come from the compiled kernels of
+:mod:`ltpda_py.dsp._lpsd_numba`.
 """
 
 from __future__ import annotations

@@ -156,20 +156,38 @@ def _i0(x):  # pragma: no cover - compiled
     return math.exp(x) * _chbevl(32.0 / x - 2.0, _I0B) / math.sqrt(x)
 
 
-def _cheb_block(y, coef, b0, b1, b2, lo, hi):  # pragma: no cover - compiled
+def _cheb_block(y, coef, b0, b2, lo, hi):  # pragma: no cover - compiled
     """Chebyshev series (Cephes ``chbevl``) at ``y[lo:hi]`` into ``b0``/``b2``: the same operations
-    per element as the scalar recurrence, the elements stepped together (SIMD)."""
-    for j in range(lo, hi):
-        b0[j] = coef[0]
-        b1[j] = 0.0
-        b2[j] = 0.0
-    for i in range(1, coef.size):
-        c = coef[i]
-        for j in range(lo, hi):
-            t = b1[j]
-            b1[j] = b0[j]
-            b2[j] = t
-            b0[j] = y[j] * b0[j] - t + c
+    per element as the scalar recurrence, four elements stepped together in registers (SIMD)."""
+    nc = coef.size
+    j = lo
+    while j + 4 <= hi:
+        y0, y1, y2, y3 = y[j], y[j + 1], y[j + 2], y[j + 3]
+        p0 = p1 = p2 = p3 = coef[0]
+        q0 = q1 = q2 = q3 = 0.0
+        r0 = r1 = r2 = r3 = 0.0
+        for i in range(1, nc):
+            c = coef[i]
+            r0, r1, r2, r3 = q0, q1, q2, q3
+            q0, q1, q2, q3 = p0, p1, p2, p3
+            p0 = y0 * q0 - r0 + c
+            p1 = y1 * q1 - r1 + c
+            p2 = y2 * q2 - r2 + c
+            p3 = y3 * q3 - r3 + c
+        b0[j], b0[j + 1], b0[j + 2], b0[j + 3] = p0, p1, p2, p3
+        b2[j], b2[j + 1], b2[j + 2], b2[j + 3] = r0, r1, r2, r3
+        j += 4
+    while j < hi:
+        p0 = coef[0]
+        q0 = 0.0
+        r0 = 0.0
+        for i in range(1, nc):
+            r0 = q0
+            q0 = p0
+            p0 = y[j] * q0 - r0 + coef[i]
+        b0[j] = p0
+        b2[j] = r0
+        j += 1
 
 
 def _kaiser_half(m, denom, beta, out):  # pragma: no cover - compiled
@@ -182,7 +200,6 @@ def _kaiser_half(m, denom, beta, out):  # pragma: no cover - compiled
     t = np.empty(nb)
     y = np.empty(nb)
     b0 = np.empty(nb)
-    b1 = np.empty(nb)
     b2 = np.empty(nb)
     for j0 in range(0, m, nb):
         cnt = min(nb, m - j0)
@@ -200,8 +217,8 @@ def _kaiser_half(m, denom, beta, out):  # pragma: no cover - compiled
             y[j] = t[j] / 2.0 - 2.0
         for j in range(split, cnt):
             y[j] = 32.0 / t[j] - 2.0
-        _cheb_block(y, _I0A, b0, b1, b2, 0, split)
-        _cheb_block(y, _I0B, b0, b1, b2, split, cnt)
+        _cheb_block(y, _I0A, b0, b2, 0, split)
+        _cheb_block(y, _I0B, b0, b2, split, cnt)
         for j in range(split):
             out[j0 + j] = math.exp(t[j]) * (0.5 * (b0[j] - b2[j])) / ib
         for j in range(split, cnt):

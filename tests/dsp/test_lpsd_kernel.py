@@ -121,3 +121,21 @@ def test_numpy_path_keeps_the_stored_fingerprint_and_compiled_path_is_within_1e1
     np.testing.assert_array_equal(np.asarray(new.f), np.asarray(ref.f))
     np.testing.assert_allclose(np.asarray(new.y), np.asarray(ref.y), rtol=1e-12, atol=0)
     np.testing.assert_allclose(np.asarray(new.dy), np.asarray(ref.dy), rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("order", [-1, 0])
+def test_compiled_kernel_rows_agree_with_numpy_rows(order, monkeypatch) -> None:
+    """Phase by angle addition above 4096 samples, directly below; window and mean removal."""
+    for length, m in [(7, 1.0), (4096, 3.7), (4097, 12.25), (50000, 1.5), (123457, 40.9)]:
+        monkeypatch.setattr(_lpsd_kernel, "_USE_NUMBA", True)
+        a = _columns(m, length, "kaiser", 200.0, order, _Work()).cols.copy()
+        monkeypatch.setattr(_lpsd_kernel, "_USE_NUMBA", False)
+        b = _columns(m, length, "kaiser", 200.0, order, _Work()).cols.copy()
+        # independent oracle: the definition, with numpy's exp of the exact-integer phase
+        w = get_window("kaiser", length, psll=200.0)
+        e = w * np.exp(2j * np.pi * m * np.arange(length) / length)
+        ref = np.stack([e.real, e.imag])
+        if order == 0:
+            ref -= ref.mean(axis=1, keepdims=True)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(a, ref, rtol=0, atol=1e-11)
