@@ -27,6 +27,14 @@ except ImportError:  # pragma: no cover - numba is a dependency; kept for robust
     numba = None
     HAVE_NUMBA = False
 
+def _ro(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
+    """A read-only C-contiguous view (a copy only if needed): every kernel input has the type of a
+    frozen AO's data, so each kernel is compiled for one set of argument types."""
+    v = np.ascontiguousarray(a, dtype=dtype).view()
+    v.flags.writeable = False
+    return v
+
+
 __all__ = ["HAVE_NUMBA", "kaiser", "kernel_rows", "relvar", "segment_products"]
 
 
@@ -76,9 +84,8 @@ def _products(x, starts, u, v, out):  # pragma: no cover - compiled
 
 
 if HAVE_NUMBA:
-    _f8c = numba.types.Array(numba.float64, 1, "C", readonly=True)  # the data of a frozen AO
+    # compiled lazily on first use (one specialisation: the inputs are passed as read-only views)
     _products = numba.njit(
-        numba.void(_f8c, _f8c.copy(dtype=numba.int64), _f8c, _f8c, numba.float64[:, ::1]),
         cache=True, nogil=True, boundscheck=False, fastmath={"reassoc", "contract"},
     )(_products)  # fmt: skip
 
@@ -105,8 +112,7 @@ def segment_products(x: np.ndarray, starts: np.ndarray, cols: np.ndarray) -> np.
     if cols.shape[0] != 2 or st.size == 0 or st[0] < 0 or st[-1] + length > x.size:
         raise ValueError("segment_products: starts/cols do not fit the data")  # internal guard
     out = np.empty((st.size, 2))
-    _products(np.ascontiguousarray(x, dtype=np.float64), st, np.ascontiguousarray(cols[0]),
-              np.ascontiguousarray(cols[1]), out)  # fmt: skip
+    _products(_ro(x), _ro(st, np.int64), _ro(cols[0]), _ro(cols[1]), out)
     return out
 
 
@@ -229,8 +235,7 @@ if HAVE_NUMBA:
     _chbevl = numba.njit(cache=True, inline="always")(_chbevl)
     _i0 = numba.njit(cache=True, inline="always")(_i0)
     _cheb_block = numba.njit(cache=True, inline="always", boundscheck=False)(_cheb_block)
-    _kaiser_half = numba.njit("void(int64, float64, float64, float64[::1])", cache=True,
-                              nogil=True, boundscheck=False)(_kaiser_half)  # fmt: skip
+    _kaiser_half = numba.njit(cache=True, nogil=True, boundscheck=False)(_kaiser_half)
 
 
 def kaiser(n: int, alpha: float) -> np.ndarray:
@@ -240,7 +245,7 @@ def kaiser(n: int, alpha: float) -> np.ndarray:
     element by element against ``get_window`` in ``tests/dsp/test_lpsd_kernel.py``."""
     m = n // 2 + 1
     half = np.empty(m)
-    _kaiser_half(m, float(n), float(np.pi * alpha), half)
+    _kaiser_half(int(m), float(n), float(np.pi * alpha), half)
     w = np.empty(n)
     w[:m] = half
     tail = w[1:m][::-1]
@@ -307,8 +312,7 @@ def _relvar(u, v, starts):  # pragma: no cover - compiled
 if HAVE_NUMBA:
     _lag_dots = numba.njit(cache=True, inline="always", boundscheck=False,
                            fastmath={"reassoc", "contract"})(_lag_dots)  # fmt: skip
-    _relvar = numba.njit(numba.float64(_f8c, _f8c, _f8c.copy(dtype=numba.int64)), cache=True,
-                         nogil=True, boundscheck=False)(_relvar)  # fmt: skip
+    _relvar = numba.njit(cache=True, nogil=True, boundscheck=False)(_relvar)
 
 
 def relvar(cols: np.ndarray, starts: np.ndarray) -> float:
@@ -326,8 +330,7 @@ def relvar(cols: np.ndarray, starts: np.ndarray) -> float:
     float
         :math:`\\operatorname{Var}\\hat S / S^2` for Gaussian noise flat over the bin.
     """
-    return float(_relvar(np.ascontiguousarray(cols[0]), np.ascontiguousarray(cols[1]),
-                         np.ascontiguousarray(starts, dtype=np.int64)))  # fmt: skip
+    return float(_relvar(_ro(cols[0]), _ro(cols[1]), _ro(starts, np.int64)))
 
 
 # --------------------------------------------------------------------------- kernel rows
@@ -370,11 +373,10 @@ def _rows(w, theta, blk, demean, out):  # pragma: no cover - compiled
 
 
 if HAVE_NUMBA:
-    _rows = numba.njit(numba.void(_f8c, numba.float64, numba.int64, numba.boolean, numba.float64[:, ::1]),
-                       cache=True, nogil=True, boundscheck=False)(_rows)  # fmt: skip
+    _rows = numba.njit(cache=True, nogil=True, boundscheck=False)(_rows)
 
 
 def kernel_rows(w: np.ndarray, m: float, demean: bool, out: np.ndarray, blk: int) -> None:
     """Windowed cosine and sine rows of bin ``m`` (``theta = 2 pi m / L``) into ``out`` (2, L),
     minus their means if ``demean`` (detrending of order 0)."""
-    _rows(w, 2.0 * np.pi * m / w.size, blk, bool(demean), out)
+    _rows(_ro(w), float(2.0 * np.pi * m / w.size), int(blk), bool(demean), out)
