@@ -48,7 +48,12 @@ is at least :math:`L` — strided views of the data, multiplied by the kernel
 rows in BLAS products without a copy — so the cost is :math:`\\sum_j K_j L_j`
 multiply–adds with no gather. Every product is kept below OpenBLAS's
 multi-threading threshold and vector dot products use ``numpy.einsum``: threaded
-BLAS calls of these narrow shapes stall on a busy machine. The loop over
+BLAS calls of these narrow shapes stall on a busy machine. With numba (the default,
+:data:`ltpda_py.dsp._lpsd_kernel._USE_NUMBA`) the segment sums, the kernel rows (detrending
+of order <= 0), the Kaiser window and the standard errors run in the compiled kernels of
+:mod:`ltpda_py.dsp._lpsd_numba` instead: the window bit for bit as :func:`~ltpda_py.dsp.windows.get_window`, the
+sums in another (vectorised) order, within 1e-12 relative of the numpy path (tested in
+``tests/dsp/test_lpsd_kernel.py``; about 3e-14 on white noise). The loop over
 frequencies can be shared between threads (``LTPDA_NUM_THREADS``, default 1);
 the results are bit-identical for any number of threads.
 """
@@ -73,8 +78,10 @@ from ._lpsd_kernel import (  # noqa: F401  (re-exported: the kernel's historical
     _runs,
     _runs_cost,
     _segment_products,
+    _use_numba,
     _Work,
 )
+from ._lpsd_numba import relvar as _relvar_compiled
 from ._lpsd_plan import (  # noqa: F401  (re-exported: the plan's historical import path)
     LpsdPlan,
     _check_int,
@@ -232,7 +239,7 @@ def _estimate(
                 norm = 2.0 / (s.fs * col.s2) if scaling == "density" else 2.0 / col.s1**2
                 values[j] = pxx * norm
                 if relvar is not None:
-                    relvar[j] = lpsd_relvar(col.cols, starts)
+                    relvar[j] = _relvar_compiled(col.cols, starts) if _use_numba() else lpsd_relvar(col.cols, starts)
                 continue
             assert y is not None
             yk = _dft_segments(y, starts, col)
@@ -244,7 +251,8 @@ def _estimate(
                 values[j] = pxy / pxx
             else:
                 pyy = np.mean(yk.real**2 + yk.imag**2)
-                values[j] = (pxy.real**2 + pxy.imag**2) / (pxx * pyy)
+                # <= 1 by Cauchy-Schwarz (= 1 for K = 1); min() drops a rounding excess of an ulp
+                values[j] = min((pxy.real**2 + pxy.imag**2) / (pxx * pyy), 1.0)
 
     nw = _workers(nf)
     if nw == 1:
