@@ -28,9 +28,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = run_pipeline(ROOT / "pipelines" / "eh1_heater_experiment.py", {"mesh": args.mesh}, Path(tmp) / "run")
         objs = list(lp.load(out["file"]).values())
-        from ltpda_py.lpf import forces
+        from ltpda_py.lpf import exchange, forces
 
         forces._gains_cached.cache_clear()  # a cold replay recomputes the gains
+        for fn in (exchange.build_mesh, exchange.exchange_operators):
+            if hasattr(fn, "cache_clear"):
+                fn.cache_clear()
         cache = ResultCache(Path(tmp) / "cache")
         t = time.perf_counter()
         cold = replay_with(objs, cache=cache)
@@ -40,8 +43,8 @@ def main() -> None:
         t_warm = time.perf_counter() - t
     bad = [d for _, _, d in cold + warm if d]
     assert not bad, bad[:3]
-    print(f"EH1 replay of {len(objs)} objects: cold {t_cold:.2f} s, from the cache {t_warm:.2f} s "
-          f"-> {t_cold / t_warm:.1f}x; all bit-identical ({cache})")
+    print(f"EH1 replay of {len(objs)} objects (mesh {args.mesh} m): cold {t_cold:.2f} s, from the cache "
+          f"{t_warm:.2f} s -> {t_cold / t_warm:.1f}x; all bit-identical ({cache.hits} cache hits)")
     print(f"load average after: {os.getloadavg()}")
 
 
