@@ -252,7 +252,9 @@ def _estimate(
             else:
                 pyy = np.mean(yk.real**2 + yk.imag**2)
                 # <= 1 by Cauchy-Schwarz (= 1 for K = 1); min() drops a rounding excess of an ulp
-                values[j] = min((pxy.real**2 + pxy.imag**2) / (pxx * pyy), 1.0)
+                # (version 2; version 1 kept its value as computed, and old files replay it)
+                coh = (pxy.real**2 + pxy.imag**2) / (pxx * pyy)
+                values[j] = coh if s.v1_starts else min(coh, 1.0)
 
     nw = _workers(nf)
     if nw == 1:

@@ -15,6 +15,9 @@ rows for detrending of order <= 0 and the Kaiser window come from the compiled k
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from fractions import Fraction
 from typing import NamedTuple
 
@@ -31,8 +34,23 @@ __all__: list[str] = []
 _USE_NUMBA: bool = True
 
 
+_LOCAL = threading.local()
+
+
 def _use_numba() -> bool:
-    return _USE_NUMBA and _lpsd_numba.HAVE_NUMBA
+    return _USE_NUMBA and _lpsd_numba.HAVE_NUMBA and not getattr(_LOCAL, "numpy", False)
+
+
+@contextmanager
+def numpy_path() -> Iterator[None]:
+    """In this thread, compute with the numpy path: the arithmetic of version 1 of the LPSD
+    operations, which old files must replay bit for bit."""
+    previous = getattr(_LOCAL, "numpy", False)
+    _LOCAL.numpy = True
+    try:
+        yield
+    finally:
+        _LOCAL.numpy = previous
 
 
 def _window(win_name: str, length: int, psll: float | None) -> np.ndarray:

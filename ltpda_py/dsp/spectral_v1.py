@@ -29,14 +29,13 @@ import numpy as np
 from ..core.registry import operation
 from ..core.series import FrequencySeries, TimeSeries
 from ..core.units import DIMENSIONLESS, unit_div
-from . import _lpsd, _welch
+from . import _lpsd, _lpsd_kernel, _welch
 from ._spectral_args import _choice, _int, _opt_float, _opt_int, _overlap_arg, _window_arg, _window_name
 from .spectral import (
     _SCALING,
     _X,
     _XY,
     _asd_units,
-    _call,
     _cross_units,
     _lpsd_args,
     _pair,
@@ -45,6 +44,7 @@ from .spectral import (
     _series,
     _welch_setup,
 )
+from .spectral import _call as _call_v2
 
 __all__ = ["psd_v1", "asd_v1", "cpsd_v1", "tfe_v1", "cohere_v1", "mscohere_v1", "lpsd_v1", "lasd_v1",
            "lcpsd_v1", "ltfe_v1", "lcohere_v1"]
@@ -204,3 +204,12 @@ def lcohere_v1(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, 
     res = _call(_lpsd.lcohere, _XY(x, y), x.y, y.y, x.fs, v1_starts=True,
                 **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
     return _result(res, res.values, DIMENSIONLESS, x.fs, f"lcohere({x.name},{y.name})")
+
+
+def _call(kernel: Any, labels: dict[str, str], *args: Any, **kwargs: Any) -> Any:
+    """The kernel call of :func:`ltpda_py.dsp.spectral._call`, on the numpy path for the LPSD
+    family (version 1's arithmetic: the compiled kernels of version 2 sum in another order)."""
+    if kwargs.get("v1_starts"):
+        with _lpsd_kernel.numpy_path():
+            return _call_v2(kernel, labels, *args, **kwargs)
+    return _call_v2(kernel, labels, *args, **kwargs)

@@ -87,9 +87,10 @@ def test_the_fixtures_tell_version_1_from_version_2(old_spectra):
         if "drop_window_samples" in fn.__ltpda_op__.signature.parameters:
             args["drop_window_samples"] = False
         new = fn(**args)
-        if new.y.shape == stored.y.shape and np.array_equal(new.y, stored.y):
+        close = {"rtol": 1e-12, "atol": 0}  # v2's compiled LPSD kernels sum in another order
+        if new.y.shape == stored.y.shape and np.allclose(new.y, stored.y, **close):
             continue
-        if new.y.shape == stored.y.shape and np.array_equal(np.conjugate(new.y), stored.y):
+        if new.y.shape == stored.y.shape and np.allclose(np.conjugate(new.y), stored.y, **close):
             kinds.setdefault("conjugate", set()).add(op)
         elif op.startswith("l"):
             kinds.setdefault("lpsd starts", set()).add(op)
