@@ -29,7 +29,7 @@ from ..core.ao import frozen
 from ..core.errors import ShapeError, UnitError
 from ..core.estimate import ParameterEstimate, make_estimate
 from ..core.registry import operation
-from ..core.series import FrequencySeries, Series, TimeSeries, XYData
+from ..core.series import FrequencySeries, Series
 from ..core.units import parse_unit, unit_str
 from . import _expression
 
@@ -42,15 +42,9 @@ LIKELIHOODS: dict[str, Callable[..., Callable[[np.ndarray], float]]] = {}
 
 def axis_of(data: Any, argument: str) -> tuple[np.ndarray, Any, str]:
     """``(x values, x unit, variable name)`` of a series: t [s], f [Hz] or x [xunits]."""
-    import astropy.units as u
+    from ..dsp.fit import _axis
 
-    if isinstance(data, TimeSeries):
-        return data.t, u.s, "t"
-    if isinstance(data, FrequencySeries):
-        return np.asarray(data.f), u.Hz, "f"
-    if isinstance(data, XYData):
-        return np.asarray(data.x), data.xunits, "x"
-    raise TypeError(f"{argument}: expected a TimeSeries, FrequencySeries or XYData, got {type(data).__name__}")
+    return _axis(data, argument)
 
 
 def covariance(jw: np.ndarray, names: Sequence[str], *, scale: float = 1.0) -> tuple[np.ndarray, dict[str, Any]]:

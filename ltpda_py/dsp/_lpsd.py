@@ -83,6 +83,7 @@ from ._lpsd_kernel import (  # noqa: F401  (re-exported: the kernel's historical
 )
 from ._lpsd_numba import relvar as _relvar_compiled
 from ._lpsd_plan import (  # noqa: F401  (re-exported: the plan's historical import path)
+    Grid,
     LpsdPlan,
     _check_int,
     _check_olap,
@@ -106,7 +107,6 @@ __all__ = [
     "ltfe",
 ]
 
-Grid = Literal["ltpda", "paper"]
 Scaling = Literal["density", "spectrum"]
 Convention = Literal["ltpda", "scipy"]
 
