@@ -122,9 +122,12 @@ def cf_time_attrs(fs: float, t0: float, epoch: str | None, n: int) -> tuple[np.n
     ``scale_factor = 1 / fs`` and ``add_offset = t0``, so that a CF reader (xarray, netCDF
     tools) decodes ``t = t0 + k * (1 / fs)`` in s, with ``units = "seconds since <epoch>"`` when
     the series has an absolute epoch and ``units = "s"`` (relative time) when it has none.
+    The index returned is the array itself below :data:`TIME_CHUNK` samples and a zero-stride
+    stand-in of the right shape above (:func:`write_time_index` writes it from the length).
     """
     dtype = np.int32 if n < 2**31 else np.int64
-    index = np.arange(n, dtype=dtype)
+    # a long index is written by write_time_index() from its length alone: no array is made
+    index = np.arange(n, dtype=dtype) if n < TIME_CHUNK else np.broadcast_to(np.zeros((), dtype), (n,))
     attrs: dict[str, Any] = {
         "standard_name": "time", "long_name": "time", "axis": "T",
         "units": f"seconds since {cf_epoch(epoch)}" if epoch else "s",
@@ -144,20 +147,49 @@ TIME_CHUNK = 1 << 16
 def write_time_index(dset: Any, n: int) -> None:
     """Fill an int32 dataset (chunks of :data:`TIME_CHUNK`, filters shuffle + deflate) with 0..n-1.
 
-    Deflating 4 bytes per sample costs more than writing the data itself, but the byte planes
-    of a shuffled chunk of ``k = c * 2**16 + j`` are ``j & 255``, ``j >> 8`` (the same in every
-    chunk) and two constants (``c & 255``, ``c >> 8``). The deflate state after the common
-    planes is computed once and copied for each chunk, which then only compresses two constant
-    runs; the chunks are written with HDF5's direct chunk write. The result is byte-for-byte a
-    normal shuffle + deflate chunk (any reader decodes it).
+    Deflating 4 bytes per sample would cost more than writing the data itself, but the byte
+    planes of a shuffled chunk of ``k = c * 2**16 + j`` are ``j & 255``, ``j >> 8`` (the same
+    in every chunk) and two constant runs (``c & 255``, ``c >> 8``). Each chunk's zlib stream
+    is assembled from pieces computed once: the deflate blocks of the common planes, ended by
+    a full flush (byte-aligned, no reference to earlier bytes follows), the deflate blocks of
+    a run of 2**16 equal bytes for each value met (also independent, full flush), an empty
+    final block and the stream's Adler-32, computed in closed form for the runs. The result
+    is a standard shuffle + deflate chunk (any zlib inflates it; the tests check that it
+    inflates to the shuffled index), written with HDF5's direct chunk write.
     """
     import zlib
 
     j = np.arange(TIME_CHUNK, dtype=np.uint32)
     common = np.concatenate([(j & 0xFF).astype(np.uint8), (j >> 8).astype(np.uint8)]).tobytes()
-    base = zlib.compressobj(1)
-    head = base.compress(common)
+    head = b"\x78\x01" + _raw_deflate(common)
+    adler = zlib.adler32(common)
+    runs: dict[int, bytes] = {}
     for c in range((n + TIME_CHUNK - 1) // TIME_CHUNK):
-        comp = base.copy()
-        tail = comp.compress(bytes([c & 0xFF]) * TIME_CHUNK + bytes([(c >> 8) & 0xFF]) * TIME_CHUNK) + comp.flush()
-        dset.id.write_direct_chunk((c * TIME_CHUNK,), head + tail)
+        lo, hi = c & 0xFF, (c >> 8) & 0xFF
+        for v in (lo, hi):
+            if v not in runs:
+                runs[v] = _raw_deflate(bytes([v]) * TIME_CHUNK)
+        check = _adler32_run(_adler32_run(adler, lo, TIME_CHUNK), hi, TIME_CHUNK)
+        chunk = head + runs[lo] + runs[hi] + _FINAL_EMPTY_BLOCK + check.to_bytes(4, "big")
+        dset.id.write_direct_chunk((c * TIME_CHUNK,), chunk)
+
+
+# a final deflate block with fixed codes and no data: BFINAL = 1, BTYPE = 01, end-of-block
+_FINAL_EMPTY_BLOCK = b"\x03\x00"
+_ADLER_MOD = 65521
+
+
+def _raw_deflate(data: bytes) -> bytes:
+    """Raw deflate blocks of ``data`` (level 1), none final, ending byte-aligned (full flush)."""
+    import zlib
+
+    z = zlib.compressobj(1, zlib.DEFLATED, -15)
+    return z.compress(data) + z.flush(zlib.Z_FULL_FLUSH)
+
+
+def _adler32_run(adler: int, value: int, count: int) -> int:
+    """Adler-32 after ``count`` more bytes equal to ``value`` (RFC 1950), in closed form."""
+    a, b = adler & 0xFFFF, adler >> 16
+    b = (b + count * a + value * count * (count + 1) // 2) % _ADLER_MOD
+    a = (a + count * value) % _ADLER_MOD
+    return (b << 16) | a

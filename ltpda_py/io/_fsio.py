@@ -23,6 +23,7 @@ import re
 import stat
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from ..core.errors import FileWriteError
 
@@ -84,8 +85,10 @@ def stale_temporaries(target: Path) -> list[Path]:
     return out
 
 
-def write_atomic(target: Path, data: memoryview | bytes) -> None:
-    """Write ``data`` to ``target`` atomically (see the module docstring).
+def write_atomic(target: Path, data: memoryview | bytes | list[Any]) -> None:
+    """Write ``data`` (a buffer, or a list of buffers written in order) to ``target`` atomically.
+
+    See the module docstring.
 
     Raises
     ------
@@ -105,12 +108,13 @@ def write_atomic(target: Path, data: memoryview | bytes) -> None:
         for old in stale_temporaries(target):
             if old.name != Path(tmp).name:
                 old.unlink(missing_ok=True)
-        view = memoryview(data).cast("B")
-        while view.nbytes:
-            written = os.write(fd, view)
-            if written <= 0:  # pragma: no cover - os.write raises instead
-                raise OSError(errno.EIO, "write returned no progress")
-            view = view[written:]
+        for part in data if isinstance(data, (list, tuple)) else [data]:
+            view = memoryview(part).cast("B")
+            while view.nbytes:
+                written = os.write(fd, view)
+                if written <= 0:  # pragma: no cover - os.write raises instead
+                    raise OSError(errno.EIO, "write returned no progress")
+                view = view[written:]
         os.fchmod(fd, 0o666 & ~current_umask())
         os.replace(tmp, target)  # still locked: no cleaner can take it before the rename
     except BaseException as exc:

@@ -11,11 +11,13 @@ from ..core.canonical import dumps
 __all__ = ["FORMAT_VERSION", "READABLE_FORMATS", "ROOT", "MAX_DEPTH", "group_name", "legacy_group_name",
            "object_hash", "HASHED_ATTRS", "USERBLOCK", "userblock", "verify_userblock"]
 
-#: Format written. 2: CF unit spelling in ``units`` and astropy's in ``ltpda_units``, CF time
-#: coordinate, injective group names, member hashes of collections.
-FORMAT_VERSION = "2"
+#: Format written. 3: storage checksums (BLAKE3) of every stored array in ``data_checksums`` /
+#: blob ``checksum`` attributes, contiguous arrays without fletcher32, user block 2 (CRC-32 of
+#: everything but the large arrays' bytes). 2: CF unit spelling in ``units`` and astropy's in
+#: ``ltpda_units``, CF time coordinate, injective group names, member hashes of collections.
+FORMAT_VERSION = "3"
 #: Formats read. 1: astropy unit strings in ``units``, group names with only "/" escaped.
-READABLE_FORMATS = ("1", "2")
+READABLE_FORMATS = ("1", "2", "3")
 ROOT = "data"
 #: Deepest nesting of collections a file may have.
 MAX_DEPTH = 64
@@ -72,11 +74,20 @@ def userblock(image: memoryview) -> bytes:
 
 
 def verify_userblock(path: Any) -> bool | None:
-    """True if the file's checksum matches, False if it does not, None if it has no user block."""
+    """True if the file's checksum matches, False if it does not, None if it has no user block.
+
+    Format 3 files have user block 2 (:func:`._image.verify_userblock2`), format 2 files
+    user block 1: the CRC-32 and length of everything after it.
+    """
+    import os
     import zlib
+
+    from ._image import MAGIC2, verify_userblock2
 
     with open(path, "rb") as fh:
         head = fh.read(USERBLOCK)
+        if head.startswith(MAGIC2):
+            return verify_userblock2(fh, head, os.fstat(fh.fileno()).st_size)
         if not head.startswith(_UB_MAGIC):
             return None
         try:

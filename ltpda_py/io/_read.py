@@ -20,6 +20,7 @@ from ..core.canonical import blob_id
 from ..core.collection import Collection
 from ..core.errors import FileFormatError, LtpdaError, TamperError
 from ..core.history import History, Node
+from ._checksum import matches
 from ._layout import (
     BLOB_RE,
     BLOB_VAR_RE,
@@ -207,23 +208,45 @@ class _Reader:
         hashes = _json(attrs, "data_hashes", gpath, dict)
         complex_vars = set(_json(attrs, "complex_vars", gpath, list, "[]"))
         dtypes = _json(attrs, "dtypes", gpath, dict, "{}")
+        checksums = _json(attrs, "data_checksums", gpath, dict, "{}")
+        if self.fmt not in ("1", "2") and "data_checksums" not in attrs:
+            raise TamperError(f"object {attrs.get('name')!r} ({gpath}): storage checksums are missing")
         arrays: dict[str, np.ndarray] = {}
         for key, stored_hash in hashes.items():
             dtype = np.dtype(dtypes[key]) if key in dtypes else None
             if dtype is not None and dtype.kind not in "biufc":
                 raise FileFormatError(f"group {gpath}: array {key!r} has non-numeric dtype {dtype}")
-            if key in complex_vars:
-                arr = _complex(node[f"{key}_real"].values, node[f"{key}_imag"].values, dtype or np.dtype(complex))
+            names = [f"{key}_real", f"{key}_imag"] if key in complex_vars else [key]
+            parts = [node[n].values for n in names]
+            verified = [_check_stored(p, checksums.get(n), f"object {attrs.get('name')!r} ({gpath}): data array {n!r}")
+                        for n, p in zip(names, parts)]
+            if len(parts) == 2:
+                arr = _complex(parts[0], parts[1], dtype or np.dtype(complex))
             else:
-                arr = node[key].values
+                arr = parts[0]
             arr = np.asarray(arr, dtype=dtype if dtype is not None else arr.dtype, order="C")
-            if blob_id(arr) != stored_hash:
+            if not all(verified) and blob_id(arr) != stored_hash:
                 raise TamperError(f"object {attrs.get('name')!r} ({gpath}): data array {key!r} does not match "
                                   "its stored hash; the data were edited")
             arr.setflags(write=False)
             arrays[key] = arr
             self.arrays_by_hash[stored_hash] = arr
         return arrays
+
+
+def _check_stored(values: Any, stored: Any, where: str) -> bool:
+    """True if ``values`` match their stored checksum; False if there is none to check.
+
+    Raises TamperError (naming ``where``) on a mismatch; FileFormatError for an unknown
+    algorithm. Without a checkable checksum (format 1/2, or no ``blake3``) the caller
+    re-hashes the SHA-256 content id instead.
+    """
+    if not isinstance(values, np.ndarray) or values.dtype.kind not in "biufc":
+        return False  # not numeric: the content-id check refuses or reports it
+    result = matches(values, stored, where)
+    if result is False:
+        raise TamperError(f"{where} does not match its stored checksum; the data were edited or corrupted")
+    return bool(result)
 
 
 def _check_series_meta(attrs: dict[str, Any], gpath: str) -> None:
@@ -246,12 +269,16 @@ def _read_blobs(ds: _H5Group, arrays_by_hash: dict[str, np.ndarray], path: Path)
             raise FileFormatError(f"{path}: blob {vname} has non-numeric dtype {dtype}")
         if vname.endswith("_real"):
             bid = vname[1:-5]
-            arr = _complex(var.values, ds[f"b{bid}_imag"].values, dtype)
+            imag = ds[f"b{bid}_imag"]
+            verified = [_check_stored(v.values, v.attrs.get("checksum"), f"{path}: literal data blob {bid[:12]} ({n})")
+                        for v, n in ((var, "real part"), (imag, "imaginary part"))]
+            arr = _complex(var.values, imag.values, dtype)
         else:
             bid = vname[1:]
             arr = var.values
+            verified = [_check_stored(arr, var.attrs.get("checksum"), f"{path}: literal data blob {bid[:12]}")]
         arr = np.asarray(arr, dtype=dtype, order="C")
-        if blob_id(arr) != bid:
+        if not all(verified) and blob_id(arr) != bid:
             raise TamperError(f"{path}: literal data blob {bid[:12]} does not match its hash; it was edited")
         arr.setflags(write=False)
         blobs[bid] = arr

@@ -30,7 +30,6 @@ symlinks, stale temporaries, disk full).
 
 from __future__ import annotations
 
-import io
 import json
 import os
 from pathlib import Path
@@ -46,15 +45,16 @@ from ..core.history import Node, provenance_json
 from ..core.series import FrequencySeries, TimeSeries, XYData
 from ..core.units import parse_unit, unit_div, unit_mul, unit_str
 from ._cf import TIME_CHUNK, cf_time_attrs, cf_units_string, write_time_index
+from ._checksum import checksum
 from ._fsio import resolve_target, write_atomic
-from ._layout import FORMAT_VERSION, MAX_DEPTH, ROOT, USERBLOCK, group_name, userblock
+from ._image import RAW_MIN, SparseImage, segments, userblock_size
+from ._layout import FORMAT_VERSION, MAX_DEPTH, ROOT, group_name
 from ._layout import object_hash as _object_hash
 
 __all__ = ["save", "load", "read_blob", "FORMAT_VERSION"]
 
 _SECOND = parse_unit("s")
 _ROOT = ROOT
-_CHUNK = 1 << 20
 
 
 # ------------------------------------------------------------------------------------------
@@ -104,26 +104,35 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = True) -> P
     groups["blobs"], encoding["blobs"] = _blob_dataset(nodes.values(), stored_hashes)
     root = {"attrs": {"ltpda_py_format": FORMAT_VERSION, "root": _ROOT, "ltpda_py_version": _version(),
                       "Conventions": "CF-1.8"}, "vars": {}, "dims": {}}
-    image = io.BytesIO()
-    _write(image, {"": root, **groups}, encoding)
-    buffer = image.getbuffer()
-    buffer[:USERBLOCK] = userblock(buffer)
-    write_atomic(target, buffer)
+    ub = userblock_size(sum(bool(e.get("raw")) for enc in encoding.values() for e in enc.values()))
+    image = SparseImage()
+    raws = _write(image, {"": root, **groups}, encoding, ub)
+    try:
+        parts = segments(image, raws, ub)
+    except ValueError as exc:  # pragma: no cover - HDF5 never writes into the allocated ranges
+        raise LtpdaError(f"internal error assembling the file image of {path}: {exc}") from None
+    write_atomic(target, parts)
     return path
 
 
-def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, Any]]) -> None:
-    """Write the groups as netCDF4 through h5netcdf into ``target`` (a file object in memory).
+def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, Any]],
+           ub: int) -> list[tuple[int, np.ndarray]]:
+    """Write the groups as netCDF4 through h5netcdf into ``target`` (a :class:`SparseImage`).
 
     Each group is ``{"attrs": {...}, "dims": {name: size}, "vars": {name: (dims, values,
     attrs)}}``; variables that name a dimension are its coordinate. Writing group by group
     through h5netcdf directly avoids xarray's per-group overhead; the result is an ordinary
-    netCDF4 file that ``xarray.open_dataset(..., group=...)`` reads.
+    netCDF4 file that ``xarray.open_dataset(..., group=...)`` reads. Large arrays (encoding
+    ``raw``) are contiguous datasets whose space HDF5 allocates but does not write: their
+    ``(file offset, array)`` pairs are returned for :func:`._image.segments`.
     """
     import h5netcdf
     import h5py
 
-    with h5netcdf.File(target, "w", userblock_size=USERBLOCK) as f:
+    raws: list[tuple[int, np.ndarray]] = []
+    early = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    early.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
+    with h5netcdf.File(target, "w", userblock_size=ub) as f:
         for gpath, ds in groups.items():
             grp = f
             for part in gpath.split("/") if gpath else []:
@@ -135,23 +144,78 @@ def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, An
             for vname, (dims, values, attrs) in ordered:
                 dtype = h5py.string_dtype() if values.dtype.kind in "OU" else values.dtype
                 e = enc.get(vname, {})
-                options = {}
-                if e.get("chunksizes"):
-                    options = {"chunks": e["chunksizes"], "fletcher32": bool(e.get("fletcher32"))}
-                    if e.get("compression"):
-                        options.update(compression=e["compression"], compression_opts=e["compression_opts"],
-                                       shuffle=True)
                 if e.get("time_index"):  # CF time coordinate: written chunk by chunk, see _cf
                     v = grp.create_variable(vname, dims, dtype=np.int32, chunks=(TIME_CHUNK,), compression="gzip",
                                             compression_opts=1, shuffle=True)
                     write_time_index(v._h5ds, values.shape[0])
+                elif e.get("raw"):  # allocated, written in place by segments()
+                    v = grp.create_variable(vname, dims, dtype=dtype, fill_time="never", dcpl=early)
+                    raws.append((v._h5ds.id.get_offset(), values))
                 else:
+                    options = {}
+                    if e.get("compression"):
+                        options = {"chunks": e["chunksizes"], "compression": e["compression"],
+                                   "compression_opts": e["compression_opts"], "shuffle": True}
                     v = grp.create_variable(vname, dims, dtype=dtype, **options)
                     v[...] = values.astype(object) if values.dtype.kind == "U" else values
-                for key, value in attrs.items():
-                    v.attrs[key] = value
-            for key, value in ds["attrs"].items():
-                grp.attrs[key] = value
+                _set_attrs(v.attrs, attrs)
+            _set_attrs(grp.attrs, ds["attrs"])
+    return raws
+
+
+class _Deferred:
+    """An attribute whose value (storage checksums) is computed on a worker thread.
+
+    ``{name: future}`` becomes the canonical JSON ``{name: "blake3:..."}`` when the attribute
+    is written; a lone entry named ``""`` becomes its checksum text. Absent checksums (no
+    ``blake3``) are left out: the attribute is then ``"{}"``, or is not written at all.
+    """
+
+    __slots__ = ("futures",)
+
+    def __init__(self, futures: dict[str, Any]) -> None:
+        self.futures = futures
+
+    def value(self) -> str | None:
+        done = {k: f.result() for k, f in self.futures.items()}
+        done = {k: c for k, c in done.items() if c is not None}
+        if list(self.futures) == [""]:
+            return done.get("")
+        return dumps(done)
+
+
+def _set_attrs(target: Any, attrs: dict[str, Any]) -> None:
+    for key, value in attrs.items():
+        if isinstance(value, _Deferred):
+            value = value.value()
+            if value is None:
+                continue
+        target[key] = value
+
+
+_POOL: Any = None
+
+
+def _drop_pool() -> None:  # a forked child has no worker thread: make a new pool there
+    global _POOL
+    _POOL = None
+
+
+os.register_at_fork(after_in_child=_drop_pool)
+
+
+def _checksum_later(values: np.ndarray) -> Any:
+    """A future of ``checksum(values)``: large arrays on a worker thread (BLAKE3 releases the GIL)."""
+    global _POOL
+    from concurrent.futures import Future, ThreadPoolExecutor
+
+    if values.nbytes < RAW_MIN:
+        done: Future = Future()
+        done.set_result(checksum(values))
+        return done
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ltpda-checksum")
+    return _POOL.submit(checksum, values)
 
 
 def _group(attrs: dict[str, Any], variables: dict[str, tuple] | None = None) -> dict[str, Any]:
@@ -222,6 +286,7 @@ def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: di
     variables: dict[str, tuple] = {}
     enc: dict[str, Any] = {}
     data_hashes: dict[str, str] = {}
+    checksums: dict[str, str] = {}
     arrays = obj._data_arrays()
     dims = _dims(obj, arrays)
     main_units = getattr(obj, "units", None)
@@ -243,14 +308,15 @@ def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: di
             var_attrs = {"units": cf_units_string(obj.xunits)}
         elif key in ("enbw",):
             var_attrs = {"units": "Hz", "long_name": "equivalent noise bandwidth"}
-        parts = [(key, arr)] if arr.dtype.kind != "c" else [(f"{key}_real", arr.real), (f"{key}_imag", arr.imag)]
-        for vname, values in parts:
+        for vname, values in _stored_parts(key, arr):
             variables[vname] = (dims[key], values, var_attrs)
             enc[vname] = _encoding(values)
+            checksums[vname] = _checksum_later(values)
     if has_units:
         attrs["units"] = cf_units
         attrs["ltpda_units"] = unit_str(main_units)
     attrs["data_hashes"] = dumps(data_hashes)
+    attrs["data_checksums"] = _Deferred(checksums)  # computed while HDF5 writes the metadata
     attrs["complex_vars"] = json.dumps([k for k, a in arrays.items() if a.dtype.kind == "c"])
     attrs["dtypes"] = dumps({k: a.dtype.str for k, a in arrays.items()})
     attrs["meta"] = dumps(obj._meta())
@@ -262,7 +328,7 @@ def _object_groups(obj: Any, gpath: str, groups: dict, encoding: dict, nodes: di
         index, tattrs = cf_time_attrs(obj.fs, obj.t0, obj.epoch, len(obj))
         variables["time"] = (("time",), index, tattrs)
         big = TIME_CHUNK <= index.size < 2**31
-        small = {**_encoding(index), "compression": "gzip", "compression_opts": 1}
+        small = {"chunksizes": (max(1, index.size),), "compression": "gzip", "compression_opts": 1}
         enc["time"] = {"time_index": True} if big else small
         attrs["time_coordinate"] = "t = t0 + k / fs (s)"
     groups[gpath] = _group(attrs, variables)
@@ -321,11 +387,16 @@ def _dims(obj: Any, arrays: dict[str, np.ndarray]) -> dict[str, tuple[str, ...]]
     return out
 
 
+def _stored_parts(key: str, arr: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """The variables an array is stored as (C-contiguous): itself, or its real and imaginary parts."""
+    if arr.dtype.kind != "c":
+        return [(key, np.ascontiguousarray(arr))]
+    return [(f"{key}_real", np.ascontiguousarray(arr.real)), (f"{key}_imag", np.ascontiguousarray(arr.imag))]
+
+
 def _encoding(arr: np.ndarray) -> dict[str, Any]:
-    if arr.ndim == 0 or arr.size == 0:
-        return {}
-    chunks = tuple(min(n, max(1, _CHUNK // max(1, arr.size // n))) for n in arr.shape)
-    return {"fletcher32": True, "chunksizes": chunks}
+    """Storage of one numeric array: contiguous; at least RAW_MIN bytes: written in place."""
+    return {"raw": True} if arr.ndim and arr.nbytes >= RAW_MIN else {}
 
 
 def _history_dataset(nodes: list[Node]) -> Any:
@@ -353,12 +424,10 @@ def _blob_dataset(nodes: Any, hashes: dict[str, str]) -> tuple[Any, dict[str, An
             if bid in hashes:
                 aliases[bid] = hashes[bid]
                 continue
-            parts = [("", arr)] if arr.dtype.kind != "c" else [("_real", arr.real), ("_imag", arr.imag)]
-            for suffix, values in parts:
-                vname = f"b{bid}{suffix}"
-                data[vname] = (tuple(f"b{bid}_dim{i}" for i in range(arr.ndim)), values,
-                               {"dtype": arr.dtype.str})
-                enc[vname] = _encoding(values)
+            for part, values in _stored_parts(f"b{bid}", arr):
+                attrs = {"dtype": arr.dtype.str, "checksum": _Deferred({"": _checksum_later(values)})}
+                data[part] = (tuple(f"b{bid}_dim{i}" for i in range(arr.ndim)), values, attrs)
+                enc[part] = _encoding(values)
     return _group({"aliases": dumps(aliases)}, data), enc
 
 

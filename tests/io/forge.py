@@ -80,9 +80,21 @@ def reseal_group(group, renamed: dict[str, str] | None = None) -> str:
                 arr = np.ascontiguousarray(group[key][()], dtype=dtypes.get(key))
             hashes[key] = blob_id(arr)
         group.attrs["data_hashes"] = json.dumps(hashes, sort_keys=True, separators=(",", ":"))
+        if "data_checksums" in attrs:  # format 3: the storage checksums of the stored variables
+            group.attrs["data_checksums"] = json.dumps(storage_checksums(group, hashes, complex_vars),
+                                                       sort_keys=True, separators=(",", ":"))
     new = object_hash(_attrs(group))
     group.attrs["object_hash"] = new
     return new
+
+
+def storage_checksums(group, keys, complex_vars) -> dict[str, str]:
+    """The format-3 storage checksums of an object group's variables, computed anew."""
+    from ltpda_py.io._checksum import checksum
+
+    names = [n for k in keys for n in ([f"{k}_real", f"{k}_imag"] if k in complex_vars else [k])]
+    out = {n: checksum(group[n][()]) for n in names}
+    return {n: c for n, c in out.items() if c is not None}
 
 
 def reseal(path) -> None:

@@ -346,11 +346,11 @@ def test_format_1_file_swapped_members_still_detected(repo_root, tmp_path):
         lp.load(bad)
 
 
-def test_resaved_file_is_format_2(tmp_path, repo_root):
+def test_resaved_file_is_format_3(tmp_path, repo_root):
     coll = lp.load(repo_root / "tests" / "data" / "format1_sample.nc")
     lp.save(coll, tmp_path / "f2.nc")
     with h5py.File(tmp_path / "f2.nc", "r") as f:
-        assert f.attrs["ltpda_py_format"] == "2"
+        assert f.attrs["ltpda_py_format"] == "3"
         assert json.loads(f["data"].attrs["member_hashes"]).keys() == {"asd", "a/b", "gain", "doubled"}
     back = lp.load(tmp_path / "f2.nc")
     assert {k: v.history.id for k, v in back.items()} == {k: v.history.id for k, v in coll.items()}

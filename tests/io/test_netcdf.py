@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 import xarray as xr
 from conftest import build_chain
+from forge import storage_checksums
 
 import ltpda_py as lp
 import ltpda_py.io.netcdf as netcdf_module
@@ -191,12 +192,19 @@ def test_complex_data_stored_as_real_and_imag(tmp_path):
         np.testing.assert_array_equal(ds["y_imag"].values, [2.0, -4.0])
 
 
-def test_fletcher32_checksums_enabled(saved_chain):
-    path, _ = saved_chain
+def test_every_stored_array_has_a_storage_checksum(saved_chain):
+    """Format 3: each data variable and each blob carries its BLAKE3 checksum (no fletcher32)."""
+    from ltpda_py.io._checksum import checksum
+
+    path, obj = saved_chain
     with h5py.File(path, "r") as f:
-        assert f["data/y"].fletcher32
+        assert f.attrs["ltpda_py_format"] == "3"
+        stored = json.loads(f["data"].attrs["data_checksums"])
+        assert set(stored) == {"y", "dy"}
+        assert stored["y"] == checksum(np.asarray(obj.y)) and stored["y"].startswith("blake3:")
+        assert not f["data/y"].fletcher32 and f["data/y"].chunks is None
         blobs = [k for k in f["blobs"] if k.startswith("b") and "_dim" not in k]
-        assert blobs and all(f["blobs"][k].fletcher32 for k in blobs)
+        assert blobs and all(f["blobs"][k].attrs["checksum"] == checksum(f["blobs"][k][()]) for k in blobs)
 
 
 # ---------------------------------------------------------------------------- atomic writes
@@ -369,7 +377,9 @@ def test_tampered_derived_data_and_hash_caught_by_replay(saved_chain, tmp_path):
         f["data"].attrs["data_hashes"] = json.dumps(
             {"y": blob_id(new), "dy": json.loads(f["data"].attrs["data_hashes"])["dy"]}
         )
-        # a thorough tamperer also rewrites the object hash: only replay can catch that
+        # a thorough tamperer also rewrites the storage checksum and the object hash: only replay
+        # can catch that
+        f["data"].attrs["data_checksums"] = json.dumps(storage_checksums(f["data"], ["y", "dy"], set()))
         f["data"].attrs["object_hash"] = _object_hash(dict(f["data"].attrs))
     back = lp.load(path)
     with pytest.raises(lp.ReplayError, match=obj.history.id[:12]):
@@ -449,10 +459,10 @@ def test_garbage_and_foreign_files(tmp_path):
 
 
 def test_bit_rot_in_chunk_caught(saved_chain, tmp_path):
-    """Flip a byte inside the stored data chunk (below HDF5): fletcher32 or the hash catches it."""
+    """Flip a byte inside the stored data (below HDF5): the CRC-32 or the storage checksum catches it."""
     path, _obj = saved_chain
     with h5py.File(path, "r") as f:
-        offset = f["data/y"].id.get_chunk_info(0).byte_offset
+        offset = f["data/y"].id.get_offset()
     raw = bytearray(path.read_bytes())
     raw[offset + 8] ^= 0x40
     path.write_bytes(bytes(raw))

@@ -1,0 +1,209 @@
+"""Format 3 storage (issue 15): storage checksums, arrays written in place, user block 2.
+
+Oracles: the format-2 file written by the previous writer (same data and history ids as a
+fresh build), zlib's own inflate for the hand-assembled time-coordinate chunks, h5py's read of
+what was written, and the SHA-256 content ids for the fallback without ``blake3``.
+"""
+
+from __future__ import annotations
+
+import json
+import zlib
+
+import h5py
+import numpy as np
+import pytest
+from format2_fixture import FILE as FORMAT2_FILE
+from format2_fixture import build
+
+import ltpda_py as lp
+import ltpda_py.io._checksum as checksum_module
+import ltpda_py.io.netcdf as netcdf_module
+from ltpda_py.io._cf import TIME_CHUNK, write_time_index
+from ltpda_py.io._image import SparseImage
+
+
+def _flat(coll, prefix=""):
+    out = {}
+    for key, member in coll.items():
+        if isinstance(member, lp.Collection):
+            out.update(_flat(member, f"{prefix}{key}/"))
+        else:
+            out[prefix + key] = member
+    return out
+
+
+def test_format_2_file_loads_with_the_same_data_and_ids():
+    with h5py.File(FORMAT2_FILE, "r") as f:
+        assert f.attrs["ltpda_py_format"] == "2" and f["data/x/y"].fletcher32
+    loaded, fresh = _flat(lp.load(FORMAT2_FILE)), _flat(build())
+    assert loaded.keys() == fresh.keys()
+    for key, obj in fresh.items():
+        assert loaded[key].history.id == obj.history.id, key
+        for name, arr in obj._data_arrays().items():
+            assert loaded[key]._data_arrays()[name].tobytes() == arr.tobytes(), (key, name)
+
+
+def test_format_2_file_still_detects_a_flipped_data_byte(tmp_path):
+    bad = tmp_path / "f2.nc"
+    raw = bytearray(FORMAT2_FILE.read_bytes())
+    with h5py.File(FORMAT2_FILE, "r") as f:
+        offset = f["data/x/y"].id.get_chunk_info(0).byte_offset
+    raw[offset + 100] ^= 0x10
+    bad.write_bytes(bytes(raw))
+    with pytest.raises(lp.FileFormatError, match="checksum does not match"):  # fletcher32, in the probe
+        lp.load(bad)
+
+
+@pytest.fixture
+def small_raw(monkeypatch):
+    """Arrays of 1 KiB and more are written in place (as 1 MiB arrays are), to keep files small."""
+    monkeypatch.setattr(netcdf_module, "RAW_MIN", 1024)
+
+
+def _big(n=4000, name="big"):
+    return lp.TimeSeries(np.random.default_rng(5).standard_normal(n), fs=4.0, units="m", name=name)
+
+
+def test_large_arrays_are_listed_in_the_user_block_and_written_in_place(tmp_path, small_raw):
+    ts = _big()
+    path = lp.save(ts, tmp_path / "a.nc")
+    head = path.read_bytes()[:512].split(b"\n")
+    assert head[0] == b"ltpda_py userblock 2" and head[2] == b"raw 1"
+    offset, length = (int(v) for v in head[3].split())
+    with h5py.File(path, "r") as f:
+        assert f["data/y"].id.get_offset() == offset and length == ts.y.nbytes
+        assert f["data/y"].chunks is None and not f["data/y"].fletcher32
+    assert path.read_bytes()[offset : offset + length] == ts.y.tobytes()
+    back = lp.load(path)
+    assert back.y.tobytes() == ts.y.tobytes() and back.history.id == ts.history.id
+
+
+@pytest.mark.parametrize("where", [0, 1, 3999 * 8 + 7])
+def test_flipped_byte_in_a_large_array_names_the_object(tmp_path, small_raw, where):
+    path = lp.save(_big(name="sensor"), tmp_path / "a.nc")
+    with h5py.File(path, "r") as f:
+        offset = f["data/y"].id.get_offset()
+    raw = bytearray(path.read_bytes())
+    raw[offset + where] ^= 0x01
+    path.write_bytes(bytes(raw))
+    with pytest.raises(lp.TamperError, match="'sensor'.*'y'.*checksum"):
+        lp.load(path)
+
+
+def test_edited_range_list_or_truncation_is_refused(tmp_path, small_raw):
+    path = lp.save(_big(), tmp_path / "a.nc")
+    good = path.read_bytes()
+    edited = good.replace(b"\nraw 1\n", b"\nraw 0\n", 1)
+    assert edited != good
+    path.write_bytes(edited)  # the CRC no longer matches: probe, then the checksums decide
+    back = lp.load(path)  # nothing but the list changed: everything still verifies
+    assert back.y.tobytes() == _big().y.tobytes()
+    path.write_bytes(good[:-100])
+    with pytest.raises(lp.FileFormatError):
+        lp.load(path)
+
+
+def test_unknown_checksum_algorithm_is_refused(tmp_path):
+    path = lp.save(_big(), tmp_path / "a.nc")
+    with h5py.File(path, "r+") as f:
+        stored = json.loads(f["data"].attrs["data_checksums"])
+        f["data"].attrs["data_checksums"] = json.dumps({k: "md5:" + v.split(":")[1] for k, v in stored.items()})
+    with pytest.raises(lp.FileFormatError, match="unknown algorithm 'md5'"):
+        lp.load(path)
+
+
+def test_missing_checksums_in_format_3_are_reported(tmp_path):
+    path = lp.save(_big(name="q"), tmp_path / "a.nc")
+    with h5py.File(path, "r+") as f:
+        del f["data"].attrs["data_checksums"]
+    with pytest.raises(lp.TamperError, match="'q'.*storage checksums are missing"):
+        lp.load(path)
+
+
+# ------------------------------------------------------------------ without the blake3 package
+
+
+def test_without_blake3_files_are_written_and_verified_by_content_id(tmp_path, monkeypatch, small_raw):
+    monkeypatch.setattr(checksum_module, "_blake3", None)
+    ts = _big(name="plain")
+    path = lp.save(lp.Collection({"plain": ts, "spec": lp.spectral.psd(ts, window=np.hanning(64)).with_name("spec")},
+                                 name="c"), tmp_path / "a.nc")
+    with h5py.File(path, "r") as f:
+        assert f["data/plain"].attrs["data_checksums"] == "{}"
+        assert all("checksum" not in f["blobs"][k].attrs for k in f["blobs"] if "_dim" not in k)
+    assert lp.load(path)["plain"].y.tobytes() == ts.y.tobytes()
+    with h5py.File(path, "r") as f:
+        offset = f["data/plain/y"].id.get_offset()
+    raw = bytearray(path.read_bytes())
+    raw[offset + 5] ^= 0x20
+    path.write_bytes(bytes(raw))
+    with pytest.raises(lp.TamperError, match="'plain'.*'y'.*stored hash"):
+        lp.load(path)
+
+
+def test_file_with_blake3_checksums_verifies_without_blake3(tmp_path, monkeypatch, small_raw):
+    ts = _big(name="b3")
+    path = lp.save(ts, tmp_path / "a.nc")
+    monkeypatch.setattr(checksum_module, "_blake3", None)
+    assert lp.load(path).history.id == ts.history.id  # verified by the SHA-256 content id
+    with h5py.File(path, "r") as f:
+        offset = f["data/y"].id.get_offset()
+    raw = bytearray(path.read_bytes())
+    raw[offset] ^= 0x01
+    path.write_bytes(bytes(raw))
+    with pytest.raises(lp.TamperError, match="'b3'.*'y'"):
+        lp.load(path)
+
+
+def test_checksum_is_blake3_of_dtype_shape_and_bytes():
+    blake3 = pytest.importorskip("blake3")
+    arr = np.arange(12.0).reshape(3, 4)
+    expected = blake3.blake3(b"<f8|(3, 4)|" + arr.tobytes()).hexdigest()
+    assert checksum_module.checksum(arr) == "blake3:" + expected
+    assert checksum_module.checksum(arr.T) != checksum_module.checksum(arr)  # shape and order count
+    big = np.random.default_rng(1).standard_normal(300_000)  # two threads above 1 MiB: same digest
+    assert checksum_module.checksum(big) == "blake3:" + blake3.blake3(b"<f8|(300000,)|" + big.tobytes()).hexdigest()
+
+
+# ------------------------------------------------------------------ time coordinate, image
+
+
+class _Chunks:
+    def __init__(self):
+        self.chunks = {}
+        self.id = self
+
+    def write_direct_chunk(self, offset, data):
+        self.chunks[offset[0]] = data
+
+
+@pytest.mark.parametrize("c", [0, 1, 255, 256, 257, 32767])
+def test_time_index_chunks_inflate_to_the_shuffled_index(c):
+    sink = _Chunks()
+    write_time_index(sink, (c + 1) * TIME_CHUNK)
+    k = np.arange(c * TIME_CHUNK, (c + 1) * TIME_CHUNK, dtype="<i4")
+    assert zlib.decompress(sink.chunks[c * TIME_CHUNK]) == k.view(np.uint8).reshape(-1, 4).T.tobytes()
+
+
+def test_long_time_coordinate_reads_back(tmp_path):
+    n = 3 * TIME_CHUNK + 17
+    ts = lp.TimeSeries(np.zeros(n), fs=8.0, t0=2.0, units="m", name="t")
+    path = lp.save(ts, tmp_path / "t.nc")
+    with h5py.File(path, "r") as f:
+        np.testing.assert_array_equal(f["data/time"][()], np.arange(n))
+
+
+def test_sparse_image_reads_back_what_was_written_and_zeros_elsewhere():
+    img = SparseImage()
+    img.seek(10)
+    img.write(b"abcdef")
+    img.seek(12)
+    img.write(b"XY")
+    img.seek(30)
+    img.write(b"z")
+    img.seek(8)
+    assert img.read(10) == b"\0\0abXYef\0\0"
+    img.truncate(13)
+    img.seek(0)
+    assert img.read(100) == bytes(10) + b"abX"
