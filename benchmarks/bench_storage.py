@@ -4,7 +4,9 @@ What is timed (best of N, the two alternating so that both see the same machine)
 
 * ltpda_py: ``lp.save(ts, path)`` then ``lp.load(path)`` of a 1e7-sample float64 TimeSeries
   (80 MB), with every integrity check of the format (storage checksum of every array,
-  node ids, object hashes, the user block's CRC-32 of the metadata);
+  node ids, object hashes, the user block's CRC-32 of the metadata). Each repeat saves a new
+  object (made before the timer starts), so the save computes its checksums (a second save of
+  the same object would reuse them);
 * raw h5py: ``create_dataset("y", data=y)`` in a new file, then ``f["y"][()]``: no checksum,
   no metadata, no atomic replace.
 
@@ -45,11 +47,13 @@ def main() -> None:
     args = parser.parse_args()
 
     y = np.random.default_rng(2).standard_normal(args.n)
-    ts = lp.TimeSeries(y, fs=10.0, units="m", name="big")
     tmp = Path(tempfile.mkdtemp(prefix="bench_storage_"))
     path, raw = tmp / "big.nc", tmp / "raw.h5"
 
     def lib() -> tuple[float, float, lp.TimeSeries]:
+        nonlocal ts
+        # a new object each time (not timed): its first save computes its storage checksums
+        ts = lp.TimeSeries(y, fs=10.0, units="m", name="big")
         t0 = time.perf_counter()
         lp.save(ts, path)
         t1 = time.perf_counter()
@@ -65,6 +69,7 @@ def main() -> None:
             out = f["y"][()]
         return t1 - t0, time.perf_counter() - t1, out
 
+    ts = None
     load_before = os.getloadavg()
     lib(), h5()  # warm up (imports, page cache)
     best_lib, best_h5 = (np.inf, 0.0, 0.0), (np.inf, 0.0, 0.0)

@@ -15,13 +15,15 @@ module does not know is refused (:class:`~ltpda_py.FileFormatError`).
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
 
+from ..core.buffers import is_locked
 from ..core.errors import FileFormatError
 
-__all__ = ["available", "checksum", "matches", "ALGORITHM"]
+__all__ = ["available", "checksum", "remember", "matches", "later", "ALGORITHM"]
 
 ALGORITHM = "blake3"
 
@@ -44,14 +46,42 @@ def _bytes(arr: np.ndarray) -> memoryview:
     return memoryview(data).cast("B") if data.size else memoryview(b"")
 
 
+# checksums of read-only arrays (the arrays of analysis objects), by id, dropped with the array
+_CACHE: dict[int, tuple[Any, str]] = {}
+
+
 def checksum(arr: np.ndarray) -> str | None:
-    """The storage checksum of ``arr`` (``"blake3:<hex>"``), or None without ``blake3``."""
+    """The storage checksum of ``arr`` (``"blake3:<hex>"``), or None without ``blake3``.
+
+    Checksums of locked arrays (the arrays of analysis objects, which nobody can write:
+    :mod:`ltpda_py.core.buffers`) are remembered, so saving an object a second time does not
+    hash its arrays again.
+    """
     if _blake3 is None:
         return None
+    hit = _CACHE.get(id(arr))
+    if hit is not None and hit[0]() is arr:
+        return hit[1]
     raw = _bytes(arr)
     h = _blake3.blake3(f"{arr.dtype.str}|{arr.shape}|".encode(), max_threads=2 if raw.nbytes >= _THREADED else 1)
     h.update(raw)
-    return f"{ALGORITHM}:{h.hexdigest()}"
+    out = f"{ALGORITHM}:{h.hexdigest()}"
+    remember(arr, out)
+    return out
+
+
+def remember(arr: np.ndarray, value: str) -> None:
+    """Record ``value`` as the checksum of ``arr`` if nobody can write ``arr``."""
+    if _blake3 is None or not is_locked(arr):
+        return
+    import weakref
+
+    key = id(arr)
+    try:
+        ref = weakref.ref(arr, lambda _r, k=key: _CACHE.pop(k, None))
+    except TypeError:  # pragma: no cover - ndarrays support weak references
+        return
+    _CACHE[key] = (ref, value)
 
 
 def matches(arr: np.ndarray, stored: Any, where: str) -> bool | None:
@@ -79,3 +109,35 @@ def matches(arr: np.ndarray, stored: Any, where: str) -> bool | None:
     if _blake3 is None:
         return None
     return checksum(arr) == stored
+
+
+_POOL: Any = None
+
+
+def _drop_pool() -> None:  # a forked child has no worker thread: it makes its own pool
+    global _POOL
+    _POOL = None
+
+
+os.register_at_fork(after_in_child=_drop_pool)
+
+
+def later(func: Any, *args: Any, size: int = 0) -> Any:
+    """A future of ``func(*args)``: on a worker thread when ``size`` (bytes) is at least 1 MiB.
+
+    BLAKE3 and SHA-256 release the GIL on large buffers, so the checksums of large arrays are
+    computed while the calling thread goes on with the HDF5 metadata. Small work runs at once.
+    """
+    global _POOL
+    from concurrent.futures import Future, ThreadPoolExecutor
+
+    if size < _THREADED:
+        done: Future = Future()
+        try:
+            done.set_result(func(*args))
+        except BaseException as exc:
+            done.set_exception(exc)
+        return done
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ltpda-checksum")
+    return _POOL.submit(func, *args)

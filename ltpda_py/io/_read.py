@@ -20,7 +20,7 @@ from ..core.canonical import blob_id
 from ..core.collection import Collection
 from ..core.errors import FileFormatError, LtpdaError, TamperError
 from ..core.history import History, Node
-from ._checksum import matches
+from ._checksum import later, matches
 from ._layout import (
     BLOB_RE,
     BLOB_VAR_RE,
@@ -78,9 +78,12 @@ def _read(handle: Any, path: Path) -> Any:
     if fmt not in READABLE_FORMATS or "history" not in handle or ROOT not in handle:
         raise FileFormatError(f"{path}: not an ltpda_py file (format {fmt!r})")
     reader = _Reader(fmt)
-    objects_raw = reader.objects(root[ROOT], ROOT, 0)
-    blobs = _read_blobs(root["blobs"], reader.arrays_by_hash, path)
-    nodes = _read_nodes(root["history"], blobs, path)
+    try:
+        objects_raw = reader.objects(root[ROOT], ROOT, 0)
+        blobs = _read_blobs(root["blobs"], reader.arrays_by_hash, path)
+        nodes = _read_nodes(root["history"], blobs, path)
+    finally:  # the data arrays were checked meanwhile (worker thread); their errors come first
+        reader.verify()
     return _build(objects_raw, nodes, str(path))
 
 
@@ -163,6 +166,15 @@ class _Reader:
         self.fmt = fmt
         self.group_name = group_name if fmt != "1" else legacy_group_name
         self.arrays_by_hash: dict[str, np.ndarray] = {}
+        self.pending: list[Any] = []  # verifications of the data arrays (futures)
+
+    def verify(self) -> None:
+        """Wait for every data array's verification; raise the first failure, in file order."""
+        errors = [f.exception() for f in self.pending]
+        self.pending = []
+        for exc in errors:
+            if exc is not None:
+                raise exc
 
     def objects(self, node: _H5Group, gpath: str, depth: int) -> dict[str, Any]:
         if depth > MAX_DEPTH:
@@ -218,20 +230,27 @@ class _Reader:
                 raise FileFormatError(f"group {gpath}: array {key!r} has non-numeric dtype {dtype}")
             names = [f"{key}_real", f"{key}_imag"] if key in complex_vars else [key]
             parts = [node[n].values for n in names]
-            verified = [_check_stored(p, checksums.get(n), f"object {attrs.get('name')!r} ({gpath}): data array {n!r}")
-                        for n, p in zip(names, parts)]
             if len(parts) == 2:
                 arr = _complex(parts[0], parts[1], dtype or np.dtype(complex))
             else:
                 arr = parts[0]
             arr = np.asarray(arr, dtype=dtype if dtype is not None else arr.dtype, order="C")
-            if not all(verified) and blob_id(arr) != stored_hash:
-                raise TamperError(f"object {attrs.get('name')!r} ({gpath}): data array {key!r} does not match "
-                                  "its stored hash; the data were edited")
+            where = f"object {attrs.get('name')!r} ({gpath}): data array"
+            self.pending.append(later(_verify_array, names, parts, [checksums.get(n) for n in names], arr,
+                                      stored_hash, f"{where} {key!r}", size=arr.nbytes))
             arr.setflags(write=False)
             arrays[key] = arr
             self.arrays_by_hash[stored_hash] = arr
         return arrays
+
+
+def _verify_array(names: list[str], parts: list[Any], stored: list[Any], arr: np.ndarray, content_id: str,
+                  where: str) -> None:
+    """Check the stored parts of one data array by their checksums, else by its SHA-256 content id."""
+    prefix = where.rsplit(" ", 1)[0]
+    verified = [_check_stored(p, c, f"{prefix} {n!r}") for n, p, c in zip(names, parts, stored)]
+    if not all(verified) and blob_id(arr) != content_id:
+        raise TamperError(f"{where} does not match its stored hash; the data were edited")
 
 
 def _check_stored(values: Any, stored: Any, where: str) -> bool:

@@ -18,13 +18,15 @@ Layout of a file written by :func:`save`::
 
 Every group opens with ``xarray.open_dataset(path, group="data/F_x", engine="h5netcdf")``.
 Complex data are stored as two variables ``<var>_real`` and ``<var>_imag`` (netCDF has no
-complex type). Arrays are chunked with HDF5's fletcher32 checksum filter, which catches bit rot;
-content hashes catch edits: :func:`load` re-derives every node id from the stored
-parameters and inputs, re-hashes every blob and every data array, and raises
+complex type). Every stored array carries a storage checksum (BLAKE3, :mod:`._checksum`;
+the SHA-256 content id when ``blake3`` is not installed) and the user block a CRC-32 of the
+rest (:mod:`._image`): :func:`load` checks both, re-derives every node id from the stored
+parameters and inputs, checks every object hash, and raises
 :class:`~ltpda_py.TamperError` naming the object or node that does not match.
 
-Writes are atomic: the file image is built in memory, written under a temporary name in the
-same folder and renamed over the target only when complete (:mod:`ltpda_py.io._fsio`: umask,
+Writes are atomic: the HDF5 metadata are built in memory, written with the large arrays
+(straight from numpy) under a temporary name in the same folder and renamed over the target
+only when complete (:mod:`ltpda_py.io._fsio`: umask,
 symlinks, stale temporaries, disk full).
 """
 
@@ -45,7 +47,7 @@ from ..core.history import Node, provenance_json
 from ..core.series import FrequencySeries, TimeSeries, XYData
 from ..core.units import parse_unit, unit_div, unit_mul, unit_str
 from ._cf import TIME_CHUNK, cf_time_attrs, cf_units_string, write_time_index
-from ._checksum import checksum
+from ._checksum import checksum, later
 from ._fsio import resolve_target, write_atomic
 from ._image import RAW_MIN, SparseImage, segments, userblock_size
 from ._layout import FORMAT_VERSION, MAX_DEPTH, ROOT, group_name
@@ -130,6 +132,7 @@ def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, An
     import h5py
 
     raws: list[tuple[int, np.ndarray]] = []
+    pending: list[tuple[Any, dict[str, Any]]] = []
     early = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
     early.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
     with h5netcdf.File(target, "w", userblock_size=ub) as f:
@@ -158,8 +161,10 @@ def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, An
                                    "compression_opts": e["compression_opts"], "shuffle": True}
                     v = grp.create_variable(vname, dims, dtype=dtype, **options)
                     v[...] = values.astype(object) if values.dtype.kind == "U" else values
-                _set_attrs(v.attrs, attrs)
-            _set_attrs(grp.attrs, ds["attrs"])
+                pending.append((v.attrs, attrs))
+            pending.append((grp.attrs, ds["attrs"]))
+        for target_attrs, attrs in pending:  # last: the checksums were computed meanwhile
+            _set_attrs(target_attrs, attrs)
     return raws
 
 
@@ -193,29 +198,9 @@ def _set_attrs(target: Any, attrs: dict[str, Any]) -> None:
         target[key] = value
 
 
-_POOL: Any = None
-
-
-def _drop_pool() -> None:  # a forked child has no worker thread: make a new pool there
-    global _POOL
-    _POOL = None
-
-
-os.register_at_fork(after_in_child=_drop_pool)
-
-
 def _checksum_later(values: np.ndarray) -> Any:
-    """A future of ``checksum(values)``: large arrays on a worker thread (BLAKE3 releases the GIL)."""
-    global _POOL
-    from concurrent.futures import Future, ThreadPoolExecutor
-
-    if values.nbytes < RAW_MIN:
-        done: Future = Future()
-        done.set_result(checksum(values))
-        return done
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ltpda-checksum")
-    return _POOL.submit(checksum, values)
+    """A future of ``checksum(values)`` (large arrays on a worker thread, see ``_checksum.later``)."""
+    return later(checksum, values, size=values.nbytes)
 
 
 def _group(attrs: dict[str, Any], variables: dict[str, tuple] | None = None) -> dict[str, Any]:

@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 from format2_fixture import FILE as FORMAT2_FILE
 from format2_fixture import build
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import ltpda_py as lp
 import ltpda_py.io._checksum as checksum_module
@@ -207,3 +209,89 @@ def test_sparse_image_reads_back_what_was_written_and_zeros_elsewhere():
     img.truncate(13)
     img.seek(0)
     assert img.read(100) == bytes(10) + b"abX"
+
+
+def test_checksums_are_remembered_only_for_arrays_nobody_can_write():
+    pytest.importorskip("blake3")
+    ts = lp.TimeSeries(np.arange(50.0), fs=1.0, name="c")
+    assert checksum_module.checksum(ts.y) == checksum_module.checksum(np.arange(50.0))
+    assert id(ts.y) in checksum_module._CACHE  # an object's array: locked for good
+    base = np.arange(50.0)
+    view = base.view()
+    view.setflags(write=False)  # read-only, but its owner can still change it
+    before = checksum_module.checksum(view)
+    base[0] = 7.0
+    assert checksum_module.checksum(view) != before and id(view) not in checksum_module._CACHE
+
+
+# ------------------------------------------------------------------ corruption of in-place arrays
+
+
+@pytest.fixture(scope="module")
+def raw_file(tmp_path_factory):
+    """A collection whose arrays (real, complex, a blob) are all written in place (1 KiB threshold)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(netcdf_module, "RAW_MIN", 1024)
+        a = _big(3000, "a")
+        z = lp.TimeSeries(np.exp(1j * np.linspace(0, 9, 500)), fs=1.0, name="z")
+        spec = lp.spectral.psd(a, window=np.hanning(256)).with_name("spec")
+        path = tmp_path_factory.mktemp("raw") / "raw.nc"
+        lp.save(lp.Collection([a, z, spec], name="c"), path)
+    head = path.read_bytes()[:4096].split(b"\n")
+    count = int(head[2].split()[1])
+    ranges = [tuple(int(v) for v in line.split()) for line in head[3 : 3 + count]]
+    assert count >= 5  # a/y, z/y_real, z/y_imag, spec/y, spec/dy (and the window blob)
+    return path, ranges
+
+
+def _owner(path, offset):
+    with h5py.File(path, "r") as f:
+        found = []
+        f.visititems(lambda name, obj: found.append(name) if isinstance(obj, h5py.Dataset) and obj.chunks is None
+                     and obj.size and obj.id.get_offset() is not None
+                     and obj.id.get_offset() <= offset < obj.id.get_offset() + obj.id.get_storage_size() else None)
+    return found
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_flipped_byte_in_any_in_place_array_names_it_without_the_probe(raw_file, tmp_path, data, monkeypatch):
+    path, ranges = raw_file
+    offset, length = data.draw(st.sampled_from(ranges))
+    pos = offset + data.draw(st.integers(0, length - 1))
+    (owner,) = _owner(path, pos)
+    raw = bytearray(path.read_bytes())
+    raw[pos] ^= 1 << data.draw(st.integers(0, 7))
+    work = tmp_path / "w.nc"
+    work.write_bytes(bytes(raw))
+    monkeypatch.setattr("ltpda_py.io._read.probe", lambda p: pytest.fail("the CRC should vouch for the metadata"))
+    if owner.startswith("blobs/"):
+        with pytest.raises(lp.TamperError, match=f"blob {owner[7:19]}"):
+            lp.load(work)
+    else:
+        group, var = owner.rsplit("/", 1)
+        with pytest.raises(lp.TamperError, match=f"'{group.split('/')[-1]}'.*'{var}'.*checksum"):
+            lp.load(work)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_random_corruption_of_a_file_with_in_place_arrays(raw_file, tmp_path, data):
+    path, _ = raw_file
+    raw = bytearray(path.read_bytes())
+    for pos, value in data.draw(st.lists(st.tuples(st.integers(0, len(raw) - 1), st.integers(0, 255)),
+                                         min_size=1, max_size=6)):
+        raw[pos] = value
+    if data.draw(st.booleans()):
+        raw = raw[: data.draw(st.integers(0, len(raw)))]
+    work = tmp_path / "w.nc"
+    work.write_bytes(bytes(raw))
+    try:
+        got = lp.load(work)
+    except lp.LtpdaError:
+        return
+    orig = lp.load(path)
+    for key in orig.names:
+        assert got[key].history.id == orig[key].history.id
+        for name, arr in orig[key]._data_arrays().items():
+            assert got[key]._data_arrays()[name].tobytes() == arr.tobytes()
