@@ -152,31 +152,38 @@ def write_time_index(dset: Any, n: int) -> None:
     in every chunk) and two constant runs (``c & 255``, ``c >> 8``). Each chunk's zlib stream
     is assembled from pieces computed once: the deflate blocks of the common planes, ended by
     a full flush (byte-aligned, no reference to earlier bytes follows), the deflate blocks of
-    a run of 2**16 equal bytes for each value met (also independent, full flush), an empty
+    a run of 2**16 equal bytes (also independent, full flush; one table entry per value), an empty
     final block and the stream's Adler-32, computed in closed form for the runs. The result
     is a standard shuffle + deflate chunk (any zlib inflates it; the tests check that it
     inflates to the shuffled index), written with HDF5's direct chunk write.
     """
-    import zlib
-
-    j = np.arange(TIME_CHUNK, dtype=np.uint32)
-    common = np.concatenate([(j & 0xFF).astype(np.uint8), (j >> 8).astype(np.uint8)]).tobytes()
-    head = b"\x78\x01" + _raw_deflate(common)
-    adler = zlib.adler32(common)
-    runs: dict[int, bytes] = {}
+    head, adler = _common_planes()
     for c in range((n + TIME_CHUNK - 1) // TIME_CHUNK):
         lo, hi = c & 0xFF, (c >> 8) & 0xFF
-        for v in (lo, hi):
-            if v not in runs:
-                runs[v] = _raw_deflate(bytes([v]) * TIME_CHUNK)
         check = _adler32_run(_adler32_run(adler, lo, TIME_CHUNK), hi, TIME_CHUNK)
-        chunk = head + runs[lo] + runs[hi] + _FINAL_EMPTY_BLOCK + check.to_bytes(4, "big")
+        chunk = head + _run(lo) + _run(hi) + _FINAL_EMPTY_BLOCK + check.to_bytes(4, "big")
         dset.id.write_direct_chunk((c * TIME_CHUNK,), chunk)
 
 
 # a final deflate block with fixed codes and no data: BFINAL = 1, BTYPE = 01, end-of-block
 _FINAL_EMPTY_BLOCK = b"\x03\x00"
 _ADLER_MOD = 65521
+
+
+@lru_cache(maxsize=1)
+def _common_planes() -> tuple[bytes, int]:
+    """zlib header and deflate blocks of the planes every chunk shares, and their Adler-32."""
+    import zlib
+
+    j = np.arange(TIME_CHUNK, dtype=np.uint32)
+    common = np.concatenate([(j & 0xFF).astype(np.uint8), (j >> 8).astype(np.uint8)]).tobytes()
+    return b"\x78\x01" + _raw_deflate(common), zlib.adler32(common)
+
+
+@lru_cache(maxsize=256)
+def _run(value: int) -> bytes:
+    """Deflate blocks of a run of TIME_CHUNK bytes equal to ``value`` (a constant table)."""
+    return _raw_deflate(bytes([value]) * TIME_CHUNK)
 
 
 def _raw_deflate(data: bytes) -> bytes:

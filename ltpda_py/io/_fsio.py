@@ -22,12 +22,14 @@ import os
 import re
 import stat
 import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from ..core.errors import FileWriteError
 
-__all__ = ["resolve_target", "write_atomic", "stale_temporaries", "current_umask"]
+__all__ = ["resolve_target", "atomic_file", "write_atomic", "stale_temporaries", "current_umask"]
 
 
 def resolve_target(path: Path) -> Path:
@@ -85,10 +87,14 @@ def stale_temporaries(target: Path) -> list[Path]:
     return out
 
 
-def write_atomic(target: Path, data: memoryview | bytes | list[Any]) -> None:
-    """Write ``data`` (a buffer, or a list of buffers written in order) to ``target`` atomically.
+@contextmanager
+def atomic_file(target: Path) -> Iterator[Callable[[int, Any], None]]:
+    """Write ``target`` atomically: yields ``write_at(offset, buffer)``; renamed over it on exit.
 
-    See the module docstring.
+    The temporary file ``.<name>.XXXXXXXX.tmp`` is created (and held with ``flock``) on entry,
+    stale temporaries of the same target are removed, and on a normal exit the file gets the
+    umask's permissions and replaces ``target``. On any error the temporary file is removed and
+    ``target`` is unchanged. See the module docstring.
 
     Raises
     ------
@@ -103,18 +109,22 @@ def write_atomic(target: Path, data: memoryview | bytes | list[Any]) -> None:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     except OSError as exc:
         raise FileWriteError(f"path: cannot create a file in {target.parent}: {exc.strerror or exc}") from None
+
+    def write_at(offset: int, data: Any) -> None:
+        os.lseek(fd, offset, os.SEEK_SET)
+        view = memoryview(data).cast("B")
+        while view.nbytes:
+            written = os.write(fd, view)
+            if written <= 0:  # pragma: no cover - os.write raises instead
+                raise OSError(errno.EIO, "write returned no progress")
+            view = view[written:]
+
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         for old in stale_temporaries(target):
             if old.name != Path(tmp).name:
                 old.unlink(missing_ok=True)
-        for part in data if isinstance(data, (list, tuple)) else [data]:
-            view = memoryview(part).cast("B")
-            while view.nbytes:
-                written = os.write(fd, view)
-                if written <= 0:  # pragma: no cover - os.write raises instead
-                    raise OSError(errno.EIO, "write returned no progress")
-                view = view[written:]
+        yield write_at
         os.fchmod(fd, 0o666 & ~current_umask())
         os.replace(tmp, target)  # still locked: no cleaner can take it before the rename
     except BaseException as exc:
@@ -126,3 +136,9 @@ def write_atomic(target: Path, data: memoryview | bytes | list[Any]) -> None:
                                  "if any, is unchanged") from None
         raise
     os.close(fd)
+
+
+def write_atomic(target: Path, data: memoryview | bytes) -> None:
+    """Write ``data`` to ``target`` atomically (:func:`atomic_file` with one buffer)."""
+    with atomic_file(target) as write_at:
+        write_at(0, data)

@@ -4,8 +4,9 @@
 what HDF5 writes (metadata, small arrays, the compressed time coordinate: kilobytes) and
 nothing else. Each large array (:data:`RAW_MIN` bytes or more) is a contiguous dataset whose
 space HDF5 allocates without writing it (allocation early, fill never); its bytes go from the
-numpy array straight to the file (:func:`segments`), so a save copies the data once, as a
-plain HDF5 write does, and never holds a second image of them in memory.
+numpy array straight to the file (while their checksums are computed), so a save copies the
+data once, as a plain HDF5 write does, and never holds a second image of them in memory;
+:func:`segments` gives the bytes around them.
 
 The user block (the first :func:`userblock_size` bytes, which HDF5 and every netCDF reader
 skip) vouches for the file before HDF5 parses it::
@@ -106,10 +107,11 @@ def userblock_size(n_raw: int) -> int:
     return size
 
 
-def segments(image: SparseImage, raws: Sequence[tuple[int, np.ndarray]], ub: int) -> list[Any]:
-    """The file as a list of buffers in order: metadata gaps (with the user block) and arrays.
+def segments(image: SparseImage, raws: Sequence[tuple[int, np.ndarray]], ub: int) -> list[tuple[int, bytearray]]:
+    """The rest of the file around the large arrays: ``(offset, bytes)`` of each gap between them.
 
-    ``raws`` are ``(offset, array)`` of the large arrays, as HDF5 allocated them. Raises
+    ``raws`` are ``(offset, array)`` of the large arrays as HDF5 allocated them (the caller
+    writes their bytes); the first gap starts with the user block, filled in here. Raises
     ValueError if HDF5 wrote into an array's range or ranges overlap (never seen; the caller
     treats it as an internal error).
     """
@@ -132,11 +134,7 @@ def segments(image: SparseImage, raws: Sequence[tuple[int, np.ndarray]], ub: int
         crc = zlib.crc32(gap, crc)
     line = f"crc32 {crc:08x} {image.size - ub} {ub}".encode().ljust(_CRC_LINE - 1) + b"\n"
     gaps[0][:ub] = head[: len(MAGIC2)] + line + head[len(MAGIC2) + _CRC_LINE :]
-    out: list[Any] = [gaps[0]]
-    for (_, arr), gap in zip(raws, gaps[1:]):
-        out.append(memoryview(arr).cast("B") if arr.size else b"")
-        out.append(gap)
-    return out
+    return list(zip(starts, gaps))
 
 
 def _userblock_text(bounds: list[tuple[int, int]], ub: int) -> bytes:

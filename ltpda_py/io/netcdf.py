@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +49,7 @@ from ..core.series import FrequencySeries, TimeSeries, XYData
 from ..core.units import parse_unit, unit_div, unit_mul, unit_str
 from ._cf import TIME_CHUNK, cf_time_attrs, cf_units_string, write_time_index
 from ._checksum import checksum, later
-from ._fsio import resolve_target, write_atomic
+from ._fsio import atomic_file, resolve_target
 from ._image import RAW_MIN, SparseImage, segments, userblock_size
 from ._layout import FORMAT_VERSION, MAX_DEPTH, ROOT, group_name
 from ._layout import object_hash as _object_hash
@@ -108,17 +109,24 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = True) -> P
                       "Conventions": "CF-1.8"}, "vars": {}, "dims": {}}
     ub = userblock_size(sum(bool(e.get("raw")) for enc in encoding.values() for e in enc.values()))
     image = SparseImage()
-    raws = _write(image, {"": root, **groups}, encoding, ub)
-    try:
-        parts = segments(image, raws, ub)
-    except ValueError as exc:  # pragma: no cover - HDF5 never writes into the allocated ranges
-        raise LtpdaError(f"internal error assembling the file image of {path}: {exc}") from None
-    write_atomic(target, parts)
+    with atomic_file(target) as write_at:
+
+        def write_arrays(raws: list[tuple[int, np.ndarray]]) -> None:  # while the checksums are computed
+            for offset, values in raws:
+                write_at(offset, values)
+
+        raws = _write(image, {"": root, **groups}, encoding, ub, write_arrays)
+        try:
+            parts = segments(image, raws, ub)
+        except ValueError as exc:  # pragma: no cover - HDF5 never writes into the allocated ranges
+            raise LtpdaError(f"internal error assembling the file image of {path}: {exc}") from None
+        for offset, data in parts:
+            write_at(offset, data)
     return path
 
 
-def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, Any]],
-           ub: int) -> list[tuple[int, np.ndarray]]:
+def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, Any]], ub: int,
+           write_arrays: Callable[[list[tuple[int, np.ndarray]]], None]) -> list[tuple[int, np.ndarray]]:
     """Write the groups as netCDF4 through h5netcdf into ``target`` (a :class:`SparseImage`).
 
     Each group is ``{"attrs": {...}, "dims": {name: size}, "vars": {name: (dims, values,
@@ -126,7 +134,8 @@ def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, An
     through h5netcdf directly avoids xarray's per-group overhead; the result is an ordinary
     netCDF4 file that ``xarray.open_dataset(..., group=...)`` reads. Large arrays (encoding
     ``raw``) are contiguous datasets whose space HDF5 allocates but does not write: their
-    ``(file offset, array)`` pairs are returned for :func:`._image.segments`.
+    ``(file offset, array)`` pairs go to ``write_arrays`` once every variable exists (before
+    the attributes, which wait for the checksums) and are returned for :func:`._image.segments`.
     """
     import h5netcdf
     import h5py
@@ -160,9 +169,11 @@ def _write(target: Any, groups: dict[str, Any], encoding: dict[str, dict[str, An
                         options = {"chunks": e["chunksizes"], "compression": e["compression"],
                                    "compression_opts": e["compression_opts"], "shuffle": True}
                     v = grp.create_variable(vname, dims, dtype=dtype, **options)
-                    v[...] = values.astype(object) if values.dtype.kind == "U" else values
-                pending.append((v.attrs, attrs))
-            pending.append((grp.attrs, ds["attrs"]))
+                    # h5py directly: what h5netcdf's __setitem__ does for a netCDF4 (not classic) file
+                    v._h5ds[...] = values.astype(object) if values.dtype.kind == "U" else values
+                pending.append((v._h5ds.attrs, attrs))
+            pending.append((grp._h5group.attrs, ds["attrs"]))
+        write_arrays(raws)
         for target_attrs, attrs in pending:  # last: the checksums were computed meanwhile
             _set_attrs(target_attrs, attrs)
     return raws
@@ -190,11 +201,17 @@ class _Deferred:
 
 
 def _set_attrs(target: Any, attrs: dict[str, Any]) -> None:
+    """Write attributes through h5py as h5netcdf writes them in a netCDF4 file.
+
+    Text as variable-length strings; numeric scalars as 1-element arrays (as netCDF-C does).
+    """
     for key, value in attrs.items():
         if isinstance(value, _Deferred):
             value = value.value()
             if value is None:
                 continue
+        if np.isscalar(value) and not isinstance(value, (str, bytes)):
+            value = np.atleast_1d(value)
         target[key] = value
 
 
