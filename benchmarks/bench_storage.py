@@ -33,7 +33,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import ltpda_py as lp
-from ltpda_py.io import _checksum
+
+try:
+    from ltpda_py.io import _checksum
+except ImportError:  # the format-2 code (run with PYTHONPATH=<old checkout> to compare)
+    _checksum = None
 
 TARGET = 0.5
 
@@ -86,9 +90,11 @@ def main() -> None:
     assert back.y.tobytes() == ts.y.tobytes() and back.history.id == ts.history.id
     assert out.tobytes() == y.tobytes()
     with h5py.File(path, "r") as f:
-        offset = f["data/y"].id.get_offset()
+        fmt = f.attrs["ltpda_py_format"]
+        dset = f["data/y"]
+        offset = dset.id.get_offset() if dset.chunks is None else dset.id.get_chunk_info(0).byte_offset
     with open(path, "r+b") as fh:
-        fh.seek(offset + 8 * (args.n // 2))
+        fh.seek(offset + 8 * (args.n // 2 if dset.chunks is None else 10))
         byte = fh.read(1)
         fh.seek(-1, 1)
         fh.write(bytes([byte[0] ^ 0x01]))
@@ -96,6 +102,8 @@ def main() -> None:
         lp.load(path)
     except lp.TamperError as exc:
         assert "big" in str(exc), exc
+    except lp.FileFormatError as exc:  # format 2: fletcher32 fails in the probe, unnamed
+        assert fmt == "2", exc
     else:
         raise AssertionError("a flipped data byte was not detected")
 
@@ -104,7 +112,8 @@ def main() -> None:
     mb = y.nbytes / 1e6
     print(f"save + load of {args.n:.0e} float64 samples ({mb:.0f} MB), best of {args.repeats}, alternating")
     print(f"  load average before {load_before[0]:.2f}, after {load_after[0]:.2f} (1 min); {os.cpu_count()} cores")
-    print(f"  storage checksums: {'blake3' if _checksum.available() else 'none (blake3 not installed: SHA-256 ids)'}")
+    kind = "blake3" if _checksum is not None and _checksum.available() else "none (SHA-256 content ids)"
+    print(f"  ltpda_py {lp.__file__}, file format {fmt}, storage checksums: {kind}")
     print(f"  ltpda_py : {best_lib[0]:.3f} s (save {best_lib[1]:.3f} s, load {best_lib[2]:.3f} s), file {size:.1f} MB")
     print(f"  raw h5py : {best_h5[0]:.3f} s (write {best_h5[1]:.3f} s, read {best_h5[2]:.3f} s), "
           f"file {raw.stat().st_size / 1e6:.1f} MB")
