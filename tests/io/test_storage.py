@@ -295,3 +295,18 @@ def test_random_corruption_of_a_file_with_in_place_arrays(raw_file, tmp_path, da
         assert got[key].history.id == orig[key].history.id
         for name, arr in orig[key]._data_arrays().items():
             assert got[key]._data_arrays()[name].tobytes() == arr.tobytes()
+
+
+def test_object_hashes_are_those_of_format_2(tmp_path):
+    """The storage checksums are outside the object hash: the same objects, the same hashes."""
+    path = lp.save(build(), tmp_path / "f3.nc")
+
+    def hashes(p):
+        out = {}
+        with h5py.File(p, "r") as f:
+            f.visititems(lambda name, obj: out.__setitem__(name, obj.attrs["object_hash"])
+                         if isinstance(obj, h5py.Group) and "object_hash" in obj.attrs else None)
+        return out
+
+    old, new = hashes(FORMAT2_FILE), hashes(path)
+    assert len(old) == 8 and old == new
