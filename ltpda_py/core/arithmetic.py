@@ -29,6 +29,7 @@ import numpy as np
 
 from .epoch import same_epoch
 from .errors import ShapeError, UnitError, UnsupportedError
+from .buffers import own
 from .interop import is_gwpy_series
 from .registry import operation
 from .units import DIMENSIONLESS, conversion_factor, unit_div, unit_mul, unit_pow, unit_str
@@ -99,12 +100,12 @@ def _classes() -> tuple[type, ...]:
     from .constant import Constant
     from .series import FrequencySeries, Series, TimeSeries, XYData
 
-    return Series, Constant, TimeSeries, FrequencySeries, XYData
+    return Series, Constant, TimeSeries, FrequencySeries, XYData, frozenset((TimeSeries, FrequencySeries, XYData))
 
 
 def _template(ops: list[_Operand]) -> Any:
     """The series that gives the result its axis (and a check that axes agree)."""
-    Series, _, TimeSeries, FrequencySeries, XYData = _classes()
+    Series, _, TimeSeries, FrequencySeries, XYData, _ = _classes()
 
     series = [o.ao for o in ops if isinstance(o.ao, Series)]
     if not series:
@@ -236,6 +237,106 @@ def _binary_uncertainty(name: str, a: Arr, b: Arr, y: Arr, da: Arr | None, db: A
     return np.sqrt(var) * np.ones(np.shape(y))
 
 
+#: Binary ufuncs with a direct path: ufunc name -> (numpy ufunc, symbol in result names).
+_FAST: dict[str, tuple[np.ufunc, str]] = {"add": (np.add, "+"), "subtract": (np.subtract, "-"),
+                                           "multiply": (np.multiply, "*"), "divide": (np.divide, "/"),
+                                           "true_divide": (np.true_divide, "/")}
+_EXACT_INT = 2**53  # Python ints up to this size are exact doubles (larger ones: the general path)
+_KEEP: dict[type, tuple[str, ...]] = {}  # series class -> slots a derived result copies unchanged
+
+
+def _kept_slots(cls: type) -> tuple[str, ...]:
+    keep = _KEEP.get(cls)
+    if keep is None:
+        keep = _KEEP[cls] = tuple(s for s in cls._slot_names
+                                  if s not in ("_name", "_description", "_y", "_dy", "_units", "_epoch"))
+    return keep
+
+
+def _fast_binary(ufunc: str, a: Any, b: Any) -> Any:
+    """``apply_ufunc(ufunc, a, b)`` for the common cases, or None for the general path.
+
+    Common: ``+ - * /`` of a series without uncertainty with a Python float or int, or with a
+    series of the same class and the same axis, units the same object for ``+`` and ``-``.
+    The result is what the general path makes (same values, units, name, epoch, slots); any
+    other case, and every case that the general path would refuse, goes there instead.
+    """
+    entry = _FAST.get(ufunc)
+    if entry is None:
+        return None
+    series = _classes()[5]
+    ta, tb = type(a), type(b)
+    if ta in series:
+        tmpl, other, kind = a, b, tb
+    elif tb in series:
+        tmpl, other, kind = b, a, ta
+    else:
+        return None
+    if tmpl._dy is not None:
+        return None
+    epoch = getattr(tmpl, "_epoch", None)
+    if kind is float or (kind is int and -_EXACT_INT <= other <= _EXACT_INT):
+        o_units, o_label, o_y = DIMENSIONLESS, repr(other), other
+    elif kind is type(tmpl):
+        if other._dy is not None or (other is not tmpl and not _same_axis(tmpl, other)):
+            return None
+        o_units, o_label, o_y = other._units, other._name or "?", other._y
+        if epoch is None:
+            epoch = getattr(other, "_epoch", None)
+    else:
+        return None
+    t_label = tmpl._name or "?"
+    fn, sym = entry
+    if tmpl is a:
+        ua, ub, la, lb, ya, yb = tmpl._units, o_units, t_label, o_label, tmpl._y, o_y
+    else:
+        ua, ub, la, lb, ya, yb = o_units, tmpl._units, o_label, t_label, o_y, tmpl._y
+    if ufunc == "multiply":
+        units = unit_mul(ua, ub)
+    elif ufunc == "add" or ufunc == "subtract":
+        if ua is not ub:
+            return None  # conversion or a refusal: the general path
+        units = ua
+    else:
+        units = unit_div(ua, ub)
+    y = fn(ya, yb)
+    return _derive(tmpl, y, units, f"({la} {sym} {lb})", epoch)
+
+
+def _same_axis(first: Any, other: Any) -> bool:
+    """True when two series of one class have the same axis (else the general path explains)."""
+    if first._y.shape != other._y.shape:
+        return False
+    _, _, TimeSeries, FrequencySeries, _, _ = _classes()
+    if type(first) is TimeSeries:
+        if other._fs != first._fs or other._t0 != first._t0:
+            return False
+        ea, eb = first._epoch, other._epoch
+        return ea is None or eb is None or ea == eb
+    if type(first) is FrequencySeries:
+        return first._f is other._f or bool(np.array_equal(first._f, other._f))
+    return first._x is other._x or bool(np.array_equal(first._x, other._x))
+
+
+def _derive(tmpl: Any, y: Arr, units: Any, name: str, epoch: Any) -> Any:
+    """A new series like ``tmpl`` with data ``y`` (just made here), no uncertainty, and ``units``."""
+    cls = type(tmpl)
+    obj = object.__new__(cls)
+    sset = object.__setattr__
+    sset(obj, "_name", name)
+    sset(obj, "_description", "")
+    sset(obj, "_history", None)
+    for slot in _kept_slots(cls):
+        sset(obj, slot, getattr(tmpl, slot))
+    if "_epoch" in cls._slot_set:
+        sset(obj, "_epoch", epoch)
+    y.setflags(write=False)
+    sset(obj, "_y", own(y, exclusive=True))
+    sset(obj, "_dy", None)
+    sset(obj, "_units", units)
+    return obj
+
+
 @operation("core.ufunc", 1, public_path="lp.apply_ufunc")
 def apply_ufunc(ufunc: str, a: Any, b: Any = None) -> Any:
     """Apply the numpy ufunc named ``ufunc`` to analysis objects (recorded).
@@ -252,6 +353,10 @@ def apply_ufunc(ufunc: str, a: Any, b: Any = None) -> Any:
     TimeSeries, FrequencySeries, XYData or Constant
         Same kind and axis as the series operand (a Constant if there is none).
     """
+    if b is not None:
+        out = _fast_binary(ufunc, a, b)
+        if out is not None:
+            return out
     Constant = _classes()[1]
     if ufunc not in _UNARY and ufunc not in _BINARY:
         raise TypeError(f"ufunc {ufunc!r} is not supported on analysis objects; "

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import json.encoder as _json_encoder
 import math
 from collections.abc import Callable, Mapping
 from fractions import Fraction
@@ -29,17 +30,26 @@ from .buffers import is_locked, locked_copy
 from .errors import HistoryError, ShapeError, UnitError
 from .units import unit_str
 
-__all__ = ["Encoder", "blob_id", "dumps", "decode", "freeze_array"]
+__all__ = ["ArgumentLayout", "Encoder", "blob_id", "dumps", "decode", "freeze_array"]
 
 _ID_LEN = 40
 
 
 _JSON = json.JSONEncoder(sort_keys=True, separators=(",", ":"), allow_nan=False)
+#: The C encoder that ``_JSON.encode`` builds on every call, built once (same output; it skips
+#: only the circular-reference bookkeeping, and canonical structures are trees).
+_C_ENCODE = None if _json_encoder.c_make_encoder is None else _json_encoder.c_make_encoder(
+    None, _JSON.default, _json_encoder.encode_basestring_ascii, None, ":", ",", True, False, False)
 
 
 def dumps(obj: Any) -> str:
     """Serialise a canonical structure to its canonical JSON text."""
-    return _JSON.encode(obj)
+    if _C_ENCODE is None or type(obj) is str:  # pragma: no cover - CPython always has the C encoder
+        return _JSON.encode(obj)
+    try:
+        return "".join(_C_ENCODE(obj, 0))
+    except RecursionError:  # a circular structure: the checked encoder names the problem
+        return _JSON.encode(obj)
 
 
 def freeze_array(arr: np.ndarray) -> np.ndarray:
@@ -97,6 +107,35 @@ def _float(x: float) -> Any:
     return {"$float": "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")}
 
 
+_ENC_STR = _json_encoder.encode_basestring_ascii
+_FLOAT_REPR = float.__repr__
+_INT_REPR = int.__repr__
+
+
+class ArgumentLayout:
+    """What :meth:`Encoder.encode_arguments` precomputes for one operation's signature.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Parameter names in signature order.
+    wheres : mapping
+        Parameter name -> how errors name it (``"op(x=...)"``).
+    """
+
+    __slots__ = ("heads", "names", "order", "wheres", "_where")
+
+    def __init__(self, names: tuple[str, ...], wheres: Mapping[str, str]) -> None:
+        self.names = tuple(names)
+        self.wheres = tuple(wheres[n] for n in self.names)
+        self._where = dict(wheres)
+        self.heads = tuple(_ENC_STR(n) + ":" for n in self.names)
+        self.order = tuple(sorted(range(len(self.names)), key=lambda i: self.names[i]))
+
+    def where(self, key: str) -> str:
+        return self._where.get(key, key)
+
+
 class Encoder:
     """Encode the bound arguments of one operation call.
 
@@ -109,33 +148,83 @@ class Encoder:
         Blob id -> frozen array for every literal array met.
     """
 
-    __slots__ = ("_index", "blobs", "inputs", "is_ao")
+    __slots__ = ("_keys", "blobs", "inputs", "is_ao")
 
     def __init__(self, is_ao: Callable[[Any], bool]) -> None:
         self.inputs: list[Any] = []
         self.blobs: dict[str, np.ndarray] = {}
-        self._index: dict[tuple[str, Any], int] = {}
+        self._keys: list[tuple[Any, Any]] = []  # (node, selector) of each input, by position
         self.is_ao = is_ao
+
+    def _input(self, value: Any, where: str) -> int:
+        """Position of the analysis object ``value`` among the inputs (added if new).
+
+        Inputs are the same when their histories are (node id and selector); a node's id is
+        only computed when two different node objects have to be compared.
+        """
+        hist = value.history
+        if hist is None:
+            raise HistoryError(f"{where}: analysis object {value.name!r} has no history")
+        node, sel = hist.node, hist.selector
+        keys = self._keys
+        for k, (other, other_sel) in enumerate(keys):
+            if other_sel == sel and (other is node or other.id == node.id):
+                return k
+        keys.append((node, sel))
+        self.inputs.append(value)
+        return len(keys) - 1
+
+    def encode_arguments(self, arguments: dict[str, Any], layout: ArgumentLayout) -> str:
+        """Encode bound arguments (in signature order) and return their canonical JSON.
+
+        The same text as ``dumps({key: encode(value)[0]})``, written directly for the common
+        parameter types (strings, finite floats, ints, None, booleans, analysis objects);
+        ``arguments`` is updated in place with the values for the call (frozen arrays...).
+        """
+        if len(arguments) != len(layout.names):  # pragma: no cover - binders fill every parameter
+            return dumps({k: self._encode_into(arguments, k, layout.where(k)) for k in list(arguments)})
+        pieces = []
+        append = pieces.append
+        is_ao = self.is_ao
+        for i, (key, value) in enumerate(arguments.items()):
+            if key != layout.names[i]:  # pragma: no cover - binders keep the signature order
+                return dumps({k: self._encode_into(arguments, k, layout.where(k)) for k in list(arguments)})
+            kind = type(value)
+            if kind is str:
+                append(_ENC_STR(value))
+            elif kind is float and value - value == 0.0:  # finite
+                append(_FLOAT_REPR(value))
+            elif value is None:
+                append("null")
+            elif kind is int:
+                append(_INT_REPR(value))
+            elif kind is bool:
+                append("true" if value else "false")
+            elif is_ao(value):
+                append(f'{{"$in":{self._input(value, layout.wheres[i])}}}')
+            else:
+                append(dumps(self._encode_into(arguments, key, layout.wheres[i])))
+        return "{" + ",".join([layout.heads[j] + pieces[j] for j in layout.order]) + "}"
+
+    def _encode_into(self, arguments: dict[str, Any], key: str, where: str) -> Any:
+        canon, arguments[key] = self.encode(arguments[key], where)
+        return canon
 
     def encode(self, value: Any, where: str) -> tuple[Any, Any]:
         """Return ``(canonical, value_for_call)``; arrays in the second are frozen copies."""
-        if value is None or isinstance(value, (bool, str)):
+        kind = type(value)
+        if kind is str or value is None or kind is bool or kind is int:
+            return value, value
+        if kind is float:
+            return (value if math.isfinite(value) else _float(value)), value
+        if isinstance(value, (bool, str)):
             return value, value
         if isinstance(value, int):
             return value, value
         if isinstance(value, float):
             return _float(value), value
         if self.is_ao(value):
-            hist = value.history
-            if hist is None:
-                raise HistoryError(f"{where}: analysis object {value.name!r} has no history")
-            key = (hist.node.id, hist.selector)
-            k = self._index.get(key)
-            if k is None:
-                k = len(self.inputs)
-                self._index[key] = k
-                self.inputs.append(value)
-            return {"$in": k}, value
+            return {"$in": self._input(value, where)}, value
         if isinstance(value, np.ndarray):
             if type(value) is not np.ndarray and isinstance(value, u.Quantity):
                 raise UnitError(f"{where}: an astropy Quantity ({value.unit}) cannot be recorded as plain numbers; "

@@ -24,6 +24,7 @@ import sys
 import time
 from collections.abc import Iterator, Mapping
 from functools import cache
+from hashlib import sha256 as _sha256
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,35 @@ def node_id(op: str, version: int, params_json: str, inputs: tuple[tuple[str, Se
     parts = [FORMAT, op, str(version), params_json]
     parts.extend(f"{nid}:{_sel(sel)}" for nid, sel in inputs)
     return hashlib.sha256("\x1f".join(parts).encode()).hexdigest()[:40]
+
+
+def _node_id_of(node: Node) -> str:
+    """:func:`node_id` of ``node``, whose inputs' ids are known (the same text, hashed)."""
+    text = f"{FORMAT}\x1f{node.op}\x1f{node.version}\x1f{node.params_json}"
+    for parent, sel in node.inputs:
+        text += f"\x1f{parent._id}:{'null' if sel is None else _sel(sel)}"
+    return _sha256(text.encode()).hexdigest()[:40]
+
+
+def _compute_ids(node: Node) -> str:
+    """Fill in the ids of ``node`` and of every ancestor whose id is not known yet.
+
+    Ids are computed lazily, on first use (most intermediate results are never asked for
+    theirs); the walk is iterative, so a chain of any length needs no recursion.
+    """
+    stack = [node]
+    while stack:
+        top = stack[-1]
+        if top._id is not None:
+            stack.pop()
+            continue
+        missing = [parent for parent, _ in top.inputs if parent._id is None]
+        if missing:
+            stack.extend(missing)
+            continue
+        object.__setattr__(top, "_id", _node_id_of(top))
+        stack.pop()
+    return node._id
 
 
 def _sel(sel: Selector) -> str:
@@ -97,7 +127,7 @@ class Node:
         Free-form provenance; defaults to the UTC time and :func:`environment`.
     """
 
-    __slots__ = ("_params", "blobs", "id", "inputs", "op", "params_json", "provenance", "version")
+    __slots__ = ("_id", "_params", "blobs", "inputs", "op", "params_json", "provenance", "version")
 
     def __init__(
         self,
@@ -111,22 +141,29 @@ class Node:
     ) -> None:
         sset = object.__setattr__
         sset(self, "op", op)
-        sset(self, "version", int(version))
+        sset(self, "version", version if type(version) is int else int(version))
         sset(self, "params_json", params_json)
-        sset(self, "inputs", tuple(inputs))
-        owned = {k: own(v, exclusive=True) if isinstance(v, np.ndarray) else v for k, v in (blobs or {}).items()}
+        sset(self, "inputs", inputs if type(inputs) is tuple else tuple(inputs))
+        owned = {k: own(v, exclusive=True) if isinstance(v, np.ndarray) else v for k, v in blobs.items()} if blobs else {}
         sset(self, "blobs", owned)  # literal arrays nobody can write (core/buffers.py)
         sset(self, "provenance", provenance if provenance is not None else {"utc": time.time()})
         sset(self, "_params", None)
-        computed = node_id(op, self.version, params_json, tuple((n.id, s) for n, s in self.inputs))
-        sset(self, "id", computed)
-        if id is not None and id != computed:
-            from .errors import TamperError
+        sset(self, "_id", None)  # computed on first use (see the ``id`` property)
+        if id is not None:
+            computed = self.id
+            if id != computed:
+                from .errors import TamperError
 
-            raise TamperError(
-                f"history node {id[:12]} ({op}): stored id does not match its content "
-                f"(recomputed {computed[:12]}); its parameters or inputs were edited"
-            )
+                raise TamperError(
+                    f"history node {id[:12]} ({op}): stored id does not match its content "
+                    f"(recomputed {computed[:12]}); its parameters or inputs were edited"
+                )
+
+    @property
+    def id(self) -> str:
+        """The content id: SHA-256 of (op, version, canonical parameters, input ids and selectors)."""
+        nid = self._id
+        return nid if nid is not None else _compute_ids(self)
 
     def __setattr__(self, key: str, value: Any) -> None:
         raise AttributeError("history nodes are immutable")

@@ -25,7 +25,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
-from .canonical import Encoder, dumps
+from .canonical import ArgumentLayout, Encoder
 from .errors import UnknownOperationError
 from .history import History, Node
 
@@ -107,6 +107,7 @@ def operation(
         simple = all(p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) for p in sig.parameters.values())
         wheres = {p: f"{name}({p}=...)" for p in sig.parameters}
         binder = _fast_binder(sig) if simple else None
+        layout = ArgumentLayout(tuple(sig.parameters), wheres)
 
         @functools.wraps(func)
         def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -129,14 +130,10 @@ def operation(
             for key, fn in norm_items:
                 arguments[key] = fn(arguments[key])
             enc = Encoder(_is_ao)
-            canon = {}
-            for key, value in arguments.items():
-                canon[key], arguments[key] = enc.encode(value, wheres[key])
-            params_json = dumps(canon)
+            params_json = enc.encode_arguments(arguments, layout)
             store = _STORE
             if store is not None:  # a result store (the cache of ltpda_py.exec): known results are read
-                node = Node(label, version, params_json,
-                            tuple((obj.history.node, obj.history.selector) for obj in enc.inputs), enc.blobs)
+                node = Node(label, version, params_json, tuple(enc._keys), enc.blobs)
                 hit = store.lookup(node.id)
                 if hit is not None:
                     return hit
@@ -150,8 +147,7 @@ def operation(
                 out = _attach(result, node, multi_output, label)
                 store.offer(out, time.perf_counter() - start)
                 return out
-            inputs = tuple((obj.history.node, obj.history.selector) for obj in enc.inputs)
-            node = Node(label, version, params_json, inputs, enc.blobs)
+            node = Node(label, version, params_json, tuple(enc._keys), enc.blobs)
             return _attach(result, node, multi_output, label)
 
         path = public_path or _default_path(func)
