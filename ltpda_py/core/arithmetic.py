@@ -27,9 +27,9 @@ from typing import Any
 import astropy.units as u
 import numpy as np
 
+from .buffers import own
 from .epoch import same_epoch
 from .errors import ShapeError, UnitError, UnsupportedError
-from .buffers import own
 from .interop import is_gwpy_series
 from .registry import operation
 from .units import DIMENSIONLESS, conversion_factor, unit_div, unit_mul, unit_pow, unit_str

@@ -123,7 +123,7 @@ class ArgumentLayout:
         Parameter name -> how errors name it (``"op(x=...)"``).
     """
 
-    __slots__ = ("heads", "names", "order", "wheres", "_where")
+    __slots__ = ("_where", "heads", "names", "order", "wheres")
 
     def __init__(self, names: tuple[str, ...], wheres: Mapping[str, str]) -> None:
         self.names = tuple(names)

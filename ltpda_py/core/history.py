@@ -144,7 +144,8 @@ class Node:
         sset(self, "version", version if type(version) is int else int(version))
         sset(self, "params_json", params_json)
         sset(self, "inputs", inputs if type(inputs) is tuple else tuple(inputs))
-        owned = {k: own(v, exclusive=True) if isinstance(v, np.ndarray) else v for k, v in blobs.items()} if blobs else {}
+        owned = {k: own(v, exclusive=True) if isinstance(v, np.ndarray) else v
+                 for k, v in blobs.items()} if blobs else {}
         sset(self, "blobs", owned)  # literal arrays nobody can write (core/buffers.py)
         sset(self, "provenance", provenance if provenance is not None else {"utc": time.time()})
         sset(self, "_params", None)
