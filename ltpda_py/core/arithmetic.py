@@ -330,8 +330,7 @@ def _derive(tmpl: Any, y: Arr, units: Any, name: str, epoch: Any) -> Any:
         sset(obj, slot, getattr(tmpl, slot))
     if "_epoch" in cls._slot_set:
         sset(obj, "_epoch", epoch)
-    y.setflags(write=False)
-    sset(obj, "_y", own(y, exclusive=True))
+    sset(obj, "_y", own(y, exclusive=True))  # fresh: locked in place, no copy
     sset(obj, "_dy", None)
     sset(obj, "_units", units)
     return obj

@@ -19,6 +19,7 @@ import hashlib
 import json
 import json.encoder as _json_encoder
 import math
+import operator
 from collections.abc import Callable, Mapping
 from fractions import Fraction
 from typing import Any
@@ -112,6 +113,17 @@ _FLOAT_REPR = float.__repr__
 _INT_REPR = int.__repr__
 
 
+class _InRefs(dict):
+    """``{"$in":k}`` as JSON text, by k (made once per k)."""
+
+    def __missing__(self, k: int) -> str:
+        text = self[k] = f'{{"$in":{k}}}'
+        return text
+
+
+_IN = _InRefs()
+
+
 class ArgumentLayout:
     """What :meth:`Encoder.encode_arguments` precomputes for one operation's signature.
 
@@ -123,14 +135,18 @@ class ArgumentLayout:
         Parameter name -> how errors name it (``"op(x=...)"``).
     """
 
-    __slots__ = ("_where", "heads", "names", "order", "wheres")
+    __slots__ = ("_where", "fmt", "heads", "names", "sort", "wheres")
 
     def __init__(self, names: tuple[str, ...], wheres: Mapping[str, str]) -> None:
         self.names = tuple(names)
         self.wheres = tuple(wheres[n] for n in self.names)
         self._where = dict(wheres)
         self.heads = tuple(_ENC_STR(n) + ":" for n in self.names)
-        self.order = tuple(sorted(range(len(self.names)), key=lambda i: self.names[i]))
+        order = sorted(range(len(self.names)), key=lambda i: self.names[i])
+        #: ``fmt % sort(pieces)``: the JSON object, keys sorted, from the pieces in signature order
+        self.fmt = "{" + ",".join(self.heads[j].replace("%", "%%") + "%s" for j in order) + "}"
+        self.sort = (lambda p: ()) if not order else (
+            (lambda p: (p[0],)) if len(order) == 1 else operator.itemgetter(*order))
 
     def where(self, key: str) -> str:
         return self._where.get(key, key)
@@ -168,7 +184,7 @@ class Encoder:
         node, sel = hist.node, hist.selector
         keys = self._keys
         for k, (other, other_sel) in enumerate(keys):
-            if other_sel == sel and (other is node or other.id == node.id):
+            if other_sel == sel and (other is node or (other._id or other.id) == (node._id or node.id)):
                 return k
         keys.append((node, sel))
         self.inputs.append(value)
@@ -186,8 +202,10 @@ class Encoder:
         pieces = []
         append = pieces.append
         is_ao = self.is_ao
-        for i, (key, value) in enumerate(arguments.items()):
-            if key != layout.names[i]:  # pragma: no cover - binders keep the signature order
+        names = layout.names
+        i = 0
+        for key, value in arguments.items():
+            if key != names[i]:  # pragma: no cover - binders keep the signature order
                 return dumps({k: self._encode_into(arguments, k, layout.where(k)) for k in list(arguments)})
             kind = type(value)
             if kind is str:
@@ -201,10 +219,11 @@ class Encoder:
             elif kind is bool:
                 append("true" if value else "false")
             elif is_ao(value):
-                append(f'{{"$in":{self._input(value, layout.wheres[i])}}}')
+                append(_IN[self._input(value, layout.wheres[i])])
             else:
                 append(dumps(self._encode_into(arguments, key, layout.wheres[i])))
-        return "{" + ",".join([layout.heads[j] + pieces[j] for j in layout.order]) + "}"
+            i += 1
+        return layout.fmt % layout.sort(pieces)
 
     def _encode_into(self, arguments: dict[str, Any], key: str, where: str) -> Any:
         canon, arguments[key] = self.encode(arguments[key], where)

@@ -21,10 +21,10 @@ import json
 import platform
 import socket
 import sys
-import time
 from collections.abc import Iterator, Mapping
 from functools import cache
 from hashlib import sha256 as _sha256
+from time import time as _now
 from typing import Any
 
 import numpy as np
@@ -147,9 +147,8 @@ class Node:
         owned = {k: own(v, exclusive=True) if isinstance(v, np.ndarray) else v
                  for k, v in blobs.items()} if blobs else {}
         sset(self, "blobs", owned)  # literal arrays nobody can write (core/buffers.py)
-        sset(self, "provenance", provenance if provenance is not None else {"utc": time.time()})
-        sset(self, "_params", None)
-        sset(self, "_id", None)  # computed on first use (see the ``id`` property)
+        sset(self, "provenance", provenance if provenance is not None else {"utc": _now()})
+        sset(self, "_id", None)  # computed on first use (see the ``id`` property); ``_params`` too
         if id is not None:
             computed = self.id
             if id != computed:
@@ -172,9 +171,11 @@ class Node:
     @property
     def params(self) -> dict[str, Any]:
         """Canonical parameters as a dict (inputs as ``{"$in": k}``, arrays as blob refs)."""
-        if self._params is None:
+        try:
+            return self._params
+        except AttributeError:
             object.__setattr__(self, "_params", json.loads(self.params_json))
-        return self._params
+            return self._params
 
     def call_arguments(self, inputs: list[Any]) -> dict[str, Any]:
         """Parameters decoded into call values, with ``inputs`` substituted for references."""

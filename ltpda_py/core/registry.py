@@ -148,6 +148,9 @@ def operation(
                 store.offer(out, time.perf_counter() - start)
                 return out
             node = Node(label, version, params_json, tuple(enc._keys), enc.blobs)
+            if not multi_output and getattr(result, "_history", True) is None and _is_ao(result):
+                object.__setattr__(result, "_history", History(node))  # made in this call: nobody holds it
+                return result
             return _attach(result, node, multi_output, label)
 
         path = public_path or _default_path(func)
