@@ -1,6 +1,9 @@
 """Benchmark of the ltpda_py foundation (issue 2), every figure measured in this one run.
 
 1. History overhead: a recorded operation (``a * b``) on 1e6 samples vs the bare numpy call.
+1b. A 4-operation chain on 1e6 samples, ``((ts*2.0 + 1.0) * ts) - 3.0``, vs the same expression
+   written the natural way in numpy (``((y*2.0 + 1.0) * y) - 3.0``; numpy reuses its
+   temporaries in place, and so does ltpda_py: core/elision.py); bit-identical result asserted.
 2. Fixed per-operation cost on a 10-sample series (µs), and astropy Quantity's cost for the
    same arithmetic (``a * b``), measured here too.
 3. Save + load of a 1e7-sample series vs raw h5py write + read of the same array.
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import tempfile
 import time
 from collections.abc import Callable
@@ -54,6 +58,34 @@ def bench_overhead(lp, repeats: int) -> dict:
     return {"t_np": t_np, "t_lp": t_lp, "ratio": t_lp / t_np}
 
 
+def bench_chain(lp, repeats: int) -> dict:
+    """``((ts*2.0 + 1.0) * ts) - 3.0`` (4 recorded operations) vs numpy's natural expression.
+
+    Rounds alternate between the two (10 calls each); the figure of each is its best round.
+    The results must be the same bits, and the recorded history must replay bit-exactly.
+    """
+    y = np.random.default_rng(4).standard_normal(1_000_000)
+    ts = lp.TimeSeries(y, fs=10.0, units="", name="ts")
+
+    def with_numpy():
+        return ((y * 2.0 + 1.0) * y) - 3.0
+
+    def with_lp():
+        return ((ts * 2.0 + 1.0) * ts) - 3.0
+
+    ref, out = with_numpy(), with_lp()
+    assert out.y.dtype == ref.dtype and out.y.tobytes() == ref.tobytes(), "chain: not bit-identical to numpy"
+    assert len(out.history) == 5 and lp.replay(out).y.tobytes() == ref.tobytes()
+    del ref, out
+    t_np, t_lp, ratios = [], [], []
+    for _ in range(repeats):
+        t_np.append(best_of(with_numpy, 1, number=10))
+        t_lp.append(best_of(with_lp, 1, number=10))
+        ratios.append(t_lp[-1] / t_np[-1])
+    return {"t_np": min(t_np), "t_lp": min(t_lp), "ratio": min(t_lp) / min(t_np),
+            "ratio_median": float(np.median(ratios))}
+
+
 def bench_fixed_cost(lp, repeats: int) -> dict:
     import astropy.units as u
 
@@ -65,7 +97,10 @@ def bench_fixed_cost(lp, repeats: int) -> dict:
     t_q = best_of(lambda: qa * qb, repeats, number=2000)
     t_lp_add = best_of(lambda: a + a, repeats, number=2000)
     t_q_add = best_of(lambda: qa + qa, repeats, number=2000)
+    ya, yb = a.y, b.y
+    t_np = best_of(lambda: np.multiply(ya, yb), repeats, number=2000)
     return {
+        "np_us": t_np * 1e6,
         "us": t_lp * 1e6,
         "q_us": t_q * 1e6,
         "ratio": t_lp / t_q,
@@ -181,19 +216,25 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
         o = bench_overhead(lp, 5 * r)
+        c = bench_chain(lp, 5 * r)
         f = bench_fixed_cost(lp, r)
         io = bench_io(lp, tmp, 2 if args.quick else 3, 1_000_000 if args.quick else 10_000_000)
         h = bench_big_history(lp, tmp, 3, 10_000)
         rp = bench_replay(lp, r, 100_000)
 
-    print("ltpda_py foundation benchmark (best of N; all measured in this run)")
+    print(f"ltpda_py foundation benchmark (best of N; all measured in this run; load average "
+          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())})")
     print(
         f"  1. a*b on 1e6 samples: numpy {o['t_np'] * 1e3:.3f} ms, "
         f"ltpda_py {o['t_lp'] * 1e3:.3f} ms"
     )
     print(
-        f"  2. a*b on 10 samples: ltpda_py {f['us']:.1f} µs, astropy Quantity {f['q_us']:.1f} µs; "
-        f"a+a: {f['add_us']:.1f} µs vs {f['q_add_us']:.1f} µs"
+        f"  1b. ((ts*2.0 + 1.0) * ts) - 3.0 on 1e6 samples: numpy {c['t_np'] * 1e3:.3f} ms, "
+        f"ltpda_py {c['t_lp'] * 1e3:.3f} ms (4 recorded operations; same bits)"
+    )
+    print(
+        f"  2. a*b on 10 samples: ltpda_py {f['us']:.1f} µs, astropy Quantity {f['q_us']:.1f} µs, "
+        f"bare numpy {f['np_us']:.2f} µs; a+a: {f['add_us']:.1f} µs vs {f['q_add_us']:.1f} µs"
     )
     print(
         f"  3. save+load {io['n']:.0e}-sample series: ltpda_py {io['t_lib']:.3f} s "
@@ -216,7 +257,15 @@ def main() -> None:
             "<= 1.05x",
             o["ratio"] <= 1.05,
         ),
-        ("fixed per-op cost, 10 samples", f"{f['us']:.1f} us", "<= 30 us", f["us"] <= 30.0),
+        (
+            "4-op chain, 1e6 samples (lp / numpy)",
+            f"{c['ratio']:.3f}x",
+            "<= 1.05x",
+            c["ratio"] <= 1.05,
+        ),
+        ("  ... median of the alternating rounds", f"{c['ratio_median']:.3f}x", "(reported)", None),
+        ("fixed per-op cost a*b, 10 samples", f"{f['us']:.1f} us", "<= 15 us", f["us"] <= 15.0),
+        ("fixed per-op cost a+a, 10 samples", f"{f['add_us']:.1f} us", "<= 15 us", f["add_us"] <= 15.0),
         ("  ... vs astropy Quantity (lp / Quantity)", f"{f['ratio']:.2f}x", "(reported)", None),
         (
             "save+load throughput (lp / raw h5py)",

@@ -46,7 +46,7 @@ class AnalysisObject(metaclass=_AOMeta):
     Subclasses list their data slots in ``_fields``.
     """
 
-    __slots__ = ("_description", "_history", "_name")
+    __slots__ = ("__weakref__", "_description", "_history", "_name")  # weak refs: core/elision.py
     _ltpda_ao: ClassVar[bool] = True
     _fields: ClassVar[tuple[str, ...]] = ()
 

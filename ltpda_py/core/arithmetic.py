@@ -19,6 +19,7 @@ arrays broadcastable to the data (arrays are recorded as literal blobs).
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from fractions import Fraction
 from functools import cache
@@ -27,7 +28,10 @@ from typing import Any
 import astropy.units as u
 import numpy as np
 
-from .buffers import own
+from .buffers import _lock_in_place
+from .canonical import _HASH_CACHE
+from .elision import MIN_BYTES, donor, offer, produced, take
+from .elision import enabled as _elision_enabled
 from .epoch import same_epoch
 from .errors import ShapeError, UnitError, UnsupportedError
 from .interop import is_gwpy_series
@@ -38,6 +42,8 @@ __all__ = ["apply_ufunc", "array_ufunc", "ARITHMETIC_DUNDERS", "SUPPORTED_UFUNCS
 
 Arr = np.ndarray
 _PLAIN = frozenset({float, int, complex, np.ndarray, np.float64, list})
+_ELIDE = _elision_enabled()
+_SERIES: frozenset[type] = frozenset()  # filled by _classes(): TimeSeries, FrequencySeries, XYData
 
 # unary: name -> (derivative f'(a) given a and f(a), unit rule)
 _SAME = "same"
@@ -100,7 +106,9 @@ def _classes() -> tuple[type, ...]:
     from .constant import Constant
     from .series import FrequencySeries, Series, TimeSeries, XYData
 
-    return Series, Constant, TimeSeries, FrequencySeries, XYData, frozenset((TimeSeries, FrequencySeries, XYData))
+    global _SERIES
+    _SERIES = frozenset((TimeSeries, FrequencySeries, XYData))
+    return Series, Constant, TimeSeries, FrequencySeries, XYData, _SERIES
 
 
 def _template(ops: list[_Operand]) -> Any:
@@ -264,7 +272,7 @@ def _fast_binary(ufunc: str, a: Any, b: Any) -> Any:
     entry = _FAST.get(ufunc)
     if entry is None:
         return None
-    series = _classes()[5]
+    series = _SERIES or _classes()[5]
     ta, tb = type(a), type(b)
     if ta in series:
         tmpl, other, kind = a, b, tb
@@ -299,8 +307,31 @@ def _fast_binary(ufunc: str, a: Any, b: Any) -> Any:
         units = ua
     else:
         units = unit_div(ua, ub)
-    y = fn(ya, yb)
-    return _derive(tmpl, y, units, f"({la} {sym} {lb})", epoch)
+    if tmpl._y.nbytes >= MIN_BYTES:
+        buf = take()
+        if buf is not None and (getattr(ya, "base", None) is buf or getattr(yb, "base", None) is buf):
+            return _derive(tmpl, _into(fn, ya, yb, buf), units, f"({la} {sym} {lb})", epoch)
+    return _derive(tmpl, fn(ya, yb), units, f"({la} {sym} {lb})", epoch)
+
+
+def _into(fn: np.ufunc, ya: Any, yb: Any, buf: Arr) -> Arr:
+    """``fn(ya, yb)`` written into ``buf``, the buffer of the operand ``ya`` or ``yb`` views: the
+    same values as a fresh result (IEEE float64 ``+ - * /`` elementwise), or a fresh result when
+    dtype or shape would not fit."""
+    for y in (ya, yb):
+        if type(y) is np.ndarray and (y.dtype != buf.dtype or y.shape != buf.shape):
+            return fn(ya, yb)
+        if type(y) not in (np.ndarray, float, int):
+            return fn(ya, yb)
+    buf.setflags(write=True)
+    try:
+        fn(ya, yb, out=buf)
+    finally:
+        buf.setflags(write=False)
+    for y in (ya, yb):  # the old view dies with its object; forget any content id cached for it
+        if type(y) is np.ndarray:
+            _HASH_CACHE.pop(id(y), None)
+    return buf
 
 
 def _same_axis(first: Any, other: Any) -> bool:
@@ -330,7 +361,7 @@ def _derive(tmpl: Any, y: Arr, units: Any, name: str, epoch: Any) -> Any:
         sset(obj, slot, getattr(tmpl, slot))
     if "_epoch" in cls._slot_set:
         sset(obj, "_epoch", epoch)
-    sset(obj, "_y", own(y, exclusive=True))  # fresh: locked in place, no copy
+    sset(obj, "_y", _lock_in_place(y))  # made by this call (it owns its memory): locked, no copy
     sset(obj, "_dy", None)
     sset(obj, "_units", units)
     return obj
@@ -424,17 +455,54 @@ def array_ufunc(ufunc: np.ufunc, method: str, inputs: tuple[Any, ...], kwargs: d
 
 
 def _binop(name: str, reflected: bool = False) -> Callable[[Any, Any], Any]:
+    elide = _ELIDE and name in _FAST
     if reflected:
         def method(self: Any, other: Any) -> Any:
             if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
                 other = _quantity_operand(other)
-            return apply_ufunc(name, other, self)
+            if not elide or not _large(self, other):
+                return apply_ufunc(name, other, self)
+            # elision.donor() must see self / other as this frame holds them (calibrated call shape)
+            buf = donor(self, True) if type(self) in _SERIES else None
+            if buf is None and type(other) in _SERIES:
+                buf = donor(other, False)
+            return _elided(name, other, self, buf)
     else:
         def method(self: Any, other: Any) -> Any:
             if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
                 other = _quantity_operand(other)
-            return apply_ufunc(name, self, other)
+            if not elide or not _large(self, other):
+                return apply_ufunc(name, self, other)
+            buf = donor(self, False) if type(self) in _SERIES else None
+            if buf is None and type(other) in _SERIES:
+                buf = donor(other, True)
+            return _elided(name, self, other, buf)
     return method
+
+
+def _large(a: Any, b: Any) -> bool:
+    """True when an operand is a series whose data are worth an elision check."""
+    ya = getattr(a, "_y", None)
+    if ya is not None and ya.nbytes >= MIN_BYTES:
+        return True
+    yb = getattr(b, "_y", None)
+    return yb is not None and yb.nbytes >= MIN_BYTES
+
+
+def _elided(name: str, a: Any, b: Any, buf: np.ndarray | None) -> Any:
+    """``apply_ufunc(name, a, b)``, offering ``buf`` (an unobservable operand's buffer) for the
+    result, and recording the result for the next operator (see :mod:`ltpda_py.core.elision`)."""
+    if buf is not None:
+        offer(buf)
+        try:
+            out = apply_ufunc(name, a, b)
+        finally:
+            offer(None)
+    else:
+        out = apply_ufunc(name, a, b)
+    if type(out) in _SERIES:
+        produced(out, sys._getframe(2))  # 0: here, 1: the dunder, 2: the code with the operator
+    return out
 
 
 def _unop(name: str) -> Callable[[Any], Any]:

@@ -178,7 +178,7 @@ class Encoder:
         Inputs are the same when their histories are (node id and selector); a node's id is
         only computed when two different node objects have to be compared.
         """
-        hist = value.history
+        hist = value._history
         if hist is None:
             raise HistoryError(f"{where}: analysis object {value.name!r} has no history")
         node, sel = hist.node, hist.selector

@@ -195,8 +195,11 @@ def _fast_binder(sig: inspect.Signature) -> Callable[[tuple, dict], dict | None]
     n_pos = sum(p.kind is p.POSITIONAL_OR_KEYWORD for p in params)
     defaults = [p.default if p.default is not p.empty else _MISSING for p in params]
     nameset = frozenset(names)
+    n_all = len(names) if n_pos == len(names) else -1  # -1: keyword-only parameters exist
 
     def bind(args: tuple, kwargs: dict) -> dict | None:
+        if not kwargs and len(args) == n_all:  # every parameter given by position
+            return dict(zip(names, args))
         if len(args) > n_pos:
             return None
         out = {}
