@@ -455,12 +455,12 @@ def array_ufunc(ufunc: np.ufunc, method: str, inputs: tuple[Any, ...], kwargs: d
 
 
 def _binop(name: str, reflected: bool = False) -> Callable[[Any, Any], Any]:
-    elide = _ELIDE and name in _FAST
+    elide = name in _FAST
     if reflected:
         def method(self: Any, other: Any) -> Any:
             if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
                 other = _quantity_operand(other)
-            if not elide or not _large(self, other):
+            if not (elide and _ELIDE) or not _large(self, other):
                 return apply_ufunc(name, other, self)
             # elision.donor() must see self / other as this frame holds them (calibrated call shape)
             buf = donor(self, True) if type(self) in _SERIES else None
@@ -471,7 +471,7 @@ def _binop(name: str, reflected: bool = False) -> Callable[[Any, Any], Any]:
         def method(self: Any, other: Any) -> Any:
             if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
                 other = _quantity_operand(other)
-            if not elide or not _large(self, other):
+            if not (elide and _ELIDE) or not _large(self, other):
                 return apply_ufunc(name, self, other)
             buf = donor(self, False) if type(self) in _SERIES else None
             if buf is None and type(other) in _SERIES:
