@@ -19,6 +19,7 @@ arrays broadcastable to the data (arrays are recorded as literal blobs).
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Callable
 from fractions import Fraction
@@ -29,11 +30,14 @@ import astropy.units as u
 import numpy as np
 
 from .buffers import _lock_in_place
-from .canonical import _HASH_CACHE
+from .canonical import _ENC_STR as _json_str
+from .canonical import _HASH_CACHE, dumps
+from .canonical import _float as _encode_float
 from .elision import MIN_BYTES, donor, offer, produced, take
 from .elision import enabled as _elision_enabled
 from .epoch import same_epoch
 from .errors import ShapeError, UnitError, UnsupportedError
+from .history import same_node
 from .interop import is_gwpy_series
 from .registry import operation
 from .units import DIMENSIONLESS, conversion_factor, unit_div, unit_mul, unit_pow, unit_str
@@ -357,7 +361,7 @@ def _derive(tmpl: Any, y: Arr, units: Any, name: str, epoch: Any) -> Any:
     sset(obj, "_name", name)
     sset(obj, "_description", "")
     sset(obj, "_history", None)
-    for slot in _kept_slots(cls):
+    for slot in _KEEP.get(cls) or _kept_slots(cls):
         sset(obj, slot, getattr(tmpl, slot))
     if "_epoch" in cls._slot_set:
         sset(obj, "_epoch", epoch)
@@ -367,7 +371,45 @@ def _derive(tmpl: Any, y: Arr, units: Any, name: str, epoch: Any) -> Any:
     return obj
 
 
-@operation("core.ufunc", 1, public_path="lp.apply_ufunc")
+def _direct(args: tuple[Any, ...]) -> tuple[str, tuple[tuple[Any, Any], ...], Any] | None:
+    """The registry's shortcut for ``apply_ufunc(ufunc, a, b)`` on the direct path (see
+    :func:`_fast_binary`): the canonical parameters, the inputs and the result, exactly as the
+    general path records them (``{"a": ..., "b": ..., "ufunc": ...}``, inputs deduplicated by
+    history), or None."""
+    if len(args) != 3 or type(args[0]) is not str:
+        return None
+    ufunc, a, b = args
+    ha = getattr(a, "_history", None)
+    hb = getattr(b, "_history", None)
+    if (ha is None and type(a) not in (float, int)) or (hb is None and type(b) not in (float, int)):
+        return None  # not a recorded analysis object or a Python number: the general path
+    out = _fast_binary(ufunc, a, b)
+    if out is None:
+        return None
+    if ha is not None:
+        inputs = ((ha.node, ha.selector),)
+        ja = '{"$in":0}'
+        if hb is None:
+            jb = _number_json(b)
+        elif hb.selector == ha.selector and same_node(hb.node, ha.node):
+            jb = '{"$in":0}'
+        else:
+            inputs = ((ha.node, ha.selector), (hb.node, hb.selector))
+            jb = '{"$in":1}'
+    else:
+        inputs = ((hb.node, hb.selector),)
+        ja, jb = _number_json(a), '{"$in":0}'
+    return f'{{"a":{ja},"b":{jb},"ufunc":{_json_str(ufunc)}}}', inputs, out
+
+
+def _number_json(x: float | int) -> str:
+    """Canonical JSON of a Python float or int operand (what the general encoder writes)."""
+    if type(x) is int or math.isfinite(x):
+        return repr(x)
+    return dumps(_encode_float(x))
+
+
+@operation("core.ufunc", 1, public_path="lp.apply_ufunc", direct=_direct)
 def apply_ufunc(ufunc: str, a: Any, b: Any = None) -> Any:
     """Apply the numpy ufunc named ``ufunc`` to analysis objects (recorded).
 

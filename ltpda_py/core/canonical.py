@@ -108,6 +108,16 @@ def _float(x: float) -> Any:
     return {"$float": "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")}
 
 
+def same_node(a: Any, b: Any) -> bool:
+    """True when two history nodes have the same id; computes ids only when nothing cheaper
+    decides (a different operation, version, parameters or number of inputs: different ids)."""
+    if a is b:
+        return True
+    if a.op != b.op or a.version != b.version or a.params_json != b.params_json or len(a.inputs) != len(b.inputs):
+        return False
+    return a.id == b.id
+
+
 _ENC_STR = _json_encoder.encode_basestring_ascii
 _FLOAT_REPR = float.__repr__
 _INT_REPR = int.__repr__
@@ -184,7 +194,7 @@ class Encoder:
         node, sel = hist.node, hist.selector
         keys = self._keys
         for k, (other, other_sel) in enumerate(keys):
-            if other_sel == sel and (other is node or (other._id or other.id) == (node._id or node.id)):
+            if other_sel == sel and same_node(other, node):
                 return k
         keys.append((node, sel))
         self.inputs.append(value)

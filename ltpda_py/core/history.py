@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 
 from .buffers import own
-from .canonical import decode, dumps
+from .canonical import decode, dumps, same_node
 
-__all__ = ["Node", "History", "environment", "node_id", "FORMAT"]
+__all__ = ["Node", "History", "environment", "node_id", "same_node", "FORMAT"]
 
 #: Version of the node-hash recipe; part of every id.
 FORMAT = "ltpda_py.node/1"

@@ -72,6 +72,7 @@ def operation(
     normalize: Mapping[str, Callable[[Any], Any]] | None = None,
     public_path: str | None = None,
     size: Callable[[Mapping[str, Any]], float] | None = None,
+    direct: Callable[[tuple[Any, ...]], tuple[str, tuple[tuple[Node, Any], ...], Any] | None] | None = None,
 ) -> Callable[[F], F]:
     """Register a function as a history-recording operation.
 
@@ -94,6 +95,12 @@ def operation(
         Optional function of the bound arguments (a dict) estimating the number of output
         elements; replay checks it against its limit before running a node. Without it replay
         uses a generic rule (``fs * nsecs``, ``fs * total``...).
+    direct
+        Optional shortcut for the commonest calls (all arguments positional, not nested, no
+        result store): ``direct(args)`` returns ``(params_json, inputs, result)`` exactly as the
+        general path would record and compute them (``result`` new, without history), or None
+        to take the general path. It must not call other operations. Tests check it against
+        the general path (tests/core/test_fastpath.py).
     """
 
     def decorate(func: F) -> F:
@@ -111,6 +118,12 @@ def operation(
 
         @functools.wraps(func)
         def wrapper(*args: Any, **kwargs: Any) -> Any:
+            if direct is not None and not kwargs and _STORE is None and not getattr(_local, "depth", 0):
+                made = direct(args)
+                if made is not None:
+                    params_json, inputs, result = made
+                    object.__setattr__(result, "_history", History(Node(label, version, params_json, inputs)))
+                    return result
             if getattr(_local, "depth", 0):
                 if not norm_items:
                     return func(*args, **kwargs)
