@@ -29,17 +29,18 @@ from pathlib import Path
 import numpy as np
 
 
-def best_of(fn: Callable[[], object], repeats: int, number: int = 1) -> float:
+def best_of(fn: Callable[[], object], repeats: int, number: int = 1,
+            clock: Callable[[], float] = time.perf_counter) -> float:
     """Best time per call of ``fn`` over ``repeats`` rounds of ``number`` calls, in s."""
     best = float("inf")
     gc_was = gc.isenabled()
     gc.disable()
     try:
         for _ in range(repeats):
-            t = time.perf_counter()
+            t = clock()
             for _ in range(number):
                 fn()
-            best = min(best, (time.perf_counter() - t) / number)
+            best = min(best, (clock() - t) / number)
     finally:
         if gc_was:
             gc.enable()
@@ -61,8 +62,10 @@ def bench_overhead(lp, repeats: int) -> dict:
 def bench_chain(lp, repeats: int) -> dict:
     """``((ts*2.0 + 1.0) * ts) - 3.0`` (4 recorded operations) vs numpy's natural expression.
 
-    Rounds alternate between the two (10 calls each); the figure of each is its best round.
-    The results must be the same bits, and the recorded history must replay bit-exactly.
+    Rounds alternate between the two (10 calls each); the figure of each is its best round, in
+    wall-clock time (the target) and in CPU time (``time.process_time``, steadier when other
+    processes share the machine). The results must be the same bits, and the recorded history
+    must replay bit-exactly.
     """
     y = np.random.default_rng(4).standard_normal(1_000_000)
     ts = lp.TimeSeries(y, fs=10.0, units="", name="ts")
@@ -77,13 +80,15 @@ def bench_chain(lp, repeats: int) -> dict:
     assert out.y.dtype == ref.dtype and out.y.tobytes() == ref.tobytes(), "chain: not bit-identical to numpy"
     assert len(out.history) == 5 and lp.replay(out).y.tobytes() == ref.tobytes()
     del ref, out
-    t_np, t_lp, ratios = [], [], []
+    t_np, t_lp, c_np, c_lp, ratios = [], [], [], [], []
     for _ in range(repeats):
         t_np.append(best_of(with_numpy, 1, number=10))
         t_lp.append(best_of(with_lp, 1, number=10))
+        c_np.append(best_of(with_numpy, 1, number=10, clock=time.process_time))
+        c_lp.append(best_of(with_lp, 1, number=10, clock=time.process_time))
         ratios.append(t_lp[-1] / t_np[-1])
     return {"t_np": min(t_np), "t_lp": min(t_lp), "ratio": min(t_lp) / min(t_np),
-            "ratio_median": float(np.median(ratios))}
+            "ratio_median": float(np.median(ratios)), "cpu_ratio": min(c_lp) / min(c_np)}
 
 
 def bench_fixed_cost(lp, repeats: int) -> dict:
@@ -264,6 +269,7 @@ def main() -> None:
             c["ratio"] <= 1.05,
         ),
         ("  ... median of the alternating rounds", f"{c['ratio_median']:.3f}x", "(reported)", None),
+        ("  ... in CPU time (best rounds)", f"{c['cpu_ratio']:.3f}x", "(reported)", None),
         ("fixed per-op cost a*b, 10 samples", f"{f['us']:.1f} us", "<= 15 us", f["us"] <= 15.0),
         ("fixed per-op cost a+a, 10 samples", f"{f['add_us']:.1f} us", "<= 15 us", f["add_us"] <= 15.0),
         ("  ... vs astropy Quantity (lp / Quantity)", f"{f['ratio']:.2f}x", "(reported)", None),
