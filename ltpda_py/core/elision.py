@@ -27,6 +27,10 @@ An operand's buffer is reused only when **all** of these hold:
 Anything else (a variable, ``functools.reduce``, ``sum``, numpy object arrays, a result cache,
 another thread, a debugger that holds the frame's values) fails one of the checks and gets a
 fresh buffer. Set ``LTPDA_NO_ELISION=1`` to switch elision off.
+
+Residual: if the arithmetic raises after writing (a floating-point warning turned into an
+error), the consumed temporary holds the new values; it is then reachable only through the
+frames of the traceback, never through a name, container or view of the user's.
 """
 
 from __future__ import annotations
