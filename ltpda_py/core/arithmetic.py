@@ -19,6 +19,8 @@ arrays broadcastable to the data (arrays are recorded as literal blobs).
 
 from __future__ import annotations
 
+import math
+import sys
 from collections.abc import Callable
 from fractions import Fraction
 from functools import cache
@@ -27,8 +29,15 @@ from typing import Any
 import astropy.units as u
 import numpy as np
 
+from .buffers import _lock_in_place
+from .canonical import _ENC_STR as _json_str
+from .canonical import _HASH_CACHE, dumps
+from .canonical import _float as _encode_float
+from .elision import MIN_BYTES, donor, offer, produced, take
+from .elision import enabled as _elision_enabled
 from .epoch import same_epoch
 from .errors import ShapeError, UnitError, UnsupportedError
+from .history import same_node
 from .interop import is_gwpy_series
 from .registry import operation
 from .units import DIMENSIONLESS, conversion_factor, unit_div, unit_mul, unit_pow, unit_str
@@ -37,6 +46,8 @@ __all__ = ["apply_ufunc", "array_ufunc", "ARITHMETIC_DUNDERS", "SUPPORTED_UFUNCS
 
 Arr = np.ndarray
 _PLAIN = frozenset({float, int, complex, np.ndarray, np.float64, list})
+_ELIDE = _elision_enabled()
+_SERIES: frozenset[type] = frozenset()  # filled by _classes(): TimeSeries, FrequencySeries, XYData
 
 # unary: name -> (derivative f'(a) given a and f(a), unit rule)
 _SAME = "same"
@@ -99,12 +110,14 @@ def _classes() -> tuple[type, ...]:
     from .constant import Constant
     from .series import FrequencySeries, Series, TimeSeries, XYData
 
-    return Series, Constant, TimeSeries, FrequencySeries, XYData
+    global _SERIES
+    _SERIES = frozenset((TimeSeries, FrequencySeries, XYData))
+    return Series, Constant, TimeSeries, FrequencySeries, XYData, _SERIES
 
 
 def _template(ops: list[_Operand]) -> Any:
     """The series that gives the result its axis (and a check that axes agree)."""
-    Series, _, TimeSeries, FrequencySeries, XYData = _classes()
+    Series, _, TimeSeries, FrequencySeries, XYData, _ = _classes()
 
     series = [o.ao for o in ops if isinstance(o.ao, Series)]
     if not series:
@@ -236,7 +249,167 @@ def _binary_uncertainty(name: str, a: Arr, b: Arr, y: Arr, da: Arr | None, db: A
     return np.sqrt(var) * np.ones(np.shape(y))
 
 
-@operation("core.ufunc", 1, public_path="lp.apply_ufunc")
+#: Binary ufuncs with a direct path: ufunc name -> (numpy ufunc, symbol in result names).
+_FAST: dict[str, tuple[np.ufunc, str]] = {"add": (np.add, "+"), "subtract": (np.subtract, "-"),
+                                           "multiply": (np.multiply, "*"), "divide": (np.divide, "/"),
+                                           "true_divide": (np.true_divide, "/")}
+_EXACT_INT = 2**53  # Python ints up to this size are exact doubles (larger ones: the general path)
+_KEEP: dict[type, tuple[str, ...]] = {}  # series class -> slots a derived result copies unchanged
+
+
+def _kept_slots(cls: type) -> tuple[str, ...]:
+    keep = _KEEP.get(cls)
+    if keep is None:
+        keep = _KEEP[cls] = tuple(s for s in cls._slot_names
+                                  if s not in ("_name", "_description", "_y", "_dy", "_units", "_epoch"))
+    return keep
+
+
+def _fast_binary(ufunc: str, a: Any, b: Any) -> Any:
+    """``apply_ufunc(ufunc, a, b)`` for the common cases, or None for the general path.
+
+    Common: ``+ - * /`` of a series without uncertainty with a Python float or int, or with a
+    series of the same class and the same axis, units the same object for ``+`` and ``-``.
+    The result is what the general path makes (same values, units, name, epoch, slots); any
+    other case, and every case that the general path would refuse, goes there instead.
+    """
+    entry = _FAST.get(ufunc)
+    if entry is None:
+        return None
+    series = _SERIES or _classes()[5]
+    ta, tb = type(a), type(b)
+    if ta in series:
+        tmpl, other, kind = a, b, tb
+    elif tb in series:
+        tmpl, other, kind = b, a, ta
+    else:
+        return None
+    if tmpl._dy is not None:
+        return None
+    epoch = getattr(tmpl, "_epoch", None)
+    if kind is float or (kind is int and -_EXACT_INT <= other <= _EXACT_INT):
+        o_units, o_label, o_y = DIMENSIONLESS, repr(other), other
+    elif kind is type(tmpl):
+        if other._dy is not None or (other is not tmpl and not _same_axis(tmpl, other)):
+            return None
+        o_units, o_label, o_y = other._units, other._name or "?", other._y
+        if epoch is None:
+            epoch = getattr(other, "_epoch", None)
+    else:
+        return None
+    t_label = tmpl._name or "?"
+    fn, sym = entry
+    if tmpl is a:
+        ua, ub, la, lb, ya, yb = tmpl._units, o_units, t_label, o_label, tmpl._y, o_y
+    else:
+        ua, ub, la, lb, ya, yb = o_units, tmpl._units, o_label, t_label, o_y, tmpl._y
+    if ufunc == "multiply":
+        units = unit_mul(ua, ub)
+    elif ufunc == "add" or ufunc == "subtract":
+        if ua is not ub:
+            return None  # conversion or a refusal: the general path
+        units = ua
+    else:
+        units = unit_div(ua, ub)
+    if tmpl._y.nbytes >= MIN_BYTES:
+        buf = take()
+        if buf is not None and (getattr(ya, "base", None) is buf or getattr(yb, "base", None) is buf):
+            return _derive(tmpl, _into(fn, ya, yb, buf), units, f"({la} {sym} {lb})", epoch)
+    return _derive(tmpl, fn(ya, yb), units, f"({la} {sym} {lb})", epoch)
+
+
+def _into(fn: np.ufunc, ya: Any, yb: Any, buf: Arr) -> Arr:
+    """``fn(ya, yb)`` written into ``buf``, the buffer of the operand ``ya`` or ``yb`` views: the
+    same values as a fresh result (IEEE float64 ``+ - * /`` elementwise), or a fresh result when
+    dtype or shape would not fit."""
+    for y in (ya, yb):
+        if type(y) is np.ndarray and (y.dtype != buf.dtype or y.shape != buf.shape):
+            return fn(ya, yb)
+        if type(y) not in (np.ndarray, float, int):
+            return fn(ya, yb)
+    buf.setflags(write=True)
+    try:
+        fn(ya, yb, out=buf)
+    finally:
+        buf.setflags(write=False)
+    for y in (ya, yb):  # the old view dies with its object; forget any content id cached for it
+        if type(y) is np.ndarray:
+            _HASH_CACHE.pop(id(y), None)
+    return buf
+
+
+def _same_axis(first: Any, other: Any) -> bool:
+    """True when two series of one class have the same axis (else the general path explains)."""
+    if first._y.shape != other._y.shape:
+        return False
+    _, _, TimeSeries, FrequencySeries, _, _ = _classes()
+    if type(first) is TimeSeries:
+        if other._fs != first._fs or other._t0 != first._t0:
+            return False
+        ea, eb = first._epoch, other._epoch
+        return ea is None or eb is None or ea == eb
+    if type(first) is FrequencySeries:
+        return first._f is other._f or bool(np.array_equal(first._f, other._f))
+    return first._x is other._x or bool(np.array_equal(first._x, other._x))
+
+
+def _derive(tmpl: Any, y: Arr, units: Any, name: str, epoch: Any) -> Any:
+    """A new series like ``tmpl`` with data ``y`` (just made here), no uncertainty, and ``units``."""
+    cls = type(tmpl)
+    obj = object.__new__(cls)
+    sset = object.__setattr__
+    sset(obj, "_name", name)
+    sset(obj, "_description", "")
+    sset(obj, "_history", None)
+    for slot in _KEEP.get(cls) or _kept_slots(cls):
+        sset(obj, slot, getattr(tmpl, slot))
+    if "_epoch" in cls._slot_set:
+        sset(obj, "_epoch", epoch)
+    sset(obj, "_y", _lock_in_place(y))  # made by this call (it owns its memory): locked, no copy
+    sset(obj, "_dy", None)
+    sset(obj, "_units", units)
+    return obj
+
+
+def _direct(args: tuple[Any, ...]) -> tuple[str, tuple[tuple[Any, Any], ...], Any] | None:
+    """The registry's shortcut for ``apply_ufunc(ufunc, a, b)`` on the direct path (see
+    :func:`_fast_binary`): the canonical parameters, the inputs and the result, exactly as the
+    general path records them (``{"a": ..., "b": ..., "ufunc": ...}``, inputs deduplicated by
+    history), or None."""
+    if len(args) != 3 or type(args[0]) is not str:
+        return None
+    ufunc, a, b = args
+    ha = getattr(a, "_history", None)
+    hb = getattr(b, "_history", None)
+    if (ha is None and type(a) not in (float, int)) or (hb is None and type(b) not in (float, int)):
+        return None  # not a recorded analysis object or a Python number: the general path
+    out = _fast_binary(ufunc, a, b)
+    if out is None:
+        return None
+    if ha is not None:
+        inputs = ((ha.node, ha.selector),)
+        ja = '{"$in":0}'
+        if hb is None:
+            jb = _number_json(b)
+        elif hb.selector == ha.selector and same_node(hb.node, ha.node):
+            jb = '{"$in":0}'
+        else:
+            inputs = ((ha.node, ha.selector), (hb.node, hb.selector))
+            jb = '{"$in":1}'
+    else:
+        inputs = ((hb.node, hb.selector),)
+        ja, jb = _number_json(a), '{"$in":0}'
+    return f'{{"a":{ja},"b":{jb},"ufunc":{_json_str(ufunc)}}}', inputs, out
+
+
+def _number_json(x: float | int) -> str:
+    """Canonical JSON of a Python float or int operand (what the general encoder writes)."""
+    if type(x) is int or math.isfinite(x):
+        return repr(x)
+    return dumps(_encode_float(x))
+
+
+@operation("core.ufunc", 1, public_path="lp.apply_ufunc", direct=_direct)
 def apply_ufunc(ufunc: str, a: Any, b: Any = None) -> Any:
     """Apply the numpy ufunc named ``ufunc`` to analysis objects (recorded).
 
@@ -252,6 +425,10 @@ def apply_ufunc(ufunc: str, a: Any, b: Any = None) -> Any:
     TimeSeries, FrequencySeries, XYData or Constant
         Same kind and axis as the series operand (a Constant if there is none).
     """
+    if b is not None:
+        out = _fast_binary(ufunc, a, b)
+        if out is not None:
+            return out
     Constant = _classes()[1]
     if ufunc not in _UNARY and ufunc not in _BINARY:
         raise TypeError(f"ufunc {ufunc!r} is not supported on analysis objects; "
@@ -320,17 +497,54 @@ def array_ufunc(ufunc: np.ufunc, method: str, inputs: tuple[Any, ...], kwargs: d
 
 
 def _binop(name: str, reflected: bool = False) -> Callable[[Any, Any], Any]:
+    elide = name in _FAST
     if reflected:
         def method(self: Any, other: Any) -> Any:
             if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
                 other = _quantity_operand(other)
-            return apply_ufunc(name, other, self)
+            if not (elide and _ELIDE) or not _large(self, other):
+                return apply_ufunc(name, other, self)
+            # elision.donor() must see self / other as this frame holds them (calibrated call shape)
+            buf = donor(self, True) if type(self) in _SERIES else None
+            if buf is None and type(other) in _SERIES:
+                buf = donor(other, False)
+            return _elided(name, other, self, buf)
     else:
         def method(self: Any, other: Any) -> Any:
             if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
                 other = _quantity_operand(other)
-            return apply_ufunc(name, self, other)
+            if not (elide and _ELIDE) or not _large(self, other):
+                return apply_ufunc(name, self, other)
+            buf = donor(self, False) if type(self) in _SERIES else None
+            if buf is None and type(other) in _SERIES:
+                buf = donor(other, True)
+            return _elided(name, self, other, buf)
     return method
+
+
+def _large(a: Any, b: Any) -> bool:
+    """True when an operand is a series whose data are worth an elision check."""
+    ya = getattr(a, "_y", None)
+    if ya is not None and ya.nbytes >= MIN_BYTES:
+        return True
+    yb = getattr(b, "_y", None)
+    return yb is not None and yb.nbytes >= MIN_BYTES
+
+
+def _elided(name: str, a: Any, b: Any, buf: np.ndarray | None) -> Any:
+    """``apply_ufunc(name, a, b)``, offering ``buf`` (an unobservable operand's buffer) for the
+    result, and recording the result for the next operator (see :mod:`ltpda_py.core.elision`)."""
+    if buf is not None:
+        offer(buf)
+        try:
+            out = apply_ufunc(name, a, b)
+        finally:
+            offer(None)
+    else:
+        out = apply_ufunc(name, a, b)
+    if type(out) in _SERIES:
+        produced(out, sys._getframe(2))  # 0: here, 1: the dunder, 2: the code with the operator
+    return out
 
 
 def _unop(name: str) -> Callable[[Any], Any]:

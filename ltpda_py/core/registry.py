@@ -25,7 +25,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
-from .canonical import Encoder, dumps
+from .canonical import ArgumentLayout, Encoder
 from .errors import UnknownOperationError
 from .history import History, Node
 
@@ -72,6 +72,7 @@ def operation(
     normalize: Mapping[str, Callable[[Any], Any]] | None = None,
     public_path: str | None = None,
     size: Callable[[Mapping[str, Any]], float] | None = None,
+    direct: Callable[[tuple[Any, ...]], tuple[str, tuple[tuple[Node, Any], ...], Any] | None] | None = None,
 ) -> Callable[[F], F]:
     """Register a function as a history-recording operation.
 
@@ -94,6 +95,12 @@ def operation(
         Optional function of the bound arguments (a dict) estimating the number of output
         elements; replay checks it against its limit before running a node. Without it replay
         uses a generic rule (``fs * nsecs``, ``fs * total``...).
+    direct
+        Optional shortcut for the commonest calls (all arguments positional, not nested, no
+        result store): ``direct(args)`` returns ``(params_json, inputs, result)`` exactly as the
+        general path would record and compute them (``result`` new, without history), or None
+        to take the general path. It must not call other operations. Tests check it against
+        the general path (tests/core/test_fastpath.py).
     """
 
     def decorate(func: F) -> F:
@@ -107,9 +114,16 @@ def operation(
         simple = all(p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) for p in sig.parameters.values())
         wheres = {p: f"{name}({p}=...)" for p in sig.parameters}
         binder = _fast_binder(sig) if simple else None
+        layout = ArgumentLayout(tuple(sig.parameters), wheres)
 
         @functools.wraps(func)
         def wrapper(*args: Any, **kwargs: Any) -> Any:
+            if direct is not None and not kwargs and _STORE is None and not getattr(_local, "depth", 0):
+                made = direct(args)
+                if made is not None:
+                    params_json, inputs, result = made
+                    object.__setattr__(result, "_history", History(Node(label, version, params_json, inputs)))
+                    return result
             if getattr(_local, "depth", 0):
                 if not norm_items:
                     return func(*args, **kwargs)
@@ -129,14 +143,10 @@ def operation(
             for key, fn in norm_items:
                 arguments[key] = fn(arguments[key])
             enc = Encoder(_is_ao)
-            canon = {}
-            for key, value in arguments.items():
-                canon[key], arguments[key] = enc.encode(value, wheres[key])
-            params_json = dumps(canon)
+            params_json = enc.encode_arguments(arguments, layout)
             store = _STORE
             if store is not None:  # a result store (the cache of ltpda_py.exec): known results are read
-                node = Node(label, version, params_json,
-                            tuple((obj.history.node, obj.history.selector) for obj in enc.inputs), enc.blobs)
+                node = Node(label, version, params_json, tuple(enc._keys), enc.blobs)
                 hit = store.lookup(node.id)
                 if hit is not None:
                     return hit
@@ -150,8 +160,10 @@ def operation(
                 out = _attach(result, node, multi_output, label)
                 store.offer(out, time.perf_counter() - start)
                 return out
-            inputs = tuple((obj.history.node, obj.history.selector) for obj in enc.inputs)
-            node = Node(label, version, params_json, inputs, enc.blobs)
+            node = Node(label, version, params_json, tuple(enc._keys), enc.blobs)
+            if not multi_output and getattr(result, "_history", True) is None and _is_ao(result):
+                object.__setattr__(result, "_history", History(node))  # made in this call: nobody holds it
+                return result
             return _attach(result, node, multi_output, label)
 
         path = public_path or _default_path(func)
@@ -196,8 +208,11 @@ def _fast_binder(sig: inspect.Signature) -> Callable[[tuple, dict], dict | None]
     n_pos = sum(p.kind is p.POSITIONAL_OR_KEYWORD for p in params)
     defaults = [p.default if p.default is not p.empty else _MISSING for p in params]
     nameset = frozenset(names)
+    n_all = len(names) if n_pos == len(names) else -1  # -1: keyword-only parameters exist
 
     def bind(args: tuple, kwargs: dict) -> dict | None:
+        if not kwargs and len(args) == n_all:  # every parameter given by position
+            return dict(zip(names, args))
         if len(args) > n_pos:
             return None
         out = {}
