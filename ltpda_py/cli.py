@@ -9,6 +9,7 @@ Examples
     ltpda script out/results.nc --object F_x > rebuild_F_x.py
     ltpda history out/results.nc --object F_x --format dot > F_x.dot
     ltpda info out/results.nc
+    ltpda compile                          # numba kernels ahead of time, in parallel
 
 Any failure ends with a one-line message ``ltpda <command>: error: ...`` on stderr and exit
 status 2 (130 when interrupted); ``--debug`` (anywhere on the command line) shows the traceback.
@@ -68,6 +69,23 @@ def cmd_run(args: argparse.Namespace) -> int:
     if out["summary"]:
         print(json.dumps(out["summary"], indent=2, default=float))
     return 0
+
+
+def cmd_compile(args: argparse.Namespace) -> int:
+    """Compile the numba kernels of the named groups (default: all) into numba's disk cache."""
+    from .exec.precompile import GROUPS, compile_groups, resolve
+
+    groups = args.groups or list(GROUPS)
+    if args.list:
+        for g in groups:
+            print(f"{g}: {', '.join(k.name for k in resolve([g]))}")
+        return 0
+    job = compile_groups(groups, workers=args.workers)
+    for r in job.results:
+        state = r.get("error") or ("from the cache" if r["cached"] else "compiled")
+        print(f"{r['kernel']:<45} {r.get('seconds', float('nan')):7.2f} s  {state}")
+    print(job.summary() if job.procs else f"all kernels of {', '.join(groups)} already compiled")
+    return 1 if any("error" in r for r in job.results) else 0
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -305,6 +323,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="out", help="output folder (default: out)")
     r.add_argument("--cache", metavar="DIR", help="result cache: read results computed before, keep new ones")
     r.set_defaults(func=cmd_run)
+    cp = sub.add_parser("compile", help="compile the numba kernels ahead of time (in parallel processes)")
+    cp.add_argument("groups", nargs="*", help="kernel groups (default: all; see --list)")
+    cp.add_argument("--workers", type=int, help="worker processes (default: one per CPU)")
+    cp.add_argument("--list", action="store_true", help="list the groups and their kernels")
+    cp.set_defaults(func=cmd_compile)
     rp = sub.add_parser("replay", help="re-create every object of a file from its history and compare")
     rp.add_argument("file")
     rp.add_argument("--rtol", type=float, default=0.0)

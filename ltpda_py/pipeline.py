@@ -8,6 +8,10 @@ A pipeline is a Python file with
     writes PNG figures of the results;
 ``summary(results) -> dict`` (optional)
     JSON-safe numbers worth printing (written to ``summary.json``).
+``KERNELS`` (optional)
+    names of the compiled-kernel groups the run calls (:data:`ltpda_py.exec.precompile.GROUPS`):
+    those not yet in numba's cache are compiled in parallel worker processes while the run
+    starts, instead of one after the other at their first call.
 
 No library logic lives in pipelines; every number in the results is made by registered
 operations, so ``ltpda replay results.nc`` needs only the file.
@@ -21,7 +25,8 @@ import inspect
 import json
 import re
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -104,6 +109,24 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
     return out
 
 
+@contextmanager
+def _compiled(groups: Any) -> Iterator[None]:
+    """Compile the pipeline's declared kernel groups (``KERNELS``) in worker processes while
+    it runs; a first kernel call waits for its worker (see :mod:`ltpda_py.exec.precompile`)."""
+    if not groups:
+        yield
+        return
+    from .exec.precompile import start
+
+    job = start(tuple(groups))
+    if not job.procs:
+        yield
+        return
+    with job.guard():
+        yield
+    log.info("compiled kernels: %s", job.summary())
+
+
 def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Path,
                  store: Any = None) -> dict[str, Any]:
     """Run a pipeline and save everything it returns to ``outdir/results.nc``.
@@ -129,7 +152,8 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
     previous = set_result_store(store) if store is not None else None
     log.info("pipeline %s: running with %s", Path(path).name, settings or "its defaults")
     try:
-        results = module.run(**settings)
+        with _compiled(getattr(module, "KERNELS", ())):
+            results = module.run(**settings)
     except Exception as exc:
         if isinstance(exc, LtpdaError):
             raise PipelineError(f"pipeline {Path(path).name}: run() failed: {type(exc).__name__}: {exc}") from exc

@@ -25,6 +25,7 @@ from ltpda_py.lpf.thermal_model import heater_inputs, thermal_model
 WALLS = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
 EFFECTS = {"RP": "radiation pressure", "RM": "radiometer", "": "total"}
 TORQUE_SPEC = 1.1e-11  # N m, DC torque specification
+KERNELS = ("lpf.gains",)  # compiled kernels of the force gains: compiled in parallel on a first run
 
 
 def run(

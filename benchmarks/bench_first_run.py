@@ -1,0 +1,173 @@
+"""Benchmark: the README main job on a first run (empty numba cache) and warm (issue 15).
+
+The main job is the README's ``ltpda run pipelines/eh1_heater_experiment.py --out out &&
+ltpda replay out/results.nc``.  Each command runs in a child process, as on the command
+line, timed by wall clock:
+
+1. **cold**: numba's cache empty (``NUMBA_CACHE_DIR`` a new temporary directory, or with
+   ``--fresh-clone`` a ``git clone`` of this repository, whose in-tree ``__pycache__`` is
+   empty: no Python bytecode, no numba cache).  The pipeline declares its kernels
+   (``KERNELS``), so ``ltpda run`` compiles them in parallel worker processes;
+2. **cold, lazy** (the peer, same run; skip with ``--no-lazy``): the same with
+   ``LTPDA_PRECOMPILE=0``: numba compiles each kernel at its first call, one after the other;
+3. **warm**: the same commands again, cache filled.
+
+Printed: the seconds of numba compilation in the main process (its ``numba:compile``
+events), the seconds it waited for the workers and their compile seconds, the wall time of
+both commands, and the ratios to the targets: ≤ 5 s of compilation on first use, the main job
+< 30 s on a fresh clone, the warm pipeline run ≤ 10 s.  Asserted: every replay bit-identical
+(exit status 0) and every saved object (node id and data bytes) and ``summary.json`` identical
+between the cold and the warm runs.
+
+Run: ``python benchmarks/bench_first_run.py [--fresh-clone] [--no-lazy]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+_CHILD = r"""
+import json, sys, time
+from numba.core import event
+
+class _Rec(event.Listener):
+    depth, total, kernels, t0 = 0, 0.0, {}, 0.0
+    def on_start(self, ev):
+        if self.depth == 0:
+            self.t0 = time.perf_counter()
+        self.depth += 1
+    def on_end(self, ev):
+        self.depth -= 1
+        if self.depth == 0:
+            dt = time.perf_counter() - self.t0
+            self.total += dt
+            self.kernels[ev.data["dispatcher"].py_func.__qualname__] = dt
+
+rec = _Rec()
+event.register("numba:compile", rec)
+from ltpda_py.cli import main
+rc = main(sys.argv[1:])
+print("BENCH " + json.dumps({"rc": rc, "compile": rec.total, "kernels": rec.kernels}))
+"""
+
+_WORKERS = re.compile(r"(\d+) kernels ready in (\d+) worker processes, ([\d.]+) s of compilation; waited ([\d.]+) s")
+
+
+def _command(src: Path, env: dict, argv: list[str], cwd: Path) -> dict:
+    """Run ``ltpda ARGV`` (the console script's ``main``) in a child; wall time and compile data."""
+    t = time.perf_counter()
+    p = subprocess.run([sys.executable, "-c", _CHILD, "-v", *argv], cwd=cwd, env=env, capture_output=True,
+                       text=True)
+    wall = time.perf_counter() - t
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("BENCH ")]
+    if p.returncode != 0 or not lines:
+        raise SystemExit(f"ltpda {' '.join(argv)} failed (exit {p.returncode}):\n"
+                         f"{p.stdout[-2000:]}\n{p.stderr[-3000:]}")
+    out = json.loads(lines[-1][6:])
+    if out["rc"] != 0:
+        raise SystemExit(f"ltpda {' '.join(argv)} returned {out['rc']}:\n{p.stdout[-3000:]}")
+    m = _WORKERS.search(p.stderr)
+    out.update(wall=wall, workers=int(m[2]) if m else 0, worker_compile=float(m[3]) if m else 0.0,
+               waited=float(m[4]) if m else 0.0)
+    if argv[0] == "replay":
+        assert re.search(r"^(\d+) of \1 objects replayed$", p.stdout, re.M), p.stdout[-2000:]
+    return out
+
+
+def _job(src: Path, env: dict, out: Path) -> dict:
+    """The README main job: run, then replay; returns both commands' measurements."""
+    run = _command(src, env, ["run", str(src / "pipelines" / "eh1_heater_experiment.py"), "--out", str(out)], src)
+    replay = _command(src, env, ["replay", str(out / "results.nc")], src)
+    return {"run": run, "replay": replay, "fingerprint": _fingerprint(out)}
+
+
+def _fingerprint(out: Path) -> str:
+    """SHA-256 over every saved object's node id and data bytes, and summary.json."""
+    import numpy as np
+
+    import ltpda_py as lp
+    from ltpda_py.core.collection import Collection
+
+    h = hashlib.sha256((out / "summary.json").read_bytes())
+    res = lp.load(out / "results.nc")
+    assert isinstance(res, Collection)
+    for key, obj in res.items():
+        h.update(key.encode() + obj.history.node.id.encode())
+        for name, arr in sorted(obj._data_arrays().items()):
+            h.update(name.encode() + np.ascontiguousarray(arr).tobytes())
+    return h.hexdigest()
+
+
+def _row(label: str, job: dict) -> str:
+    r, p = job["run"], job["replay"]
+    first_use = r["compile"] + r["waited"] + p["compile"]
+    workers = (f"; {r['workers']} workers compiled {r['worker_compile']:.2f} s, run waited {r['waited']:.2f} s"
+               if r["workers"] else "")
+    return (f"  {label:<22} run {r['wall']:6.2f} s + replay {p['wall']:6.2f} s = {r['wall'] + p['wall']:6.2f} s; "
+            f"compilation on first use {first_use:5.2f} s (in-process {r['compile']:.2f} + {p['compile']:.2f}"
+            f"{workers})")
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fresh-clone", action="store_true",
+                    help="git clone this repository (committed HEAD) and run the clone's code")
+    ap.add_argument("--no-lazy", action="store_true", help="skip the lazy-compilation comparator")
+    args = ap.parse_args(argv)
+    print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
+    res: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        cases = [("cold, precompiled", {})]
+        if not args.no_lazy:
+            cases.append(("cold, lazy (peer)", {"LTPDA_PRECOMPILE": "0"}))
+        for i, (label, extra) in enumerate(cases):
+            env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "LTPDA_PRECOMPILE")}
+            env.update(extra)
+            if args.fresh_clone:
+                src = tmp / f"clone{i}"
+                subprocess.run(["git", "clone", "-q", str(ROOT), str(src)], check=True)
+            else:
+                src = ROOT
+                env["NUMBA_CACHE_DIR"] = str(tmp / f"numba{i}")
+            env["PYTHONPATH"] = os.pathsep.join(p for p in (str(src), env.get("PYTHONPATH")) if p)
+            res[label] = _job(src, env, tmp / f"out{i}")
+            print(_row(label, res[label]), flush=True)
+            if i == 0:
+                res["warm"] = _job(src, env, tmp / "out_warm")
+                print(_row("warm (cache filled)", res["warm"]), flush=True)
+    prints = {k: v["fingerprint"] for k, v in res.items()}
+    assert len(set(prints.values())) == 1, f"saved results differ between the runs: {prints}"
+    cold, warm = res["cold, precompiled"], res["warm"]
+    first_use = cold["run"]["compile"] + cold["run"]["waited"] + cold["replay"]["compile"]
+    total = cold["run"]["wall"] + cold["replay"]["wall"]
+    print("results (ids, data, summary.json) identical in every run; every replay bit-identical")
+    print(f"first use: {first_use:.2f} s of compilation in the main job (target <= 5 s): "
+          f"{first_use / 5:.2f}x the target -> {'MET' if first_use <= 5 else 'NOT MET'}")
+    warm_total = warm["run"]["wall"] + warm["replay"]["wall"]
+    print(f"main job on a first run: {total:.2f} s (target < 30 s): {total / 30:.2f}x the target -> "
+          f"{'MET' if total < 30 else 'NOT MET'}  (first run - warm run: {total - warm_total:.2f} s)")
+    if "cold, lazy (peer)" in res:
+        lazy = res["cold, lazy (peer)"]
+        lz = lazy["run"]["compile"] + lazy["replay"]["compile"]
+        lazy_total = lazy["run"]["wall"] + lazy["replay"]["wall"]
+        print(f"lazy compilation (peer, same run): {lz:.2f} s of compilation, main job {lazy_total:.2f} s; "
+              f"compilation wait precompiled / lazy: {first_use / lz:.2f}" if lz else "lazy peer: nothing compiled?")
+    print(f"warm pipeline run (ltpda run, cache filled): {warm['run']['wall']:.2f} s (target <= 10 s): "
+          f"{warm['run']['wall'] / 10:.2f}x the target -> {'MET' if warm['run']['wall'] <= 10 else 'NOT MET'}")
+    return res
+
+
+if __name__ == "__main__":
+    main()
