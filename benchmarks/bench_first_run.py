@@ -76,7 +76,7 @@ def _command(src: Path, env: dict, argv: list[str], cwd: Path) -> dict:
                          f"{p.stdout[-2000:]}\n{p.stderr[-3000:]}")
     out = json.loads(lines[-1][6:])
     if out["rc"] != 0:
-        raise SystemExit(f"ltpda {' '.join(argv)} returned {out['rc']}:\n{p.stdout[-3000:]}")
+        raise SystemExit(f"ltpda {' '.join(argv)} returned {out['rc']}:\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
     m = _WORKERS.search(p.stderr)
     out.update(wall=wall, workers=int(m[2]) if m else 0, worker_compile=float(m[3]) if m else 0.0,
                waited=float(m[4]) if m else 0.0)

@@ -52,7 +52,8 @@ def _pick(obj: Any, name: str | None) -> Any:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .pipeline import parse_settings, run_pipeline
+    from .exec.precompile import precompiled
+    from .pipeline import declared_kernels, parse_settings, run_pipeline
 
     settings = parse_settings(args.set or [])
     store = None
@@ -60,7 +61,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         from .exec.cache import ResultCache
 
         store = ResultCache(args.cache)
-    out = run_pipeline(args.pipeline, settings, args.out, store=store)
+    with precompiled(declared_kernels(args.pipeline) if Path(args.pipeline).is_file() else ()):
+        out = run_pipeline(args.pipeline, settings, args.out, store=store)
     if store is not None:
         print(f"cache {args.cache}: {store.hits} results read, {store.misses} computed")
     print(f"saved {len(out['results'])} objects with history to {out['file']}")

@@ -10,8 +10,8 @@ A pipeline is a Python file with
     JSON-safe numbers worth printing (written to ``summary.json``).
 ``KERNELS`` (optional)
     names of the compiled-kernel groups the run calls (:data:`ltpda_py.exec.precompile.GROUPS`):
-    those not yet in numba's cache are compiled in parallel worker processes while the run
-    starts, instead of one after the other at their first call.
+    ``ltpda run`` compiles those not yet in numba's cache in parallel worker processes while
+    the run starts, instead of one after the other at their first call.
 
 No library logic lives in pipelines; every number in the results is made by registered
 operations, so ``ltpda replay results.nc`` needs only the file.
@@ -25,8 +25,7 @@ import inspect
 import json
 import re
 import sys
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -36,7 +35,7 @@ from .core.errors import LtpdaError, PipelineError
 from .core.progress import get_logger
 from .io.netcdf import save
 
-__all__ = ["load_pipeline", "parse_settings", "run_pipeline"]
+__all__ = ["declared_kernels", "load_pipeline", "parse_settings", "run_pipeline"]
 
 log = get_logger("pipeline")
 
@@ -109,22 +108,25 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
     return out
 
 
-@contextmanager
-def _compiled(groups: Any) -> Iterator[None]:
-    """Compile the pipeline's declared kernel groups (``KERNELS``) in worker processes while
-    it runs; a first kernel call waits for its worker (see :mod:`ltpda_py.exec.precompile`)."""
-    if not groups:
-        yield
-        return
-    from .exec.precompile import start
+def declared_kernels(path: str | Path) -> tuple[str, ...]:
+    """The kernel groups a pipeline file declares (``KERNELS = (...)``), read without importing it.
 
-    job = start(tuple(groups))
-    if not job.procs:
-        yield
-        return
-    with job.guard():
-        yield
-    log.info("compiled kernels: %s", job.summary())
+    Raises
+    ------
+    PipelineError
+        If ``KERNELS`` is not a literal tuple or list of strings.
+    """
+    tree = ast.parse(Path(path).read_text(), filename=str(path))
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "KERNELS" for t in node.targets):
+            try:
+                value = ast.literal_eval(node.value)
+            except ValueError:
+                value = None
+            if not isinstance(value, (tuple, list)) or not all(isinstance(v, str) for v in value):
+                raise PipelineError(f"pipeline: {path}: KERNELS must be a literal tuple of kernel-group names")
+            return tuple(value)
+    return ()
 
 
 def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Path,
@@ -152,8 +154,7 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
     previous = set_result_store(store) if store is not None else None
     log.info("pipeline %s: running with %s", Path(path).name, settings or "its defaults")
     try:
-        with _compiled(getattr(module, "KERNELS", ())):
-            results = module.run(**settings)
+        results = module.run(**settings)
     except Exception as exc:
         if isinstance(exc, LtpdaError):
             raise PipelineError(f"pipeline {Path(path).name}: run() failed: {type(exc).__name__}: {exc}") from exc

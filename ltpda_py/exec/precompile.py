@@ -32,14 +32,17 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..core.progress import get_logger
+
 __all__ = ["GROUPS", "Kernel", "Precompile", "compile_groups", "format_signature", "parse_signature", "pending",
-           "resolve", "start"]
+           "precompiled", "resolve", "start"]
 
 #: Kernel groups: (module, function, signature) of each specialisation that library code
 #: calls, and a relative compile cost (seconds measured on a quiet machine) used to balance the
@@ -73,6 +76,7 @@ GROUPS: dict[str, tuple[tuple[str, str, str, float], ...]] = {
 }
 
 _WORKER = Path(__file__).with_name("_compile_worker.py")
+log = get_logger("precompile")
 
 
 @dataclass(frozen=True)
@@ -199,6 +203,7 @@ class Precompile:
     results: list[dict] = field(default_factory=list)
     waited: float = 0.0
     started: float = field(default_factory=time.perf_counter)
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def _finish(self, proc: subprocess.Popen, bucket: list[Kernel]) -> None:
         t = time.perf_counter()
@@ -213,10 +218,11 @@ class Precompile:
                 self.results.append(json.loads(line))
 
     def wait(self, kernel: Kernel | None = None) -> None:
-        """Wait for the worker compiling ``kernel`` (for all workers if None)."""
-        for bucket, proc in self.procs:
-            if proc.returncode is None and (kernel is None or kernel in bucket):
-                self._finish(proc, bucket)
+        """Wait for the worker compiling ``kernel`` (for all workers if None); thread-safe."""
+        with self._lock:  # the kernels are called from several threads
+            for bucket, proc in self.procs:
+                if proc.returncode is None and (kernel is None or kernel in bucket):
+                    self._finish(proc, bucket)
 
     @contextmanager
     def guard(self) -> Iterator[Precompile]:
@@ -274,6 +280,22 @@ def start(groups: Iterable[str], workers: int | None = None) -> Precompile:
                                 stderr=subprocess.PIPE, text=True)
         job.procs.append((bucket, proc))
     return job
+
+
+@contextmanager
+def precompiled(groups: Iterable[str], workers: int | None = None) -> Iterator[Precompile]:
+    """Compile the pending kernels of ``groups`` in worker processes while the block runs.
+
+    A first call of one of those kernels inside the block waits for its worker
+    (:meth:`Precompile.guard`); with every kernel cached, nothing is started.
+    """
+    job = start(groups, workers)
+    if not job.procs:
+        yield job
+        return
+    with job.guard():
+        yield job
+    log.info("compiled kernels: %s", job.summary())
 
 
 def compile_groups(groups: Iterable[str], workers: int | None = None) -> Precompile:
