@@ -1,5 +1,10 @@
-"""Benchmark: the EH1 heater-experiment pipeline end to end (target < 60 s), against the
-straightforward method it replaced, measured in the same run.
+"""Benchmark: the EH1 heater-experiment pipeline end to end, warm (numba cache filled; issue 15
+target <= 10 s), with where its time goes, against the straightforward method it replaced,
+measured in the same run.
+
+Breakdown (same process, after the run): the force gains of both effects (in-process caches
+cleared), the figures, the save of ``results.nc``; the rest (heaters, thermal model,
+assembly, discretisation, simulation, spectra, summary) is the pipeline time minus those.
 
 Straightforward method: the same force gains from a full dense radiosity solve
 (``solver="full"``, no symmetry reduction) and the simulation by ``scipy.signal.dlsim``.
@@ -10,6 +15,7 @@ Run: ``python benchmarks/bench_eh1_pipeline.py [--mesh 0.012]``.
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -38,8 +44,9 @@ def main() -> None:
     import ltpda_py as lp
     from ltpda_py.lpf import exchange
     from ltpda_py.lpf.geometry import Geometry, SurfaceOptics
-    from ltpda_py.pipeline import run_pipeline
+    from ltpda_py.pipeline import load_pipeline, run_pipeline
 
+    print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
     pipeline = Path(__file__).resolve().parents[1] / "pipelines" / "eh1_heater_experiment.py"
     _clear_caches()
     with tempfile.TemporaryDirectory() as tmp:
@@ -51,7 +58,16 @@ def main() -> None:
         outcomes = lp.replay_many(list(lp.load(Path(tmp) / "results.nc")))
         t_replay = time.perf_counter() - t
         assert all(d is None for _, _, d in outcomes)
-    res = out["results"]
+        res = out["results"]
+        module = load_pipeline(pipeline)
+        again = Path(tmp) / "again"
+        again.mkdir()
+        t = time.perf_counter()
+        module.figures(res, again)  # matplotlib is imported by now (about 1 s in the run itself)
+        t_figures = time.perf_counter() - t
+        t = time.perf_counter()
+        lp.save(res, again / "results.nc")
+        t_save = time.perf_counter() - t
 
     # components of our method
     _clear_caches()
@@ -82,9 +98,14 @@ def main() -> None:
         exchange.radiometer_gains(geo, mesh=args.mesh, solver="full")
         t_full = time.perf_counter() - t
 
+    t_rest = t_pipeline - t_gains - t_figures - t_save
     rows = [
-        ("whole pipeline (run + save + figures)", f"{t_pipeline:.2f} s", "< 60 s",
-         "PASS" if t_pipeline < 60 else "MISS"),
+        ("whole pipeline (run + save + figures), warm", f"{t_pipeline:.2f} s", "<= 10 s",
+         f"{t_pipeline / 10:.2f}x the target: " + ("PASS" if t_pipeline <= 10 else "MISS")),
+        ("  of which force gains, both effects", f"{t_gains:.2f} s", "-", f"{t_gains / t_pipeline:.0%}"),
+        ("  of which figures (matplotlib imported)", f"{t_figures:.2f} s", "-", f"{t_figures / t_pipeline:.0%}"),
+        ("  of which save (results.nc)", f"{t_save:.2f} s", "-", f"{t_save / t_pipeline:.0%}"),
+        ("  rest (model, simulate, spectra, summary)", f"{t_rest:.2f} s", "-", f"{t_rest / t_pipeline:.0%}"),
         ("replay of every output from the file (cold)", f"{t_replay:.2f} s", "-", "-"),
         ("force gains, both effects (symmetric solve)", f"{t_gains:.2f} s", "-", "-"),
         ("  ... same meshes, full dense solve", f"{t_full:.2f} s", "-",
@@ -95,7 +116,7 @@ def main() -> None:
     ]
     print(f"EH1 pipeline benchmark (mesh = {args.mesh} m)")
     for row in rows:
-        print(f"  {row[0]:<46} {row[1]:>12}  {row[2]:>9}  {row[3]}")
+        print(f"  {row[0]:<50} {row[1]:>12}  {row[2]:>9}  {row[3]}")
 
 
 if __name__ == "__main__":

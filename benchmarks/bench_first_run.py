@@ -42,26 +42,28 @@ import json, sys, time
 from numba.core import event
 
 class _Rec(event.Listener):
-    depth, total, kernels, t0 = 0, 0.0, {}, 0.0
+    depth, total, cpu, kernels, t0, c0 = 0, 0.0, 0.0, {}, 0.0, 0.0
     def on_start(self, ev):
         if self.depth == 0:
-            self.t0 = time.perf_counter()
+            self.t0, self.c0 = time.perf_counter(), time.thread_time()
         self.depth += 1
     def on_end(self, ev):
         self.depth -= 1
         if self.depth == 0:
             dt = time.perf_counter() - self.t0
             self.total += dt
+            self.cpu += time.thread_time() - self.c0
             self.kernels[ev.data["dispatcher"].py_func.__qualname__] = dt
 
 rec = _Rec()
 event.register("numba:compile", rec)
 from ltpda_py.cli import main
 rc = main(sys.argv[1:])
-print("BENCH " + json.dumps({"rc": rc, "compile": rec.total, "kernels": rec.kernels}))
+print("BENCH " + json.dumps({"rc": rc, "compile": rec.total, "compile_cpu": rec.cpu, "kernels": rec.kernels}))
 """
 
-_WORKERS = re.compile(r"(\d+) kernels ready in (\d+) worker processes, ([\d.]+) s of compilation; waited ([\d.]+) s")
+_WORKERS = re.compile(r"(\d+) kernels ready in (\d+) worker processes, ([\d.]+) s of compilation; "
+                      r"waited ([\d.]+) s; worker CPU ([\d.]+) s")
 
 
 def _command(src: Path, env: dict, argv: list[str], cwd: Path) -> dict:
@@ -79,7 +81,7 @@ def _command(src: Path, env: dict, argv: list[str], cwd: Path) -> dict:
         raise SystemExit(f"ltpda {' '.join(argv)} returned {out['rc']}:\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
     m = _WORKERS.search(p.stderr)
     out.update(wall=wall, workers=int(m[2]) if m else 0, worker_compile=float(m[3]) if m else 0.0,
-               waited=float(m[4]) if m else 0.0)
+               waited=float(m[4]) if m else 0.0, worker_cpu=float(m[5]) if m else 0.0)
     if argv[0] == "replay":
         assert re.search(r"^(\d+) of \1 objects replayed$", p.stdout, re.M), p.stdout[-2000:]
     return out
@@ -112,8 +114,9 @@ def _fingerprint(out: Path) -> str:
 def _row(label: str, job: dict) -> str:
     r, p = job["run"], job["replay"]
     first_use = r["compile"] + r["waited"] + p["compile"]
-    workers = (f"; {r['workers']} workers compiled {r['worker_compile']:.2f} s, run waited {r['waited']:.2f} s"
-               if r["workers"] else "")
+    workers = (f"; {r['workers']} workers compiled {r['worker_compile']:.2f} s using {r['worker_cpu']:.2f} s "
+               f"CPU in all, run waited {r['waited']:.2f} s" if r["workers"] else
+               f"; {r['compile_cpu'] + p['compile_cpu']:.2f} s CPU")
     return (f"  {label:<22} run {r['wall']:6.2f} s + replay {p['wall']:6.2f} s = {r['wall'] + p['wall']:6.2f} s; "
             f"compilation on first use {first_use:5.2f} s (in-process {r['compile']:.2f} + {p['compile']:.2f}"
             f"{workers})")

@@ -116,7 +116,10 @@ def declared_kernels(path: str | Path) -> tuple[str, ...]:
     PipelineError
         If ``KERNELS`` is not a literal tuple or list of strings.
     """
-    tree = ast.parse(Path(path).read_text(), filename=str(path))
+    try:
+        tree = ast.parse(Path(path).read_text(), filename=str(path))
+    except SyntaxError:  # reported by load_pipeline with its line number
+        return ()
     for node in tree.body:
         if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "KERNELS" for t in node.targets):
             try:

@@ -4,9 +4,10 @@
 module *without* executing the ``__init__`` of its packages (kernel modules import only
 numpy, numba and the standard library; the whole package costs seconds to import), compiles
 the given specialisations into numba's on-disk cache (``Dispatcher.compile``, which first
-looks in the cache) and prints one JSON line per kernel: its name, the seconds taken and
-whether it came from the cache.  Same module names and source files as a normal import, so
-the cache entries are the ones a normal import finds.
+looks in the cache) and prints one JSON line per kernel (its name, wall and CPU seconds,
+whether it came from the cache), then the CPU seconds of the whole worker process.  Same
+module names and source files as a normal import, so the cache entries are the ones a normal
+import finds.
 """
 
 from __future__ import annotations
@@ -45,11 +46,13 @@ def main(spec: str) -> int:
         disp = getattr(_leaf_import(module), function)
         sig = parse_signature(signature)
         hits = sum(disp.stats.cache_hits.values())
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         disp.compile(sig)
-        seconds = time.perf_counter() - t
+        seconds, cpu = time.perf_counter() - t, time.process_time() - c
         cached = sum(disp.stats.cache_hits.values()) > hits
-        print(json.dumps({"kernel": f"{module}:{function}", "seconds": seconds, "cached": cached}), flush=True)
+        print(json.dumps({"kernel": f"{module}:{function}", "seconds": seconds, "cpu": cpu, "cached": cached}),
+              flush=True)
+    print(json.dumps({"process_cpu": time.process_time()}), flush=True)
     return 0
 
 

@@ -202,6 +202,7 @@ class Precompile:
     procs: list[tuple[list[Kernel], subprocess.Popen]] = field(default_factory=list)
     results: list[dict] = field(default_factory=list)
     waited: float = 0.0
+    worker_cpu: float = 0.0
     started: float = field(default_factory=time.perf_counter)
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
@@ -215,7 +216,11 @@ class Precompile:
             return
         for line in out.splitlines():
             if line.startswith("{"):
-                self.results.append(json.loads(line))
+                rec = json.loads(line)
+                if "process_cpu" in rec:
+                    self.worker_cpu += rec["process_cpu"]
+                else:
+                    self.results.append(rec)
 
     def wait(self, kernel: Kernel | None = None) -> None:
         """Wait for the worker compiling ``kernel`` (for all workers if None); thread-safe."""
@@ -257,7 +262,8 @@ class Precompile:
         done = [r for r in self.results if "seconds" in r]
         errors = [r for r in self.results if "error" in r]
         txt = (f"{len(done)} kernels ready in {len(self.procs)} worker processes, "
-               f"{sum(r['seconds'] for r in done):.2f} s of compilation; waited {self.waited:.2f} s")
+               f"{sum(r['seconds'] for r in done):.2f} s of compilation; waited {self.waited:.2f} s; "
+               f"worker CPU {self.worker_cpu:.2f} s")
         return txt + (f"; {len(errors)} failed ({errors[0]['error']})" if errors else "")
 
 

@@ -1,0 +1,189 @@
+"""Ahead-of-time compilation of the numba kernels (ltpda_py.exec.precompile, ``ltpda compile``).
+
+Oracles: the specialisations the library's real callers compile (each dispatcher's
+``signatures`` after a real call), numba's own compile events and cache-hit counters in a
+fresh process, and the result of the same computation compiled lazily in another process.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+from numba.core import types
+
+import ltpda_py as lp
+from ltpda_py.core.errors import PipelineError
+from ltpda_py.exec import precompile as pc
+from ltpda_py.pipeline import declared_kernels
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _compiled_specialisations(module) -> set[tuple[str, str]]:
+    """(function, signature string) of every dispatcher of ``module`` compiled by a call."""
+    out = set()
+    for name, obj in vars(module).items():
+        if isinstance(obj, numba.core.registry.CPUDispatcher):
+            out |= {(name, pc.format_signature(s)) for s in obj.signatures}
+    return out
+
+
+def _manifest(group: str) -> dict[str, set[tuple[str, str]]]:
+    out: dict[str, set[tuple[str, str]]] = {}
+    for k in pc.resolve([group]):
+        out.setdefault(k.module, set()).add((k.function, k.signature))
+    return out
+
+
+def test_gains_group_is_what_the_gains_compile():
+    from ltpda_py.lpf import _vf_kernel
+    from ltpda_py.lpf.exchange import radiation_pressure_gains
+    from ltpda_py.lpf.geometry import Geometry
+
+    radiation_pressure_gains(Geometry(), extrapolate=False)
+    assert _compiled_specialisations(_vf_kernel) == _manifest("lpf.gains")["ltpda_py.lpf._vf_kernel"], (
+        "the view-factor kernels changed: update GROUPS['lpf.gains'] in ltpda_py/exec/precompile.py "
+        "(pc.format_signature(dispatcher.signatures[0]) writes a signature)")
+
+
+def test_lpsd_group_is_what_lpsd_compiles():
+    from ltpda_py.dsp import _lpsd_numba
+
+    wn = lp.noise.white(fs=10.0, nsecs=500.0, sigma=1.0, units="m", seed=7, name="wn")
+    wn.lpsd()
+    assert _compiled_specialisations(_lpsd_numba) == _manifest("dsp.lpsd")["ltpda_py.dsp._lpsd_numba"]
+
+
+@pytest.mark.slow
+def test_montecarlo_group_is_what_the_ray_tracer_compiles():
+    from ltpda_py.lpf import _mc_kernel, montecarlo
+    from ltpda_py.lpf.geometry import Geometry
+
+    montecarlo.trace_gains(Geometry(), (1.0, 1.0), (0.5, 0.5), 1.0, n_rays=100, facets=[0], engine="numba")
+    assert _compiled_specialisations(_mc_kernel) == _manifest("lpf.montecarlo")["ltpda_py.lpf._mc_kernel"]
+
+
+@pytest.mark.parametrize("sig", [
+    (types.int64, types.float64, types.boolean),
+    (types.float64[:, ::1], types.int8[::1], types.uint64[:, ::1]),
+    (types.float64[::1].copy(readonly=True), types.float64[:, :]),
+    (types.bool_[::1],),
+])
+def test_signature_strings_round_trip(sig):
+    assert pc.parse_signature(pc.format_signature(sig)) == sig
+
+
+def test_signature_string_refuses_what_it_cannot_write():
+    with pytest.raises(TypeError, match="cannot write"):
+        pc.format_signature((types.UniTuple(types.int64, 2),))
+    with pytest.raises(TypeError, match="cannot write"):
+        pc.format_signature((types.float64[::1, :],))  # Fortran order
+
+
+def test_unknown_group_is_refused_with_the_known_ones():
+    with pytest.raises(ValueError, match="unknown kernel group 'nope'.*lpf.gains"):
+        pc.resolve(["nope"])
+
+
+def test_buckets_balance_and_keep_every_kernel():
+    ks = [pc.Kernel("m", f"f{i}", "(int64,)", c) for i, c in enumerate((4.0, 1.0, 1.0, 1.0, 1.0))]
+    b = pc._buckets(ks, 2)
+    assert sorted(k.function for bucket in b for k in bucket) == sorted(k.function for k in ks)
+    assert sorted(sum(k.cost for k in bucket) for bucket in b) == [4.0, 4.0]
+    assert len(pc._buckets(ks[:1], 8)) == 1
+
+
+def test_switched_off_starts_nothing(monkeypatch):
+    monkeypatch.setenv("LTPDA_PRECOMPILE", "0")
+    job = pc.start(["lpf.gains"])
+    assert job.procs == [] and job.kernels == []
+
+
+def test_failing_worker_is_reported(monkeypatch, tmp_path):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    job = pc.Precompile([pc.Kernel("ltpda_py.lpf._vf_kernel", "_npmin", "(int64, nosuchtype)")])
+    job.procs.append((job.kernels, subprocess.Popen(
+        [sys.executable, str(pc._WORKER), json.dumps([["ltpda_py.lpf._vf_kernel", "_npmin", "(int64, nosuchtype)"]])],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
+    job.wait()
+    assert len(job.results) == 1 and "error" in job.results[0] and "nosuchtype" in job.results[0]["error"]
+    assert "1 failed" in job.summary()
+
+
+_FRESH = r"""
+import json, sys
+from numba.core import event
+compiled = []
+class R(event.Listener):
+    def on_start(self, ev): compiled.append(ev.data["dispatcher"].py_func.__name__)
+    def on_end(self, ev): pass
+event.register("numba:compile", R())
+from ltpda_py.exec.precompile import pending, precompiled, resolve
+from ltpda_py.lpf import _vf_kernel
+from ltpda_py.lpf.exchange import radiation_pressure_gains
+from ltpda_py.lpf.geometry import Geometry
+before = [k.function for k in pending(resolve(["lpf.gains"]))]
+with precompiled(["lpf.gains"]) as job:
+    G = radiation_pressure_gains(Geometry(), extrapolate=False)
+hits = {k: sum(getattr(_vf_kernel, k).stats.cache_hits.values()) for k in ("_classify", "_events", "_shadowed")}
+print(json.dumps({"before": before, "after": [k.function for k in pending(resolve(["lpf.gains"]))],
+                  "workers": len(job.procs), "results": job.results, "compiled": compiled, "hits": hits,
+                  "G": G.tobytes().hex()}))
+"""
+
+
+@pytest.mark.slow
+def test_workers_fill_the_cache_the_library_loads(tmp_path, subprocess_env):
+    """Empty cache: workers compile, the caller compiles nothing and loads all three kernels
+    from the cache; the gains are bit for bit those of this process (compiled lazily)."""
+    from ltpda_py.lpf.exchange import radiation_pressure_gains
+    from ltpda_py.lpf.geometry import Geometry
+
+    env = dict(subprocess_env, NUMBA_CACHE_DIR=str(tmp_path))
+    env.pop("LTPDA_PRECOMPILE", None)
+    p = subprocess.run([sys.executable, "-c", _FRESH], env=env, capture_output=True, text=True, cwd=REPO)
+    assert p.returncode == 0, p.stderr[-3000:]
+    out = json.loads(p.stdout.strip().splitlines()[-1])
+    assert out["before"] == ["_classify", "_events", "_shadowed"] and out["after"] == []
+    assert 1 <= out["workers"] <= 3
+    assert [r["cached"] for r in out["results"]] == [False] * 3, out["results"]
+    assert out["compiled"] == [], "the caller compiled a kernel itself"
+    assert out["hits"] == {"_classify": 1, "_events": 1, "_shadowed": 1}
+    G = radiation_pressure_gains(Geometry(), extrapolate=False)
+    assert bytes.fromhex(out["G"]) == np.ascontiguousarray(G).tobytes()
+
+
+def test_pipeline_declares_its_kernels_statically(tmp_path):
+    assert declared_kernels(REPO / "pipelines" / "eh1_heater_experiment.py") == ("lpf.gains",)
+    pc.resolve(declared_kernels(REPO / "pipelines" / "eh1_heater_experiment.py"))
+    plain = tmp_path / "p.py"
+    plain.write_text("def run():\n    return {}\n")
+    assert declared_kernels(plain) == ()
+    bad = tmp_path / "bad.py"
+    bad.write_text("KERNELS = make()\ndef run():\n    return {}\n")
+    with pytest.raises(PipelineError, match="KERNELS must be a literal tuple"):
+        declared_kernels(bad)
+    broken = tmp_path / "broken.py"
+    broken.write_text("def run(:\n")
+    assert declared_kernels(broken) == ()  # load_pipeline reports the syntax error
+
+
+def test_cli_compile_lists_and_reports(capsys):
+    from ltpda_py.cli import main
+    from ltpda_py.lpf.exchange import radiation_pressure_gains
+    from ltpda_py.lpf.geometry import Geometry
+
+    assert main(["compile", "--list"]) == 0
+    listed = capsys.readouterr().out
+    assert "lpf.gains: ltpda_py.lpf._vf_kernel:_classify" in listed and "dsp.lpsd:" in listed
+    radiation_pressure_gains(Geometry(), extrapolate=False)  # compiled (or loaded) in this process
+    assert main(["compile", "lpf.gains"]) == 0
+    assert "already compiled" in capsys.readouterr().out
+    assert main(["compile", "nope"]) == 2
+    assert "unknown kernel group" in capsys.readouterr().err
