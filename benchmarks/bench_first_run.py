@@ -7,10 +7,11 @@ line, timed by wall clock:
 1. **cold**: numba's cache empty (``NUMBA_CACHE_DIR`` a new temporary directory, or with
    ``--fresh-clone`` a ``git clone`` of this repository, whose in-tree ``__pycache__`` is
    empty: no Python bytecode, no numba cache).  The pipeline declares its kernels
-   (``KERNELS``), so ``ltpda run`` compiles them in parallel worker processes;
-2. **cold, lazy** (the peer, same run; skip with ``--no-lazy``): the same with
-   ``LTPDA_PRECOMPILE=0``: numba compiles each kernel at its first call, one after the other;
-3. **warm**: the same commands again, cache filled.
+   (``KERNELS``); ``ltpda run`` compiles them in parallel worker processes when a CPU is idle
+   (``LTPDA_PRECOMPILE=auto``, the default), else lazily at their first call;
+2. **warm**: the same commands again, cache filled;
+3. **cold, peer** (same run; skip with ``--no-peer``): a first run in the other mode
+   (``LTPDA_PRECOMPILE=0``: lazy, or ``=1``: parallel workers).
 
 Printed: the seconds of numba compilation in the main process (its ``numba:compile``
 events), the seconds it waited for the workers and their compile seconds, the wall time of
@@ -126,16 +127,22 @@ def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fresh-clone", action="store_true",
                     help="git clone this repository (committed HEAD) and run the clone's code")
-    ap.add_argument("--no-lazy", action="store_true", help="skip the lazy-compilation comparator")
+    ap.add_argument("--no-peer", action="store_true",
+                    help="skip the first run in the other compilation mode (lazy / parallel workers)")
     args = ap.parse_args(argv)
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
     res: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        cases = [("cold, precompiled", {})]
-        if not args.no_lazy:
-            cases.append(("cold, lazy (peer)", {"LTPDA_PRECOMPILE": "0"}))
+        cases = [("cold", {})]
+        if not args.no_peer:
+            cases.append(("cold, peer", None))
         for i, (label, extra) in enumerate(cases):
+            if extra is None:  # the other compilation mode than the one "auto" chose
+                used = res["cold"]["run"]["workers"] > 0
+                label, extra = ("cold, lazy (peer)", {"LTPDA_PRECOMPILE": "0"}) if used else (
+                    "cold, parallel (peer)", {"LTPDA_PRECOMPILE": "1"})
+                cases[i] = (label, extra)
             env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "LTPDA_PRECOMPILE")}
             env.update(extra)
             if args.fresh_clone:
@@ -152,7 +159,7 @@ def main(argv: list[str] | None = None) -> dict:
                 print(_row("warm (cache filled)", res["warm"]), flush=True)
     prints = {k: v["fingerprint"] for k, v in res.items()}
     assert len(set(prints.values())) == 1, f"saved results differ between the runs: {prints}"
-    cold, warm = res["cold, precompiled"], res["warm"]
+    cold, warm = res["cold"], res["warm"]
     first_use = cold["run"]["compile"] + cold["run"]["waited"] + cold["replay"]["compile"]
     total = cold["run"]["wall"] + cold["replay"]["wall"]
     print("results (ids, data, summary.json) identical in every run; every replay bit-identical")
@@ -161,12 +168,15 @@ def main(argv: list[str] | None = None) -> dict:
     warm_total = warm["run"]["wall"] + warm["replay"]["wall"]
     print(f"main job on a first run: {total:.2f} s (target < 30 s): {total / 30:.2f}x the target -> "
           f"{'MET' if total < 30 else 'NOT MET'}  (first run - warm run: {total - warm_total:.2f} s)")
-    if "cold, lazy (peer)" in res:
-        lazy = res["cold, lazy (peer)"]
-        lz = lazy["run"]["compile"] + lazy["replay"]["compile"]
-        lazy_total = lazy["run"]["wall"] + lazy["replay"]["wall"]
-        print(f"lazy compilation (peer, same run): {lz:.2f} s of compilation, main job {lazy_total:.2f} s; "
-              f"compilation wait precompiled / lazy: {first_use / lz:.2f}" if lz else "lazy peer: nothing compiled?")
+    mode = "parallel workers" if cold["run"]["workers"] else "lazy, in-process"
+    print(f"compilation mode chosen by LTPDA_PRECOMPILE=auto at load {os.getloadavg()[0]:.1f}: {mode}")
+    for label in ("cold, lazy (peer)", "cold, parallel (peer)"):
+        if label in res:
+            peer = res[label]
+            pw = peer["run"]["compile"] + peer["run"]["waited"] + peer["replay"]["compile"]
+            pt = peer["run"]["wall"] + peer["replay"]["wall"]
+            print(f"{label[6:]}, same run: {pw:.2f} s of compilation on first use, main job {pt:.2f} s; "
+                  f"auto / peer: compilation {first_use / pw:.2f}, main job {total / pt:.2f}")
     print(f"warm pipeline run (ltpda run, cache filled): {warm['run']['wall']:.2f} s (target <= 10 s): "
           f"{warm['run']['wall'] / 10:.2f}x the target -> {'MET' if warm['run']['wall'] <= 10 else 'NOT MET'}")
     return res

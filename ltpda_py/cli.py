@@ -86,7 +86,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     for r in job.results:
         state = r.get("error") or ("from the cache" if r["cached"] else "compiled")
         print(f"{r['kernel']:<45} {r.get('seconds', float('nan')):7.2f} s  {state}")
-    print(job.summary() if job.procs else f"all kernels of {', '.join(groups)} already compiled")
+    print(job.summary() if job.kernels else f"all kernels of {', '.join(groups)} already compiled")
     return 1 if any("error" in r for r in job.results) else 0
 
 
@@ -327,7 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
     cp = sub.add_parser("compile", help="compile the numba kernels ahead of time (in parallel processes)")
     cp.add_argument("groups", nargs="*", help="kernel groups (default: all; see --list)")
-    cp.add_argument("--workers", type=int, help="worker processes (default: one per CPU)")
+    cp.add_argument("--workers", type=int, help="worker processes (default: one per CPU; 1: in this process)")
     cp.add_argument("--list", action="store_true", help="list the groups and their kernels")
     cp.set_defaults(func=cmd_compile)
     rp = sub.add_parser("replay", help="re-create every object of a file from its history and compare")

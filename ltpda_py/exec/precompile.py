@@ -42,7 +42,7 @@ from pathlib import Path
 from ..core.progress import get_logger
 
 __all__ = ["GROUPS", "Kernel", "Precompile", "compile_groups", "format_signature", "parse_signature", "pending",
-           "precompiled", "resolve", "start"]
+           "parallel_pays_off", "precompiled", "resolve", "start"]
 
 #: Kernel groups: (module, function, signature) of each specialisation that library code
 #: calls, and a relative compile cost (seconds measured on a quiet machine) used to balance the
@@ -261,26 +261,52 @@ class Precompile:
         """One line: kernels compiled, worker seconds, seconds the caller waited."""
         done = [r for r in self.results if "seconds" in r]
         errors = [r for r in self.results if "error" in r]
-        txt = (f"{len(done)} kernels ready in {len(self.procs)} worker processes, "
+        where = f"{len(self.procs)} worker processes" if self.procs else "this process"
+        txt = (f"{len(done)} kernels ready in {where}, "
                f"{sum(r['seconds'] for r in done):.2f} s of compilation; waited {self.waited:.2f} s; "
                f"worker CPU {self.worker_cpu:.2f} s")
         return txt + (f"; {len(errors)} failed ({errors[0]['error']})" if errors else "")
 
 
+def parallel_pays_off() -> bool:
+    """Whether :func:`start` starts workers: ``LTPDA_PRECOMPILE`` = ``1`` (always), ``0``
+    (never: numba compiles lazily), unset or ``auto``: only when a CPU is idle.
+
+    A worker pays ≈ 1.2 s of CPU before its first kernel (importing numba, initialising its
+    typing and code generation), about one kernel's compilation.  With idle CPUs the workers
+    shorten the wait; on a busy machine they only take CPU from the run (measured: 1.7× longer
+    wait than lazy compilation at load 17 on 2 CPUs; docs/performance.md).
+    """
+    mode = os.environ.get("LTPDA_PRECOMPILE", "auto").strip().lower()
+    if mode in ("0", "1"):
+        return mode == "1"
+    if mode != "auto":
+        raise ValueError(f"LTPDA_PRECOMPILE must be 0, 1 or auto, got {mode!r}")
+    try:
+        load = os.getloadavg()[0]  # includes this process
+    except OSError:  # not available: do not guess
+        return False
+    cpus = default_workers()
+    return cpus > 1 and load <= cpus - 1
+
+
 def start(groups: Iterable[str], workers: int | None = None) -> Precompile:
     """Start compiling the pending kernels of ``groups`` in worker processes; returns at once.
 
-    Nothing is started when every kernel is already cached, or when the environment variable
-    ``LTPDA_PRECOMPILE`` is ``0``.  ``workers`` defaults to the number of CPUs.  Use
+    Nothing is started when every kernel is already cached, or when workers would not pay
+    off (:func:`parallel_pays_off`).  ``workers`` defaults to the number of CPUs.  Use
     :meth:`Precompile.guard` around the work that calls the kernels.
     """
     kernels = resolve(groups)
-    if os.environ.get("LTPDA_PRECOMPILE", "1") == "0":  # off: numba compiles lazily, as without this
+    if not parallel_pays_off():
         return Precompile([])
-    todo = pending(kernels)
+    return _launch(pending(kernels), workers or default_workers())
+
+
+def _launch(todo: list[Kernel], workers: int) -> Precompile:
     job = Precompile(todo)
     env = dict(os.environ)
-    for bucket in _buckets(todo, workers or default_workers()):
+    for bucket in _buckets(todo, workers):
         spec = json.dumps([[k.module, k.function, k.signature] for k in bucket])
         proc = subprocess.Popen([sys.executable, str(_WORKER), spec], env=env, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
@@ -305,7 +331,21 @@ def precompiled(groups: Iterable[str], workers: int | None = None) -> Iterator[P
 
 
 def compile_groups(groups: Iterable[str], workers: int | None = None) -> Precompile:
-    """Compile the pending kernels of ``groups`` in parallel and wait for them."""
-    job = start(groups, workers)
-    job.wait()
+    """Compile the pending kernels of ``groups`` now (``ltpda compile``) and wait for them.
+
+    In ``workers`` processes (default: one per CPU); with one, in this process (no worker
+    start-up cost).
+    """
+    todo = pending(resolve(groups))
+    workers = workers or default_workers()
+    if workers > 1:
+        job = _launch(todo, workers)
+        job.wait()
+        return job
+    job = Precompile(todo)
+    for k in todo:
+        t, c = time.perf_counter(), time.process_time()
+        _dispatcher(k).compile(parse_signature(k.signature))
+        job.results.append({"kernel": k.name, "seconds": time.perf_counter() - t,
+                            "cpu": time.process_time() - c, "cached": False})
     return job

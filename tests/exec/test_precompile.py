@@ -105,6 +105,23 @@ def test_switched_off_starts_nothing(monkeypatch):
     assert job.procs == [] and job.kernels == []
 
 
+@pytest.mark.parametrize(("load", "cpus", "expected"), [(0.3, 2, True), (1.0, 2, True), (1.5, 2, False),
+                                                        (17.0, 2, False), (2.5, 4, True), (0.0, 1, False)])
+def test_auto_starts_workers_only_with_an_idle_cpu(monkeypatch, load, cpus, expected):
+    monkeypatch.delenv("LTPDA_PRECOMPILE", raising=False)
+    monkeypatch.setattr(pc.os, "getloadavg", lambda: (load, load, load))
+    monkeypatch.setattr(pc, "default_workers", lambda: cpus)
+    assert pc.parallel_pays_off() is expected
+    monkeypatch.setenv("LTPDA_PRECOMPILE", "1")
+    assert pc.parallel_pays_off() is True
+
+
+def test_bad_switch_is_refused(monkeypatch):
+    monkeypatch.setenv("LTPDA_PRECOMPILE", "yes")
+    with pytest.raises(ValueError, match="LTPDA_PRECOMPILE must be 0, 1 or auto, got 'yes'"):
+        pc.start(["lpf.gains"])
+
+
 def test_failing_worker_is_reported(monkeypatch, tmp_path):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     job = pc.Precompile([pc.Kernel("ltpda_py.lpf._vf_kernel", "_npmin", "(int64, nosuchtype)")])
@@ -145,8 +162,7 @@ def test_workers_fill_the_cache_the_library_loads(tmp_path, subprocess_env):
     from ltpda_py.lpf.exchange import radiation_pressure_gains
     from ltpda_py.lpf.geometry import Geometry
 
-    env = dict(subprocess_env, NUMBA_CACHE_DIR=str(tmp_path))
-    env.pop("LTPDA_PRECOMPILE", None)
+    env = dict(subprocess_env, NUMBA_CACHE_DIR=str(tmp_path), LTPDA_PRECOMPILE="1")
     p = subprocess.run([sys.executable, "-c", _FRESH], env=env, capture_output=True, text=True, cwd=REPO)
     assert p.returncode == 0, p.stderr[-3000:]
     out = json.loads(p.stdout.strip().splitlines()[-1])
