@@ -34,11 +34,29 @@ def _compiled_specialisations(module) -> set[tuple[str, str]]:
     return out
 
 
-def _manifest(group: str) -> dict[str, set[tuple[str, str]]]:
-    out: dict[str, set[tuple[str, str]]] = {}
-    for k in pc.resolve([group]):
-        out.setdefault(k.module, set()).add((k.function, k.signature))
+def _callees(module, names: set[str]) -> set[str]:
+    """Dispatchers of ``module`` that the named ones call, transitively (names in their code)."""
+    out, todo = set(), list(names)
+    while todo:
+        code = getattr(module, todo.pop()).py_func.__code__
+        for n in code.co_names:
+            if n not in out and isinstance(getattr(module, n, None), numba.core.registry.CPUDispatcher):
+                out.add(n)
+                todo.append(n)
     return out
+
+
+def _check_group(group: str, module) -> None:
+    """Every listed specialisation was compiled by the real call; every other compiled one is
+    a helper that a listed kernel calls (compiled with it, not called from Python)."""
+    listed = {(k.function, k.signature) for k in pc.resolve([group]) if k.module == module.__name__}
+    compiled = _compiled_specialisations(module)
+    assert listed <= compiled, (
+        f"GROUPS[{group!r}] in ltpda_py/exec/precompile.py lists {sorted(listed - compiled)}, but the library "
+        f"compiled {sorted(compiled)} (pc.format_signature(dispatcher.signatures[0]) writes a signature)")
+    helpers = _callees(module, {f for f, _ in listed})
+    stray = {(f, s) for f, s in compiled - listed if f not in helpers}
+    assert not stray, f"kernels called from Python but missing in GROUPS[{group!r}]: {sorted(stray)}"
 
 
 def test_gains_group_is_what_the_gains_compile():
@@ -47,9 +65,7 @@ def test_gains_group_is_what_the_gains_compile():
     from ltpda_py.lpf.geometry import Geometry
 
     radiation_pressure_gains(Geometry(), extrapolate=False)
-    assert _compiled_specialisations(_vf_kernel) == _manifest("lpf.gains")["ltpda_py.lpf._vf_kernel"], (
-        "the view-factor kernels changed: update GROUPS['lpf.gains'] in ltpda_py/exec/precompile.py "
-        "(pc.format_signature(dispatcher.signatures[0]) writes a signature)")
+    _check_group("lpf.gains", _vf_kernel)
 
 
 def test_lpsd_group_is_what_lpsd_compiles():
@@ -57,7 +73,7 @@ def test_lpsd_group_is_what_lpsd_compiles():
 
     wn = lp.noise.white(fs=10.0, nsecs=500.0, sigma=1.0, units="m", seed=7, name="wn")
     wn.lpsd()
-    assert _compiled_specialisations(_lpsd_numba) == _manifest("dsp.lpsd")["ltpda_py.dsp._lpsd_numba"]
+    _check_group("dsp.lpsd", _lpsd_numba)
 
 
 @pytest.mark.slow
@@ -66,7 +82,7 @@ def test_montecarlo_group_is_what_the_ray_tracer_compiles():
     from ltpda_py.lpf.geometry import Geometry
 
     montecarlo.trace_gains(Geometry(), (1.0, 1.0), (0.5, 0.5), 1.0, n_rays=100, facets=[0], engine="numba")
-    assert _compiled_specialisations(_mc_kernel) == _manifest("lpf.montecarlo")["ltpda_py.lpf._mc_kernel"]
+    _check_group("lpf.montecarlo", _mc_kernel)
 
 
 @pytest.mark.parametrize("sig", [
