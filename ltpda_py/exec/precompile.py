@@ -76,6 +76,7 @@ GROUPS: dict[str, tuple[tuple[str, str, str, float], ...]] = {
 }
 
 _WORKER = Path(__file__).with_name("_compile_worker.py")
+_TIMEOUT = 900.0  # s; a worker still compiling then is killed and the caller compiles lazily
 log = get_logger("precompile")
 
 
@@ -208,7 +209,12 @@ class Precompile:
 
     def _finish(self, proc: subprocess.Popen, bucket: list[Kernel]) -> None:
         t = time.perf_counter()
-        out, err = proc.communicate()
+        try:
+            out, err = proc.communicate(timeout=_TIMEOUT)
+        except subprocess.TimeoutExpired:  # never block a run on a stuck worker: compile lazily
+            proc.kill()
+            out, err = proc.communicate()
+            err = f"worker timed out after {_TIMEOUT:.0f} s"
         self.waited += time.perf_counter() - t
         if proc.returncode != 0:  # the caller then compiles lazily, as without precompilation
             tail = (err or "").strip().splitlines()[-1:] or ["no output"]

@@ -219,3 +219,13 @@ def test_cli_compile_lists_and_reports(capsys):
     assert "already compiled" in capsys.readouterr().out
     assert main(["compile", "nope"]) == 2
     assert "unknown kernel group" in capsys.readouterr().err
+
+
+def test_stuck_worker_is_killed_and_reported(monkeypatch, tmp_path):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(pc, "_TIMEOUT", 0.01)
+    k = pc.resolve(["lpf.gains"])[0]
+    job = pc._launch([k], 1)
+    job.wait()
+    assert job.procs[0][1].returncode != 0
+    assert job.results == [{"kernel": k.name, "error": "worker timed out after 0 s"}]
