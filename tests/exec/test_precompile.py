@@ -8,6 +8,7 @@ fresh process, and the result of the same computation compiled lazily in another
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -149,6 +150,20 @@ def test_failing_worker_is_reported(monkeypatch, tmp_path):
     assert "1 failed" in job.summary()
 
 
+_PIPELINE = """
+import numpy as np
+import ltpda_py as lp
+from ltpda_py.lpf.exchange import radiation_pressure_gains
+from ltpda_py.lpf.geometry import Geometry
+
+KERNELS = ("lpf.gains",)
+
+
+def run():
+    np.save(OUT, radiation_pressure_gains(Geometry(), extrapolate=False))
+    return {"c": lp.Constant(1.0, name="c")}
+"""
+
 _FRESH = r"""
 import json, sys
 from numba.core import event
@@ -157,38 +172,39 @@ class R(event.Listener):
     def on_start(self, ev): compiled.append(ev.data["dispatcher"].py_func.__name__)
     def on_end(self, ev): pass
 event.register("numba:compile", R())
-from ltpda_py.exec.precompile import pending, precompiled, resolve
+from ltpda_py.cli import main
+from ltpda_py.exec.precompile import pending, resolve
 from ltpda_py.lpf import _vf_kernel
-from ltpda_py.lpf.exchange import radiation_pressure_gains
-from ltpda_py.lpf.geometry import Geometry
 before = [k.function for k in pending(resolve(["lpf.gains"]))]
-with precompiled(["lpf.gains"]) as job:
-    G = radiation_pressure_gains(Geometry(), extrapolate=False)
+rc = main(["-v", "run", sys.argv[1], "--out", sys.argv[2]])
 hits = {k: sum(getattr(_vf_kernel, k).stats.cache_hits.values()) for k in ("_classify", "_events", "_shadowed")}
-print(json.dumps({"before": before, "after": [k.function for k in pending(resolve(["lpf.gains"]))],
-                  "workers": len(job.procs), "results": job.results, "compiled": compiled, "hits": hits,
-                  "G": G.tobytes().hex()}))
+print(json.dumps({"rc": rc, "before": before, "after": [k.function for k in pending(resolve(["lpf.gains"]))],
+                  "compiled": compiled, "hits": hits}))
 """
 
 
 @pytest.mark.slow
-def test_workers_fill_the_cache_the_library_loads(tmp_path, subprocess_env):
-    """Empty cache: workers compile, the caller compiles nothing and loads all three kernels
-    from the cache; the gains are bit for bit those of this process (compiled lazily)."""
+def test_ltpda_run_compiles_declared_kernels_in_workers(tmp_path, subprocess_env):
+    """Empty cache, ``ltpda run`` of a pipeline declaring ``lpf.gains``: the workers compile,
+    the run compiles nothing and loads the three kernels from the cache; the gains are bit
+    for bit those of this process (compiled lazily)."""
     from ltpda_py.lpf.exchange import radiation_pressure_gains
     from ltpda_py.lpf.geometry import Geometry
 
-    env = dict(subprocess_env, NUMBA_CACHE_DIR=str(tmp_path), LTPDA_PRECOMPILE="1")
-    p = subprocess.run([sys.executable, "-c", _FRESH], env=env, capture_output=True, text=True, cwd=REPO)
+    pipe = tmp_path / "gains_pipeline.py"
+    pipe.write_text(f"OUT = {str(tmp_path / 'G.npy')!r}\n" + _PIPELINE)
+    env = dict(subprocess_env, NUMBA_CACHE_DIR=str(tmp_path / "numba"), LTPDA_PRECOMPILE="1")
+    p = subprocess.run([sys.executable, "-c", _FRESH, str(pipe), str(tmp_path / "out")], env=env,
+                       capture_output=True, text=True, cwd=REPO)
     assert p.returncode == 0, p.stderr[-3000:]
     out = json.loads(p.stdout.strip().splitlines()[-1])
+    assert out["rc"] == 0
     assert out["before"] == ["_classify", "_events", "_shadowed"] and out["after"] == []
-    assert 1 <= out["workers"] <= 3
-    assert [r["cached"] for r in out["results"]] == [False] * 3, out["results"]
-    assert out["compiled"] == [], "the caller compiled a kernel itself"
+    assert re.search(r"compiled kernels: 3 kernels ready in [123] worker processes", p.stderr), p.stderr[-2000:]
+    assert out["compiled"] == [], "the run compiled a kernel itself"
     assert out["hits"] == {"_classify": 1, "_events": 1, "_shadowed": 1}
     G = radiation_pressure_gains(Geometry(), extrapolate=False)
-    assert bytes.fromhex(out["G"]) == np.ascontiguousarray(G).tobytes()
+    assert np.load(tmp_path / "G.npy").tobytes() == np.ascontiguousarray(G).tobytes()
 
 
 def test_pipeline_declares_its_kernels_statically(tmp_path):
