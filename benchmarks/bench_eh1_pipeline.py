@@ -2,9 +2,10 @@
 target <= 10 s), with where its time goes, against the straightforward method it replaced,
 measured in the same run.
 
-Breakdown (same process, after the run): the force gains of both effects (in-process caches
-cleared), the figures, the save of ``results.nc``; the rest (heaters, thermal model,
-assembly, discretisation, simulation, spectra, summary) is the pipeline time minus those.
+Breakdown of the same run (timing wrappers around ``gain_matrix``, the save and the
+pipeline's ``figures``): the force gains of both effects, the figures, the save of
+``results.nc``; the rest (heaters, thermal model, assembly, discretisation, simulation,
+spectra, summary) is the pipeline time minus those.
 
 Straightforward method: the same force gains from a full dense radiosity solve
 (``solver="full"``, no symmetry reduction) and the simulation by ``scipy.signal.dlsim``.
@@ -18,6 +19,8 @@ import argparse
 import os
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +36,39 @@ def _clear_caches() -> None:
             fn.cache_clear()
 
 
+@contextmanager
+def _phase_timers() -> Iterator[dict[str, float]]:
+    """Seconds spent inside the run in the force gains, the save and the figures (wrappers)."""
+    from ltpda_py import pipeline as pipeline_module
+    from ltpda_py.lpf import forces
+
+    phases = {"gains": 0.0, "save": 0.0, "figures": 0.0}
+
+    def timed(name, fn):
+        def wrapper(*a, **k):
+            t = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                phases[name] += time.perf_counter() - t
+        return wrapper
+
+    saved = (forces.gain_matrix, pipeline_module.save, pipeline_module.load_pipeline)
+
+    def load(path):
+        module = saved[2](path)
+        module.figures = timed("figures", module.figures)
+        return module
+
+    forces.gain_matrix = timed("gains", forces.gain_matrix)
+    pipeline_module.save = timed("save", pipeline_module.save)
+    pipeline_module.load_pipeline = load
+    try:
+        yield phases
+    finally:
+        forces.gain_matrix, pipeline_module.save, pipeline_module.load_pipeline = saved
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--mesh", type=float, default=0.012)
@@ -44,30 +80,23 @@ def main() -> None:
     import ltpda_py as lp
     from ltpda_py.lpf import exchange
     from ltpda_py.lpf.geometry import Geometry, SurfaceOptics
-    from ltpda_py.pipeline import load_pipeline, run_pipeline
+    from ltpda_py.pipeline import run_pipeline
 
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
     pipeline = Path(__file__).resolve().parents[1] / "pipelines" / "eh1_heater_experiment.py"
     _clear_caches()
     with tempfile.TemporaryDirectory() as tmp:
-        t = time.perf_counter()
-        out = run_pipeline(pipeline, {"mesh": args.mesh}, tmp)
-        t_pipeline = time.perf_counter() - t
+        with _phase_timers() as phases:
+            t = time.perf_counter()
+            out = run_pipeline(pipeline, {"mesh": args.mesh}, tmp)
+            t_pipeline = time.perf_counter() - t
         _clear_caches()
         t = time.perf_counter()
         outcomes = lp.replay_many(list(lp.load(Path(tmp) / "results.nc")))
         t_replay = time.perf_counter() - t
         assert all(d is None for _, _, d in outcomes)
         res = out["results"]
-        module = load_pipeline(pipeline)
-        again = Path(tmp) / "again"
-        again.mkdir()
-        t = time.perf_counter()
-        module.figures(res, again)  # matplotlib is imported by now (about 1 s in the run itself)
-        t_figures = time.perf_counter() - t
-        t = time.perf_counter()
-        lp.save(res, again / "results.nc")
-        t_save = time.perf_counter() - t
+    t_figures, t_save, t_gains_run = phases["figures"], phases["save"], phases["gains"]
 
     # components of our method
     _clear_caches()
@@ -98,16 +127,17 @@ def main() -> None:
         exchange.radiometer_gains(geo, mesh=args.mesh, solver="full")
         t_full = time.perf_counter() - t
 
-    t_rest = t_pipeline - t_gains - t_figures - t_save
+    t_rest = t_pipeline - t_gains_run - t_figures - t_save
     rows = [
         ("whole pipeline (run + save + figures), warm", f"{t_pipeline:.2f} s", "<= 10 s",
          f"{t_pipeline / 10:.2f}x the target: " + ("PASS" if t_pipeline <= 10 else "MISS")),
-        ("  of which force gains, both effects", f"{t_gains:.2f} s", "-", f"{t_gains / t_pipeline:.0%}"),
-        ("  of which figures (matplotlib imported)", f"{t_figures:.2f} s", "-", f"{t_figures / t_pipeline:.0%}"),
+        ("  of which force gains, both effects", f"{t_gains_run:.2f} s", "-", f"{t_gains_run / t_pipeline:.0%}"),
+        ("  of which figures (with the matplotlib import)", f"{t_figures:.2f} s", "-",
+         f"{t_figures / t_pipeline:.0%}"),
         ("  of which save (results.nc)", f"{t_save:.2f} s", "-", f"{t_save / t_pipeline:.0%}"),
         ("  rest (model, simulate, spectra, summary)", f"{t_rest:.2f} s", "-", f"{t_rest / t_pipeline:.0%}"),
         ("replay of every output from the file (cold)", f"{t_replay:.2f} s", "-", "-"),
-        ("force gains, both effects (symmetric solve)", f"{t_gains:.2f} s", "-", "-"),
+        ("force gains, both effects (symmetric solve), again", f"{t_gains:.2f} s", "-", "-"),
         ("  ... same meshes, full dense solve", f"{t_full:.2f} s", "-",
          f"{t_full / t_gains:.1f}x faster" if np.isfinite(t_full) else "skipped"),
         ("simulation, 20000 steps (ltpda_py)", f"{t_sim * 1e3:.1f} ms", "-", "-"),

@@ -267,10 +267,11 @@ class Precompile:
         """One line: kernels compiled, worker seconds, seconds the caller waited."""
         done = [r for r in self.results if "seconds" in r]
         errors = [r for r in self.results if "error" in r]
-        where = f"{len(self.procs)} worker processes" if self.procs else "this process"
-        txt = (f"{len(done)} kernels ready in {where}, "
-               f"{sum(r['seconds'] for r in done):.2f} s of compilation; waited {self.waited:.2f} s; "
-               f"worker CPU {self.worker_cpu:.2f} s")
+        txt = f"{len(done)} kernels ready in this process, {sum(r['seconds'] for r in done):.2f} s of compilation"
+        if self.procs:
+            txt = (f"{len(done)} kernels ready in {len(self.procs)} worker processes, "
+                   f"{sum(r['seconds'] for r in done):.2f} s of compilation; waited {self.waited:.2f} s; "
+                   f"worker CPU {self.worker_cpu:.2f} s")
         return txt + (f"; {len(errors)} failed ({errors[0]['error']})" if errors else "")
 
 
