@@ -169,7 +169,8 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"main job on a first run: {total:.2f} s (target < 30 s): {total / 30:.2f}x the target -> "
           f"{'MET' if total < 30 else 'NOT MET'}  (first run - warm run: {total - warm_total:.2f} s)")
     mode = "parallel workers" if cold["run"]["workers"] else "lazy, in-process"
-    print(f"compilation mode chosen by LTPDA_PRECOMPILE=auto at load {os.getloadavg()[0]:.1f}: {mode}")
+    print(f"compilation mode chosen by LTPDA_PRECOMPILE=auto on the cold run: {mode} "
+          f"(load now {os.getloadavg()[0]:.1f})")
     for label in ("cold, lazy (peer)", "cold, parallel (peer)"):
         if label in res:
             peer = res[label]
