@@ -8,6 +8,10 @@ A pipeline is a Python file with
     writes PNG figures of the results;
 ``summary(results) -> dict`` (optional)
     JSON-safe numbers worth printing (written to ``summary.json``).
+``KERNELS`` (optional)
+    names of the compiled-kernel groups the run calls (:data:`ltpda_py.exec.precompile.GROUPS`):
+    ``ltpda run`` compiles those not yet in numba's cache in parallel worker processes while
+    the run starts, instead of one after the other at their first call.
 
 No library logic lives in pipelines; every number in the results is made by registered
 operations, so ``ltpda replay results.nc`` needs only the file.
@@ -31,7 +35,7 @@ from .core.errors import LtpdaError, PipelineError
 from .core.progress import get_logger
 from .io.netcdf import save
 
-__all__ = ["load_pipeline", "parse_settings", "run_pipeline"]
+__all__ = ["declared_kernels", "load_pipeline", "parse_settings", "run_pipeline"]
 
 log = get_logger("pipeline")
 
@@ -102,6 +106,30 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
                                  f"with quotes, e.g. --set {key}='\"...\"'") from None
             out[key] = text.strip()
     return out
+
+
+def declared_kernels(path: str | Path) -> tuple[str, ...]:
+    """The kernel groups a pipeline file declares (``KERNELS = (...)``), read without importing it.
+
+    Raises
+    ------
+    PipelineError
+        If ``KERNELS`` is not a literal tuple or list of strings.
+    """
+    try:
+        tree = ast.parse(Path(path).read_text(), filename=str(path))
+    except SyntaxError:  # reported by load_pipeline with its line number
+        return ()
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "KERNELS" for t in node.targets):
+            try:
+                value = ast.literal_eval(node.value)
+            except ValueError:
+                value = None
+            if not isinstance(value, (tuple, list)) or not all(isinstance(v, str) for v in value):
+                raise PipelineError(f"pipeline: {path}: KERNELS must be a literal tuple of kernel-group names")
+            return tuple(value)
+    return ()
 
 
 def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Path,
