@@ -43,16 +43,22 @@ def _products(x, starts, u, v, out):  # pragma: no cover - compiled
     k = starts.size
     g = 0
     while g + 4 <= k:
+        # views indexed from 0 by the loop counter: no negative-index wraparound, so the loads
+        # of the four segments are vector loads (indexing x[s + n] would gather element-wise)
         s0, s1, s2, s3 = starts[g], starts[g + 1], starts[g + 2], starts[g + 3]
+        y0 = x[s0 : s0 + length]
+        y1 = x[s1 : s1 + length]
+        y2 = x[s2 : s2 + length]
+        y3 = x[s3 : s3 + length]
         a0 = a1 = a2 = a3 = 0.0
         b0 = b1 = b2 = b3 = 0.0
         for n in range(length):
             un = u[n]
             vn = v[n]
-            x0 = x[s0 + n]
-            x1 = x[s1 + n]
-            x2 = x[s2 + n]
-            x3 = x[s3 + n]
+            x0 = y0[n]
+            x1 = y1[n]
+            x2 = y2[n]
+            x3 = y3[n]
             a0 += x0 * un
             b0 += x0 * vn
             a1 += x1 * un
@@ -72,10 +78,11 @@ def _products(x, starts, u, v, out):  # pragma: no cover - compiled
         g += 4
     while g < k:
         s0 = starts[g]
+        y0 = x[s0 : s0 + length]
         a0 = 0.0
         b0 = 0.0
         for n in range(length):
-            x0 = x[s0 + n]
+            x0 = y0[n]
             a0 += x0 * u[n]
             b0 += x0 * v[n]
         out[g, 0] = a0
@@ -162,80 +169,79 @@ def _i0(x):  # pragma: no cover - compiled
     return math.exp(x) * _chbevl(32.0 / x - 2.0, _I0B) / math.sqrt(x)
 
 
-def _cheb_block(y, coef, b0, b2, lo, hi):  # pragma: no cover - compiled
-    """Chebyshev series (Cephes ``chbevl``) at ``y[lo:hi]`` into ``b0``/``b2``: the same operations
-    per element as the scalar recurrence, four elements stepped together in registers (SIMD)."""
-    nc = coef.size
-    j = lo
-    while j + 4 <= hi:
-        y0, y1, y2, y3 = y[j], y[j + 1], y[j + 2], y[j + 3]
-        p0 = p1 = p2 = p3 = coef[0]
-        q0 = q1 = q2 = q3 = 0.0
-        r0 = r1 = r2 = r3 = 0.0
-        for i in range(1, nc):
-            c = coef[i]
-            r0, r1, r2, r3 = q0, q1, q2, q3
-            q0, q1, q2, q3 = p0, p1, p2, p3
-            p0 = y0 * q0 - r0 + c
-            p1 = y1 * q1 - r1 + c
-            p2 = y2 * q2 - r2 + c
-            p3 = y3 * q3 - r3 + c
-        b0[j], b0[j + 1], b0[j + 2], b0[j + 3] = p0, p1, p2, p3
-        b2[j], b2[j + 1], b2[j + 2], b2[j + 3] = r0, r1, r2, r3
-        j += 4
-    while j < hi:
-        p0 = coef[0]
-        q0 = 0.0
-        r0 = 0.0
-        for i in range(1, nc):
-            r0 = q0
-            q0 = p0
-            p0 = y[j] * q0 - r0 + coef[i]
-        b0[j] = p0
-        b2[j] = r0
-        j += 1
+def _cheb_rows(y, coef, p, q, out):  # pragma: no cover - compiled
+    """``out[j] = chbevl(y[j], coef)`` (Cephes) for every j: the scalar recurrence
+    ``b2 = b1; b1 = b0; b0 = y b1 - b2 + c`` with the same operations per element, stepped for
+    all elements together (the inner loop runs over the elements and is vectorised). ``p`` and
+    ``q`` (scratch, as long as ``y``) hold b0 and b1; each step writes the new b0 over b1's
+    buffer and swaps the two."""
+    n = y.size
+    c0 = coef[0]
+    for j in range(n):
+        p[j] = c0
+        q[j] = 0.0
+    last = coef.size - 1
+    for i in range(1, last):
+        c = coef[i]
+        for j in range(n):
+            q[j] = y[j] * p[j] - q[j] + c
+        p, q = q, p
+    c = coef[last]
+    for j in range(n):  # the last step, then 0.5 (b0 - b2) with b2 the b1 before it
+        out[j] = 0.5 * ((y[j] * p[j] - q[j] + c) - q[j])
 
 
 def _kaiser_half(m, denom, beta, out):  # pragma: no cover - compiled
     """``out[j] = i0(beta sqrt(max(1 - r^2, 0))) / i0(beta)``, ``r = 2 j / denom - 1``, j < m.
 
     ``i0`` exactly as Cephes/scipy (``_i0``), evaluated in blocks: the argument grows with j,
-    so each block splits into a prefix on Cephes' [0, 8] series and a suffix on (8, inf)."""
+    so each block splits into a prefix on Cephes' [0, 8] series and a suffix on (8, inf).
+    Every loop is indexed from 0 over a view, so that it is vectorised (``exp`` excepted)."""
     ib = _i0(beta)
-    nb = 256
+    nb = 512
     t = np.empty(nb)
     y = np.empty(nb)
-    b0 = np.empty(nb)
-    b2 = np.empty(nb)
+    e = np.empty(nb)
+    ch = np.empty(nb)
+    p = np.empty(nb)
+    q = np.empty(nb)
     for j0 in range(0, m, nb):
         cnt = min(nb, m - j0)
-        split = 0
         for j in range(cnt):
             r = 2.0 * float(j0 + j) / denom - 1.0
-            q = 1.0 - r * r
-            if q < 0.0:
-                q = 0.0
-            tj = beta * math.sqrt(q)
-            t[j] = tj
-            if tj <= 8.0:
-                split = j + 1
+            s = 1.0 - r * r
+            if s < 0.0:
+                s = 0.0
+            t[j] = beta * math.sqrt(s)
+        split = 0
+        while split < cnt and t[split] <= 8.0:
+            split += 1
         for j in range(split):
             y[j] = t[j] / 2.0 - 2.0
-        for j in range(split, cnt):
-            y[j] = 32.0 / t[j] - 2.0
-        _cheb_block(y, _I0A, b0, b2, 0, split)
-        _cheb_block(y, _I0B, b0, b2, split, cnt)
+        tb = t[split:cnt]
+        yb = y[split:cnt]
+        for j in range(cnt - split):
+            yb[j] = 32.0 / tb[j] - 2.0
+        _cheb_rows(y[:split], _I0A, p, q, ch)
+        _cheb_rows(yb, _I0B, p, q, ch[split:cnt])
+        for j in range(cnt):
+            e[j] = math.exp(t[j])
+        o = out[j0 : j0 + cnt]
         for j in range(split):
-            out[j0 + j] = math.exp(t[j]) * (0.5 * (b0[j] - b2[j])) / ib
-        for j in range(split, cnt):
-            out[j0 + j] = math.exp(t[j]) * (0.5 * (b0[j] - b2[j])) / math.sqrt(t[j]) / ib
+            o[j] = e[j] * ch[j] / ib
+        ob = o[split:cnt]
+        eb = e[split:cnt]
+        cb = ch[split:cnt]
+        for j in range(cnt - split):
+            ob[j] = eb[j] * cb[j] / math.sqrt(tb[j]) / ib
 
 
 if HAVE_NUMBA:
-    _chbevl = numba.njit(cache=True, inline="always")(_chbevl)
-    _i0 = numba.njit(cache=True, inline="always")(_i0)
-    _cheb_block = numba.njit(cache=True, inline="always", boundscheck=False)(_cheb_block)
-    _kaiser_half = numba.njit(cache=True, nogil=True, boundscheck=False)(_kaiser_half)
+    _chbevl = numba.njit(cache=True)(_chbevl)
+    _i0 = numba.njit(cache=True)(_i0)
+    _cheb_rows = numba.njit(cache=True, boundscheck=False)(_cheb_rows)
+    # error_model="numpy": no division-by-zero branch per element, which would keep the loops scalar
+    _kaiser_half = numba.njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")(_kaiser_half)
 
 
 def kaiser(n: int, alpha: float) -> np.ndarray:
@@ -262,9 +268,11 @@ def _lag_dots(u, v, d):  # pragma: no cover - compiled
     vv = 0.0
     uv = 0.0
     vu = 0.0
+    ud = u[d:]  # views indexed from 0: vector loads (u[n + d] would gather element-wise)
+    vd = v[d:]
     for n in range(u.size - d):
-        u1 = u[n + d]
-        v1 = v[n + d]
+        u1 = ud[n]
+        v1 = vd[n]
         u0 = u[n]
         v0 = v[n]
         uu += u1 * u0
@@ -310,8 +318,7 @@ def _relvar(u, v, starts):  # pragma: no cover - compiled
 
 
 if HAVE_NUMBA:
-    _lag_dots = numba.njit(cache=True, inline="always", boundscheck=False,
-                           fastmath={"reassoc", "contract"})(_lag_dots)  # fmt: skip
+    _lag_dots = numba.njit(cache=True, boundscheck=False, fastmath={"reassoc", "contract"})(_lag_dots)
     _relvar = numba.njit(cache=True, nogil=True, boundscheck=False)(_relvar)
 
 
