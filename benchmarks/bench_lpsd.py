@@ -4,14 +4,20 @@ and ``pylpsd``.
 Run: ``python benchmarks/bench_lpsd.py [n_samples] [--reps=3] [--no-pylpsd]`` (default 1e6 samples;
 Jdes = 1000, Kdes = 100, Kaiser window with PSLL 200 dB and its recommended overlap, mean
 detrending — the defaults of LTPDA and of the ``lpsd`` package). Needs the ``bench`` extra.
+``python benchmarks/bench_lpsd.py --first-call``: the compilation of the LPSD kernels on first
+use, in fresh interpreters with an empty numba cache and then with the cache it wrote.
 
 Timings (``--reps`` interleaved pairs, so that load from other processes affects both alike; the
-ratio is printed per pair as min and median, with the load average before and after)
+ratio is printed per pair as min and median, of wall-clock and of process CPU time — the CPU
+ratio is the steadier one on a busy machine — with the load average before and after; the
+issue 15 target, >= 10x, is judged on the median wall-clock ratio with one thread)
     * ``AO lpsd``: ``lp.dsp.spectral.lpsd(ts)`` on a TimeSeries — the whole user call, with
       parameter recording, history node and the frozen FrequencySeries (single-threaded by
       default; ``LTPDA_NUM_THREADS`` opts in to threads), with the compiled kernels of
       ``ltpda_py.dsp._lpsd_numba``; the numpy/BLAS path is timed once beside it and its spectrum
-      and standard errors must agree to 1e-12 relative (asserted).
+      and standard errors must agree to 1e-12 relative (asserted). On a machine with two or
+      more CPUs each pair also times the call with ``LTPDA_NUM_THREADS=2`` (results asserted
+      bit-identical).
     * ``lpsd.lpsd``: the package's public call on a pandas Series (its Python driver — window
       and complex exponential per frequency — around the C ``dft`` core).
     * ``C driver``: the same per-frequency loop re-run here in double precision (the package
@@ -88,11 +94,50 @@ def c_statistic_from_our_kernel(x: np.ndarray, fs: float, order: int) -> np.ndar
     return out
 
 
+def timed(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` and its (wall, process cpu) seconds."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = fn(*args, **kwargs)
+    return out, (time.perf_counter() - t0, time.process_time() - c0)
+
+
 def load() -> str:
     return "load average {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
 
 
+_FIRST_CALL = """
+import time, numpy as np
+from ltpda_py.dsp import _lpsd
+x = np.random.default_rng(1).standard_normal(5000)
+t = []
+for _ in range(2):
+    t0, c0 = time.perf_counter(), time.process_time()
+    _lpsd.lpsd(x, 10.0)
+    t.append((time.perf_counter() - t0, time.process_time() - c0))
+print(t[0][0], t[0][1], t[1][0], t[1][1])
+"""
+
+
+def first_call() -> None:
+    """Compilation of the LPSD kernels on first use: a fresh interpreter with an empty numba cache
+    (compile and write the cache), then another one reading that cache."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("empty numba cache", "cache written by the run above"):
+            out = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
+                                 capture_output=True, text=True).stdout.split()  # fmt: skip
+            w0, c0, w1, c1 = map(float, out)
+            print(f"first lpsd call of 5000 samples, {label}: wall {w0:.2f} s, cpu {c0:.2f} s "
+                  f"(second call {w1 * 1e3:.0f} ms): compilation/loading about {c0 - c1:.2f} s cpu ({load()})")
+
+
 def main() -> None:
+    if "--first-call" in sys.argv:
+        first_call()
+        return
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     n = int(float(args[0])) if args else 1_000_000
     reps = next((int(a.split("=")[1]) for a in sys.argv if a.startswith("--reps=")), 3)
@@ -114,30 +159,40 @@ def main() -> None:
         print(f"AO lpsd: {time.perf_counter() - t0:.2f} s ({res.f.size} frequencies)")
         return
     series = pd.Series(x, index=np.arange(n) / fs)
-    t_ao, t_pkg = [], []
-    for _ in range(reps):  # interleaved, so that load from other processes affects both alike
-        t0 = time.perf_counter()
-        res = lp.dsp.spectral.lpsd(ts)
-        t1 = time.perf_counter()
-        pkg = pkg_lpsd(series, sample_rate=fs)
-        t2 = time.perf_counter()
-        t_ao.append(t1 - t0)
-        t_pkg.append(t2 - t1)
-    t_ao_a, t_pkg_a = np.array(t_ao), np.array(t_pkg)
-    ratio = t_pkg_a / t_ao_a
+    two = (os.cpu_count() or 1) >= 2 and "LTPDA_NUM_THREADS" not in os.environ
+    t_ao, t_pkg, t_ao2 = [], [], []  # (wall, cpu) of each call
+    for _ in range(reps):  # interleaved, so that load from other processes affects all alike
+        res, t = timed(lp.dsp.spectral.lpsd, ts)
+        t_ao.append(t)
+        pkg, t = timed(pkg_lpsd, series, sample_rate=fs)
+        t_pkg.append(t)
+        if two:  # the same call with the frequency loop shared by two threads (opt-in)
+            os.environ["LTPDA_NUM_THREADS"] = "2"
+            res2, t = timed(lp.dsp.spectral.lpsd, ts)
+            del os.environ["LTPDA_NUM_THREADS"]
+            t_ao2.append(t)
+            assert np.array_equal(res2.y, res.y) and np.array_equal(res2.dy, res.dy), "threads changed bits"
+    ao, pk = np.array(t_ao), np.array(t_pkg)
+    ratio, ratio_cpu = pk[:, 0] / ao[:, 0], pk[:, 1] / ao[:, 1]
     print(f"after the interleaved runs: {load()}")
-    # the numpy/BLAS path (the pre-kernel arithmetic), once, for the spectrum comparison and its speed
+    # the numpy/BLAS path (the arithmetic of version 1), once, for the spectrum comparison and its speed
     kern._USE_NUMBA = False
-    t0 = time.perf_counter()
-    res_np = lp.dsp.spectral.lpsd(ts)
-    t_np = time.perf_counter() - t0
+    res_np, (t_np, _) = timed(lp.dsp.spectral.lpsd, ts)
     kern._USE_NUMBA = True
     f_c, p_c, navs_c, t_drv, t_c = run_c_driver(x, fs, 0)
-    print(f"\n{'':30}{'min [s]':>8} {'median [s]':>11}")
-    print(f"{'AO lpsd (lp.dsp.spectral)':30}{t_ao_a.min():8.2f} {np.median(t_ao_a):11.2f}")
-    print(f"{'lpsd.lpsd (public call, C core)':30}{t_pkg_a.min():8.2f} {np.median(t_pkg_a):11.2f}")
-    print(f"ratio lpsd.lpsd / AO lpsd, per interleaved pair ({reps} pairs): min {ratio.min():.2f}, "
-          f"median {np.median(ratio):.2f}, of the best times {t_pkg_a.min() / t_ao_a.min():.2f}")
+    print(f"\n{'':34}{'wall min':>9} {'median':>7} {'cpu min':>8} {'median':>7}  [s]")
+    rows = [("AO lpsd (lp.dsp.spectral)", ao), ("lpsd.lpsd (public call, C core)", pk)]
+    if t_ao2:
+        rows.append(("AO lpsd, LTPDA_NUM_THREADS=2", np.array(t_ao2)))
+    for name, t in rows:
+        print(f"{name:34}{t[:, 0].min():9.2f} {np.median(t[:, 0]):7.2f} {t[:, 1].min():8.2f} {np.median(t[:, 1]):7.2f}")
+    print(f"ratio lpsd.lpsd / AO lpsd per interleaved pair ({reps} pairs), one thread: wall min {ratio.min():.2f}, "
+          f"median {np.median(ratio):.2f}; cpu min {ratio_cpu.min():.2f}, median {np.median(ratio_cpu):.2f}")
+    verdict = "met" if np.median(ratio) >= 10.0 else "NOT met"
+    print(f"issue 15 target >= 10x (median wall ratio, one thread): {verdict}")
+    if t_ao2:
+        r2 = pk[:, 0] / np.array(t_ao2)[:, 0]
+        print(f"ratio with two threads (wall): min {r2.min():.2f}, median {np.median(r2):.2f}")
     print(f"once each: numpy path {t_np:.2f} s, lpsd C driver (double) {t_drv:.2f} s "
           f"(of which C dft calls {t_c:.2f} s)")
     print(f"end: {load()}")

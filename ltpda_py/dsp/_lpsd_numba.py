@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.special import i0
 
 try:
     import numba
@@ -151,57 +152,19 @@ _I0B = np.array([
 ])
 
 
-def _chbevl(x, coef):  # pragma: no cover - compiled
-    b0 = coef[0]
-    b1 = 0.0
-    b2 = 0.0
-    for i in range(1, coef.size):
-        b2 = b1
-        b1 = b0
-        b0 = x * b1 - b2 + coef[i]
-    return 0.5 * (b0 - b2)
+def _kaiser_half(m, denom, beta, ib, out):  # pragma: no cover - compiled
+    """``out[j] = i0(t_j) / ib``, ``t_j = beta sqrt(max(1 - r^2, 0))``, ``r = 2 j / denom - 1``,
+    for j < m, with ``i0`` exactly as Cephes/scipy: ``exp(t) chbevl(t/2 - 2, A)`` for t <= 8,
+    ``exp(t) chbevl(32/t - 2, B) / sqrt(t)`` above, the same operations in the same order.
 
-
-def _i0(x):  # pragma: no cover - compiled
-    """Cephes i0 in scipy's operation order (x >= 0)."""
-    if x <= 8.0:
-        return math.exp(x) * _chbevl(x / 2.0 - 2.0, _I0A)
-    return math.exp(x) * _chbevl(32.0 / x - 2.0, _I0B) / math.sqrt(x)
-
-
-def _cheb_rows(y, coef, p, q, out):  # pragma: no cover - compiled
-    """``out[j] = chbevl(y[j], coef)`` (Cephes) for every j: the scalar recurrence
-    ``b2 = b1; b1 = b0; b0 = y b1 - b2 + c`` with the same operations per element, stepped for
-    all elements together (the inner loop runs over the elements and is vectorised). ``p`` and
-    ``q`` (scratch, as long as ``y``) hold b0 and b1; each step writes the new b0 over b1's
-    buffer and swaps the two."""
-    n = y.size
-    c0 = coef[0]
-    for j in range(n):
-        p[j] = c0
-        q[j] = 0.0
-    last = coef.size - 1
-    for i in range(1, last):
-        c = coef[i]
-        for j in range(n):
-            q[j] = y[j] * p[j] - q[j] + c
-        p, q = q, p
-    c = coef[last]
-    for j in range(n):  # the last step, then 0.5 (b0 - b2) with b2 the b1 before it
-        out[j] = 0.5 * ((y[j] * p[j] - q[j] + c) - q[j])
-
-
-def _kaiser_half(m, denom, beta, out):  # pragma: no cover - compiled
-    """``out[j] = i0(beta sqrt(max(1 - r^2, 0))) / i0(beta)``, ``r = 2 j / denom - 1``, j < m.
-
-    ``i0`` exactly as Cephes/scipy (``_i0``), evaluated in blocks: the argument grows with j,
-    so each block splits into a prefix on Cephes' [0, 8] series and a suffix on (8, inf).
-    Every loop is indexed from 0 over a view, so that it is vectorised (``exp`` excepted)."""
-    ib = _i0(beta)
+    Evaluated in blocks; ``t`` grows with j, so each block splits into a prefix on the [0, 8]
+    series and a suffix on (8, inf). Cephes' ``chbevl`` recurrence ``b2 = b1; b1 = b0;
+    b0 = y b1 - b2 + c`` is stepped for all elements of a block together, so that the inner
+    loops run over the elements and are vectorised (``exp`` excepted); every loop is indexed
+    from 0 over a view (no negative-index wraparound)."""
     nb = 512
     t = np.empty(nb)
     y = np.empty(nb)
-    e = np.empty(nb)
     ch = np.empty(nb)
     p = np.empty(nb)
     q = np.empty(nb)
@@ -216,30 +179,39 @@ def _kaiser_half(m, denom, beta, out):  # pragma: no cover - compiled
         split = 0
         while split < cnt and t[split] <= 8.0:
             split += 1
-        for j in range(split):
-            y[j] = t[j] / 2.0 - 2.0
-        tb = t[split:cnt]
-        yb = y[split:cnt]
-        for j in range(cnt - split):
-            yb[j] = 32.0 / tb[j] - 2.0
-        _cheb_rows(y[:split], _I0A, p, q, ch)
-        _cheb_rows(yb, _I0B, p, q, ch[split:cnt])
+        for part in range(2):
+            lo, hi, coef = (0, split, _I0A) if part == 0 else (split, cnt, _I0B)
+            tv = t[lo:hi]
+            yv = y[lo:hi]
+            cv = ch[lo:hi]
+            n = hi - lo
+            for j in range(n):
+                yv[j] = tv[j] / 2.0 - 2.0 if part == 0 else 32.0 / tv[j] - 2.0
+            for j in range(n):  # b0 in p, b1 in q
+                p[j] = coef[0]
+                q[j] = 0.0
+            last = coef.size - 1
+            for i in range(1, last):
+                c = coef[i]
+                for j in range(n):  # the new b0 over b1's buffer; the old b0 is the new b1
+                    q[j] = yv[j] * p[j] - q[j] + c
+                p, q = q, p
+            c = coef[last]
+            for j in range(n):  # the last step, then 0.5 (b0 - b2), b2 being the b1 before it
+                cv[j] = 0.5 * ((yv[j] * p[j] - q[j] + c) - q[j])
         for j in range(cnt):
-            e[j] = math.exp(t[j])
+            ch[j] = math.exp(t[j]) * ch[j]
         o = out[j0 : j0 + cnt]
         for j in range(split):
-            o[j] = e[j] * ch[j] / ib
+            o[j] = ch[j] / ib
         ob = o[split:cnt]
-        eb = e[split:cnt]
+        tb = t[split:cnt]
         cb = ch[split:cnt]
         for j in range(cnt - split):
-            ob[j] = eb[j] * cb[j] / math.sqrt(tb[j]) / ib
+            ob[j] = cb[j] / math.sqrt(tb[j]) / ib
 
 
 if HAVE_NUMBA:
-    _chbevl = numba.njit(cache=True)(_chbevl)
-    _i0 = numba.njit(cache=True)(_i0)
-    _cheb_rows = numba.njit(cache=True, boundscheck=False)(_cheb_rows)
     # error_model="numpy": no division-by-zero branch per element, which would keep the loops scalar
     _kaiser_half = numba.njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")(_kaiser_half)
 
@@ -247,15 +219,14 @@ if HAVE_NUMBA:
 def kaiser(n: int, alpha: float) -> np.ndarray:
     """Periodic Kaiser window of ``n >= 2`` samples, bit-identical to
     :func:`ltpda_py.dsp.windows.get_window` ("kaiser", periodic): the same half grid, the same
-    Cephes ``i0`` operations (``scipy.special.i0``) and the same mirroring, compiled. Tested
-    element by element against ``get_window`` in ``tests/dsp/test_lpsd_kernel.py``."""
+    Cephes ``i0`` operations (``scipy.special.i0``, which also gives the normalisation
+    ``i0(beta)`` here) and the same mirroring, compiled. Tested element by element against
+    ``get_window`` in ``tests/dsp/test_lpsd_kernel.py``."""
     m = n // 2 + 1
-    half = np.empty(m)
-    _kaiser_half(int(m), float(n), float(np.pi * alpha), half)
+    beta = float(np.pi * alpha)
     w = np.empty(n)
-    w[:m] = half
-    tail = w[1:m][::-1]
-    w[m:] = tail[tail.size - (n - m) :]
+    _kaiser_half(int(m), float(n), beta, float(i0(beta)), w[:m])
+    w[m:] = w[n - m : 0 : -1]
     return w
 
 
@@ -283,12 +254,12 @@ def _lag_dots(u, v, d):  # pragma: no cover - compiled
 
 
 def _relvar(u, v, starts):  # pragma: no cover - compiled
-    """:func:`ltpda_py.dsp._uncertainty.lpsd_relvar` compiled: the same terms in the same order."""
+    """:func:`ltpda_py.dsp._uncertainty.lpsd_relvar` compiled: the same terms in the same order
+    (lag q = 0 first, then every offset of each lag q in increasing order; one call site of
+    ``_lag_dots``, which keeps the compiled code small)."""
     length = u.size
     k = starts.size
-    a_sq, b_sq = _lag_dots(u, v, 0)
-    a0 = math.sqrt(a_sq)
-    total = k * (a_sq + b_sq)
+    smin = smax = 0
     if k > 1:
         smin = starts[1] - starts[0]
         smax = smin
@@ -296,24 +267,32 @@ def _relvar(u, v, starts):  # pragma: no cover - compiled
             st = starts[i + 1] - starts[i]
             smin = min(smin, st)
             smax = max(smax, st)
-        for q in range(1, k):
-            lo = q * smin
-            hi = q * smax
-            if lo >= length:
-                break
-            if lo == hi:  # equally spaced starts: K - q pairs at one offset
-                a2, b2 = _lag_dots(u, v, lo)
-                total += 2 * (k - q) * (a2 + b2)
-                continue
-            counts = np.zeros(min(hi, length - 1) - lo + 1, dtype=np.int64)
+    total = 0.0
+    a0 = 0.0
+    for q in range(k):
+        lo = q * smin
+        hi = q * smax
+        if lo >= length:  # q = 0 never: length >= 1
+            break
+        equal = lo == hi  # equally spaced starts (and q = 0): K - q pairs at one offset
+        noff = 1 if equal else min(hi, length - 1) - lo + 1
+        counts = np.zeros(0 if equal else noff, dtype=np.int64)
+        if not equal:
             for i in range(k - q):
                 dd = starts[i + q] - starts[i]
                 if dd < length:
                     counts[dd - lo] += 1
-            for off in range(counts.size):
-                if counts[off] != 0:
-                    a2, b2 = _lag_dots(u, v, lo + off)
-                    total += 2 * counts[off] * (a2 + b2)
+        for off in range(noff):
+            if equal:
+                weight = k if q == 0 else 2 * (k - q)
+            else:
+                weight = 2 * counts[off]
+                if weight == 0:
+                    continue
+            a2, b2 = _lag_dots(u, v, lo + off)
+            if q == 0:
+                a0 = math.sqrt(a2)
+            total += weight * (a2 + b2)
     return total / (a0 * a0 * k * k)
 
 
@@ -365,18 +344,22 @@ def _rows(w, theta, blk, demean, out):  # pragma: no cover - compiled
             cc = math.cos(tb * b)
             sc = math.sin(tb * b)
             n0 = b * blk
-            for i in range(min(blk, length - n0)):
-                n = n0 + i
-                out[0, n] = w[n] * (cc * cf[i] - sc * sf[i])
-                out[1, n] = w[n] * (sc * cf[i] + cc * sf[i])
+            cnt = min(blk, length - n0)
+            wb = w[n0 : n0 + cnt]  # views indexed from 0: vectorised
+            ob = out[0, n0 : n0 + cnt]
+            pb = out[1, n0 : n0 + cnt]
+            for i in range(cnt):
+                ob[i] = wb[i] * (cc * cf[i] - sc * sf[i])
+                pb[i] = wb[i] * (sc * cf[i] + cc * sf[i])
     if demean:
         for c in range(2):
+            row = out[c]
             acc = 0.0
             for n in range(length):
-                acc += out[c, n]
+                acc += row[n]
             mu = acc / length
             for n in range(length):
-                out[c, n] -= mu
+                row[n] -= mu
 
 
 if HAVE_NUMBA:
