@@ -61,7 +61,10 @@ the results are bit-identical for any number of threads.
 from __future__ import annotations
 
 import os
+import threading
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -80,6 +83,7 @@ from ._lpsd_kernel import (  # noqa: F401  (re-exported: the kernel's historical
     _segment_products,
     _use_numba,
     _Work,
+    numpy_path,
 )
 from ._lpsd_numba import relvar as _relvar_compiled
 from ._lpsd_plan import (  # noqa: F401  (re-exported: the plan's historical import path)
@@ -214,8 +218,9 @@ def _estimate(
     ``uncertainty=False`` leaves ``relvar`` None; ``convention="scipy"`` gives the cross
     spectrum ``<conj(X) Y>`` (both as version 1 of the operations).
 
-    Frequencies are shared round-robin between threads (:func:`_workers`); the numerical
-    work (window, kernel rows, BLAS products) releases the GIL."""
+    Frequencies are shared between threads (:func:`_workers`), each taking the next frequency
+    not yet taken (so that a thread delayed by other processes does not hold back the others);
+    the numerical work (window, kernel rows, segment sums, standard errors) releases the GIL."""
     n = x.size
     plan = s.plan
     nf = plan.f.size
@@ -225,9 +230,26 @@ def _estimate(
     enbw = np.empty(nf)
     navs = np.empty(nf, dtype=np.int64)
 
-    def run(first: int, step: int) -> None:
-        work = _Work()
-        for j in range(first, nf, step):
+    todo = iter(range(nf))
+    lock = threading.Lock()
+
+    def take() -> Iterator[int]:
+        while True:
+            with lock:
+                j = next(todo, None)
+            if j is None:
+                return
+            yield j
+
+    numpy_mode = not _use_numba()  # the caller's path (numpy_path() is thread-local): every thread uses it
+
+    def run() -> None:
+        with numpy_path() if numpy_mode else nullcontext():
+            compute()
+
+    def compute() -> None:
+        work = _Work()  # per thread; along increasing j the segment length L only decreases
+        for j in take():
             length = int(plan.L[j])
             starts = _segment_starts(n, length, s.olap, s.grid, s.v1_starts)
             col = _columns(float(plan.m[j]), length, s.win, s.psll, s.order, work)
@@ -258,10 +280,10 @@ def _estimate(
 
     nw = _workers(nf)
     if nw == 1:
-        run(0, 1)
+        run()
     else:
         with ThreadPoolExecutor(max_workers=nw) as pool:
-            for fut in [pool.submit(run, i, nw) for i in range(nw)]:
+            for fut in [pool.submit(run) for _ in range(nw)]:
                 fut.result()
     return LogSpectrumResult(plan.f, values, plan.r, enbw, navs, plan.L, relvar)
 

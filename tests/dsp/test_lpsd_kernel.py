@@ -141,3 +141,32 @@ def test_compiled_kernel_rows_agree_with_numpy_rows(order, monkeypatch) -> None:
             ref -= ref.mean(axis=1, keepdims=True)
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-13)
         np.testing.assert_allclose(a, ref, rtol=0, atol=1e-11)
+
+
+def test_threads_change_no_bit_of_the_spectrum_or_its_errors(data, monkeypatch) -> None:
+    """Frequencies taken by two threads (each the next one not yet taken): the same operations per
+    frequency, so values and relative variances are bit-identical to one thread."""
+    from ltpda_py.dsp import _lpsd
+
+    x = data[:30000] - 3.0
+    one = lpsd(x, 10.0, Jdes=300)
+    monkeypatch.setattr(_lpsd, "_workers", lambda nf: 2)
+    two = lpsd(x, 10.0, Jdes=300)
+    assert one.values.tobytes() == two.values.tobytes() and one.relvar.tobytes() == two.relvar.tobytes()
+    assert one.navs.tobytes() == two.navs.tobytes() and one.enbw.tobytes() == two.enbw.tobytes()
+
+
+def test_numpy_path_reaches_the_worker_threads(data, monkeypatch) -> None:
+    """``numpy_path()`` is thread-local; the frequency loop's worker threads must use the caller's
+    path (version 1 files replay on it bit for bit, whatever LTPDA_NUM_THREADS is)."""
+    from ltpda_py.dsp import _lpsd
+
+    x = data[:30000] - 3.0
+    compiled = lpsd(x, 10.0, Jdes=300)
+    with _lpsd_kernel.numpy_path():
+        ref = lpsd(x, 10.0, Jdes=300)
+    assert compiled.values.tobytes() != ref.values.tobytes()  # the two paths differ in the last bits
+    monkeypatch.setattr(_lpsd, "_workers", lambda nf: 2)
+    with _lpsd_kernel.numpy_path():
+        threaded = lpsd(x, 10.0, Jdes=300)
+    assert threaded.values.tobytes() == ref.values.tobytes() and threaded.relvar.tobytes() == ref.relvar.tobytes()
