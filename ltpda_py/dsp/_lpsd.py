@@ -85,6 +85,7 @@ from ._lpsd_kernel import (  # noqa: F401  (re-exported: the kernel's historical
     _Work,
     numpy_path,
 )
+from ._lpsd_numba import _ro
 from ._lpsd_numba import relvar as _relvar_compiled
 from ._lpsd_plan import (  # noqa: F401  (re-exported: the plan's historical import path)
     Grid,
@@ -222,6 +223,9 @@ def _estimate(
     not yet taken (so that a thread delayed by other processes does not hold back the others);
     the numerical work (window, kernel rows, segment sums, standard errors) releases the GIL."""
     n = x.size
+    if _use_numba():  # read-only views once, not one per frequency (the kernels' argument type)
+        x = _ro(x)
+        y = None if y is None else _ro(y)
     plan = s.plan
     nf = plan.f.size
     cplx = kind in ("cpsd", "tfe")

@@ -31,6 +31,8 @@ except ImportError:  # pragma: no cover - numba is a dependency; kept for robust
 def _ro(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
     """A read-only C-contiguous view (a copy only if needed): every kernel input has the type of a
     frozen AO's data, so each kernel is compiled for one set of argument types."""
+    if type(a) is np.ndarray and a.dtype == dtype and a.flags.c_contiguous and not a.flags.writeable:
+        return a
     v = np.ascontiguousarray(a, dtype=dtype).view()
     v.flags.writeable = False
     return v

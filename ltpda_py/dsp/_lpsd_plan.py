@@ -8,6 +8,7 @@ averages (:func:`lpsd_frequencies`), and where each frequency's segments start
 
 from __future__ import annotations
 
+import math
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -46,8 +47,14 @@ class LpsdPlan(NamedTuple):
 # --------------------------------------------------------------------------- plan
 
 
-def _round_half_up(v: np.ndarray | float) -> np.ndarray:
-    """Round to nearest, halves up (C ``round`` for positive values, as LTPDA)."""
+def _round_half_up(v: np.ndarray | float) -> np.ndarray | float:
+    """Round to nearest, halves up (C ``round`` for positive values, as LTPDA).
+
+    A finite float scalar gives a float (the same floor, difference and comparison as for
+    arrays: exact operations, so the same result), anything else an array."""
+    if isinstance(v, float) and math.isfinite(v):
+        fl = math.floor(v)
+        return fl + 1.0 if v - fl >= 0.5 else float(fl)
     v = np.asarray(v, dtype=np.float64)
     fl = np.floor(v)
     return np.where(v - fl >= 0.5, fl + 1.0, fl)
