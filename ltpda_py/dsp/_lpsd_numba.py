@@ -6,7 +6,10 @@ rows of one frequency (detrend-projected ``w cos``, ``w sin``; see
 :func:`ltpda_py.dsp._lpsd_kernel._segment_products`. Four segments are summed in one pass over
 the kernel rows (each row element is loaded once for four segments, the segments overlap, so
 their data stay in cache), and the inner loop is vectorised with reassociated partial sums
-(``fastmath`` reassoc/contract only: no assumption about NaN or infinities). The summation
+(``fastmath`` reassoc/contract only: no assumption about NaN or infinities). Every hot loop
+indexes a view from 0 with its loop counter: ``x[s + n]`` with a signed start would carry
+numba's negative-index wraparound into each load and turn the vector loads into element-wise
+gathers (3.5x slower segment sums, measured). The summation
 order therefore differs from BLAS's; ``tests/dsp/test_lpsd_kernel.py`` checks that the two
 paths agree to 1e-12 relative (of the root-sum-square of the terms) and that the spectra agree.
 Compiled once and cached on disk (``cache=True``); the numpy path is used when numba is not
