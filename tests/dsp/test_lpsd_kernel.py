@@ -170,3 +170,17 @@ def test_numpy_path_reaches_the_worker_threads(data, monkeypatch) -> None:
     with _lpsd_kernel.numpy_path():
         threaded = lpsd(x, 10.0, Jdes=300)
     assert threaded.values.tobytes() == ref.values.tobytes() and threaded.relvar.tobytes() == ref.relvar.tobytes()
+
+
+def test_scalar_round_half_up_is_the_array_rounding() -> None:
+    """The float fast path of ``_round_half_up`` (plan and segment counts) against the array path,
+    at and next to the halves, where rounding up or down is decided."""
+    from ltpda_py.dsp._lpsd_plan import _round_half_up
+
+    halves = np.arange(0, 4000) * 0.5
+    vals = np.concatenate([halves, np.nextafter(halves, -1.0), np.nextafter(halves, 10.0 ** 9),
+                           np.random.default_rng(2).uniform(0, 1e7, 5000), [1e15 + 0.5, 2.0 ** 52 - 0.5]])  # fmt: skip
+    scalar = np.array([_round_half_up(float(v)) for v in vals])
+    assert all(isinstance(_round_half_up(float(v)), float) for v in vals[:10])
+    np.testing.assert_array_equal(scalar, _round_half_up(vals))
+    assert _round_half_up(2.5) == 3.0 and _round_half_up(np.nextafter(2.5, 0.0)) == 2.0
