@@ -1,7 +1,8 @@
 """LPSD: the recorded operation ``lp.dsp.spectral.lpsd`` against the ``lpsd`` package (C core)
 and ``pylpsd``.
 
-Run: ``python benchmarks/bench_lpsd.py [n_samples] [--reps=3] [--no-pylpsd]`` (default 1e6 samples;
+Run: ``PYTHONPATH=. python benchmarks/bench_lpsd.py [n_samples] [--reps=3] [--no-pylpsd]`` from the
+checkout (without ``PYTHONPATH`` an installed ltpda_py may be imported; the path is printed) (default 1e6 samples;
 Jdes = 1000, Kdes = 100, Kaiser window with PSLL 200 dB and its recommended overlap, mean
 detrending — the defaults of LTPDA and of the ``lpsd`` package). Needs the ``bench`` extra.
 ``python benchmarks/bench_lpsd.py --first-call``: the compilation of the LPSD kernels on first
@@ -147,6 +148,7 @@ def main() -> None:
     print(f"{n} samples, Jdes=1000, Kdes=100, Kaiser PSLL 200 dB, olap {kaiser_rov(kaiser_alpha(200)):.4f}, "
           f"detrend order 0, LTPDA_NUM_THREADS={os.environ.get('LTPDA_NUM_THREADS', '1 (default)')}, "
           f"compiled kernels: {kern._use_numba()}")
+    print(f"ltpda_py imported from {os.path.dirname(lp.__file__)} (run with PYTHONPATH=. from a checkout)")
     print(f"start: {load()} ({os.cpu_count()} CPUs)")
     lp.dsp.spectral.lpsd(lp.noise.white(fs=fs, nsecs=100.0, seed=1, units="m"))  # compile / load the cache
     try:
