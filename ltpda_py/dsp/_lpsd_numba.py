@@ -6,7 +6,10 @@ rows of one frequency (detrend-projected ``w cos``, ``w sin``; see
 :func:`ltpda_py.dsp._lpsd_kernel._segment_products`. Four segments are summed in one pass over
 the kernel rows (each row element is loaded once for four segments, the segments overlap, so
 their data stay in cache), and the inner loop is vectorised with reassociated partial sums
-(``fastmath`` reassoc/contract only: no assumption about NaN or infinities). The summation
+(``fastmath`` reassoc/contract only: no assumption about NaN or infinities). Every hot loop
+indexes a view from 0 with its loop counter: ``x[s + n]`` with a signed start would carry
+numba's negative-index wraparound into each load and turn the vector loads into element-wise
+gathers (3.5x slower segment sums, measured). The summation
 order therefore differs from BLAS's; ``tests/dsp/test_lpsd_kernel.py`` checks that the two
 paths agree to 1e-12 relative (of the root-sum-square of the terms) and that the spectra agree.
 Compiled once and cached on disk (``cache=True``); the numpy path is used when numba is not
@@ -18,6 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.special import i0
 
 try:
     import numba
@@ -30,6 +34,8 @@ except ImportError:  # pragma: no cover - numba is a dependency; kept for robust
 def _ro(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
     """A read-only C-contiguous view (a copy only if needed): every kernel input has the type of a
     frozen AO's data, so each kernel is compiled for one set of argument types."""
+    if type(a) is np.ndarray and a.dtype == dtype and a.flags.c_contiguous and not a.flags.writeable:
+        return a
     v = np.ascontiguousarray(a, dtype=dtype).view()
     v.flags.writeable = False
     return v
@@ -43,16 +49,22 @@ def _products(x, starts, u, v, out):  # pragma: no cover - compiled
     k = starts.size
     g = 0
     while g + 4 <= k:
+        # views indexed from 0 by the loop counter: no negative-index wraparound, so the loads
+        # of the four segments are vector loads (indexing x[s + n] would gather element-wise)
         s0, s1, s2, s3 = starts[g], starts[g + 1], starts[g + 2], starts[g + 3]
+        y0 = x[s0 : s0 + length]
+        y1 = x[s1 : s1 + length]
+        y2 = x[s2 : s2 + length]
+        y3 = x[s3 : s3 + length]
         a0 = a1 = a2 = a3 = 0.0
         b0 = b1 = b2 = b3 = 0.0
         for n in range(length):
             un = u[n]
             vn = v[n]
-            x0 = x[s0 + n]
-            x1 = x[s1 + n]
-            x2 = x[s2 + n]
-            x3 = x[s3 + n]
+            x0 = y0[n]
+            x1 = y1[n]
+            x2 = y2[n]
+            x3 = y3[n]
             a0 += x0 * un
             b0 += x0 * vn
             a1 += x1 * un
@@ -72,10 +84,11 @@ def _products(x, starts, u, v, out):  # pragma: no cover - compiled
         g += 4
     while g < k:
         s0 = starts[g]
+        y0 = x[s0 : s0 + length]
         a0 = 0.0
         b0 = 0.0
         for n in range(length):
-            x0 = x[s0 + n]
+            x0 = y0[n]
             a0 += x0 * u[n]
             b0 += x0 * v[n]
         out[g, 0] = a0
@@ -144,112 +157,81 @@ _I0B = np.array([
 ])
 
 
-def _chbevl(x, coef):  # pragma: no cover - compiled
-    b0 = coef[0]
-    b1 = 0.0
-    b2 = 0.0
-    for i in range(1, coef.size):
-        b2 = b1
-        b1 = b0
-        b0 = x * b1 - b2 + coef[i]
-    return 0.5 * (b0 - b2)
+def _kaiser_half(m, denom, beta, ib, out):  # pragma: no cover - compiled
+    """``out[j] = i0(t_j) / ib``, ``t_j = beta sqrt(max(1 - r^2, 0))``, ``r = 2 j / denom - 1``,
+    for j < m, with ``i0`` exactly as Cephes/scipy: ``exp(t) chbevl(t/2 - 2, A)`` for t <= 8,
+    ``exp(t) chbevl(32/t - 2, B) / sqrt(t)`` above, the same operations in the same order.
 
-
-def _i0(x):  # pragma: no cover - compiled
-    """Cephes i0 in scipy's operation order (x >= 0)."""
-    if x <= 8.0:
-        return math.exp(x) * _chbevl(x / 2.0 - 2.0, _I0A)
-    return math.exp(x) * _chbevl(32.0 / x - 2.0, _I0B) / math.sqrt(x)
-
-
-def _cheb_block(y, coef, b0, b2, lo, hi):  # pragma: no cover - compiled
-    """Chebyshev series (Cephes ``chbevl``) at ``y[lo:hi]`` into ``b0``/``b2``: the same operations
-    per element as the scalar recurrence, four elements stepped together in registers (SIMD)."""
-    nc = coef.size
-    j = lo
-    while j + 4 <= hi:
-        y0, y1, y2, y3 = y[j], y[j + 1], y[j + 2], y[j + 3]
-        p0 = p1 = p2 = p3 = coef[0]
-        q0 = q1 = q2 = q3 = 0.0
-        r0 = r1 = r2 = r3 = 0.0
-        for i in range(1, nc):
-            c = coef[i]
-            r0, r1, r2, r3 = q0, q1, q2, q3
-            q0, q1, q2, q3 = p0, p1, p2, p3
-            p0 = y0 * q0 - r0 + c
-            p1 = y1 * q1 - r1 + c
-            p2 = y2 * q2 - r2 + c
-            p3 = y3 * q3 - r3 + c
-        b0[j], b0[j + 1], b0[j + 2], b0[j + 3] = p0, p1, p2, p3
-        b2[j], b2[j + 1], b2[j + 2], b2[j + 3] = r0, r1, r2, r3
-        j += 4
-    while j < hi:
-        p0 = coef[0]
-        q0 = 0.0
-        r0 = 0.0
-        for i in range(1, nc):
-            r0 = q0
-            q0 = p0
-            p0 = y[j] * q0 - r0 + coef[i]
-        b0[j] = p0
-        b2[j] = r0
-        j += 1
-
-
-def _kaiser_half(m, denom, beta, out):  # pragma: no cover - compiled
-    """``out[j] = i0(beta sqrt(max(1 - r^2, 0))) / i0(beta)``, ``r = 2 j / denom - 1``, j < m.
-
-    ``i0`` exactly as Cephes/scipy (``_i0``), evaluated in blocks: the argument grows with j,
-    so each block splits into a prefix on Cephes' [0, 8] series and a suffix on (8, inf)."""
-    ib = _i0(beta)
-    nb = 256
+    Evaluated in blocks; ``t`` grows with j, so each block splits into a prefix on the [0, 8]
+    series and a suffix on (8, inf). Cephes' ``chbevl`` recurrence ``b2 = b1; b1 = b0;
+    b0 = y b1 - b2 + c`` is stepped for all elements of a block together, so that the inner
+    loops run over the elements and are vectorised (``exp`` excepted); every loop is indexed
+    from 0 over a view (no negative-index wraparound)."""
+    nb = 512
     t = np.empty(nb)
     y = np.empty(nb)
-    b0 = np.empty(nb)
-    b2 = np.empty(nb)
+    ch = np.empty(nb)
+    p = np.empty(nb)
+    q = np.empty(nb)
     for j0 in range(0, m, nb):
         cnt = min(nb, m - j0)
-        split = 0
         for j in range(cnt):
             r = 2.0 * float(j0 + j) / denom - 1.0
-            q = 1.0 - r * r
-            if q < 0.0:
-                q = 0.0
-            tj = beta * math.sqrt(q)
-            t[j] = tj
-            if tj <= 8.0:
-                split = j + 1
+            s = 1.0 - r * r
+            if s < 0.0:
+                s = 0.0
+            t[j] = beta * math.sqrt(s)
+        split = 0
+        while split < cnt and t[split] <= 8.0:
+            split += 1
+        for part in range(2):
+            lo, hi, coef = (0, split, _I0A) if part == 0 else (split, cnt, _I0B)
+            tv = t[lo:hi]
+            yv = y[lo:hi]
+            cv = ch[lo:hi]
+            n = hi - lo
+            for j in range(n):
+                yv[j] = tv[j] / 2.0 - 2.0 if part == 0 else 32.0 / tv[j] - 2.0
+            for j in range(n):  # b0 in p, b1 in q
+                p[j] = coef[0]
+                q[j] = 0.0
+            last = coef.size - 1
+            for i in range(1, last):
+                c = coef[i]
+                for j in range(n):  # the new b0 over b1's buffer; the old b0 is the new b1
+                    q[j] = yv[j] * p[j] - q[j] + c
+                p, q = q, p
+            c = coef[last]
+            for j in range(n):  # the last step, then 0.5 (b0 - b2), b2 being the b1 before it
+                cv[j] = 0.5 * ((yv[j] * p[j] - q[j] + c) - q[j])
+        for j in range(cnt):
+            ch[j] = math.exp(t[j]) * ch[j]
+        o = out[j0 : j0 + cnt]
         for j in range(split):
-            y[j] = t[j] / 2.0 - 2.0
-        for j in range(split, cnt):
-            y[j] = 32.0 / t[j] - 2.0
-        _cheb_block(y, _I0A, b0, b2, 0, split)
-        _cheb_block(y, _I0B, b0, b2, split, cnt)
-        for j in range(split):
-            out[j0 + j] = math.exp(t[j]) * (0.5 * (b0[j] - b2[j])) / ib
-        for j in range(split, cnt):
-            out[j0 + j] = math.exp(t[j]) * (0.5 * (b0[j] - b2[j])) / math.sqrt(t[j]) / ib
+            o[j] = ch[j] / ib
+        ob = o[split:cnt]
+        tb = t[split:cnt]
+        cb = ch[split:cnt]
+        for j in range(cnt - split):
+            ob[j] = cb[j] / math.sqrt(tb[j]) / ib
 
 
 if HAVE_NUMBA:
-    _chbevl = numba.njit(cache=True, inline="always")(_chbevl)
-    _i0 = numba.njit(cache=True, inline="always")(_i0)
-    _cheb_block = numba.njit(cache=True, inline="always", boundscheck=False)(_cheb_block)
-    _kaiser_half = numba.njit(cache=True, nogil=True, boundscheck=False)(_kaiser_half)
+    # error_model="numpy": no division-by-zero branch per element, which would keep the loops scalar
+    _kaiser_half = numba.njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")(_kaiser_half)
 
 
 def kaiser(n: int, alpha: float) -> np.ndarray:
     """Periodic Kaiser window of ``n >= 2`` samples, bit-identical to
     :func:`ltpda_py.dsp.windows.get_window` ("kaiser", periodic): the same half grid, the same
-    Cephes ``i0`` operations (``scipy.special.i0``) and the same mirroring, compiled. Tested
-    element by element against ``get_window`` in ``tests/dsp/test_lpsd_kernel.py``."""
+    Cephes ``i0`` operations (``scipy.special.i0``, which also gives the normalisation
+    ``i0(beta)`` here) and the same mirroring, compiled. Tested element by element against
+    ``get_window`` in ``tests/dsp/test_lpsd_kernel.py``."""
     m = n // 2 + 1
-    half = np.empty(m)
-    _kaiser_half(int(m), float(n), float(np.pi * alpha), half)
+    beta = float(np.pi * alpha)
     w = np.empty(n)
-    w[:m] = half
-    tail = w[1:m][::-1]
-    w[m:] = tail[tail.size - (n - m) :]
+    _kaiser_half(int(m), float(n), beta, float(i0(beta)), w[:m])
+    w[m:] = w[n - m : 0 : -1]
     return w
 
 
@@ -262,9 +244,11 @@ def _lag_dots(u, v, d):  # pragma: no cover - compiled
     vv = 0.0
     uv = 0.0
     vu = 0.0
+    ud = u[d:]  # views indexed from 0: vector loads (u[n + d] would gather element-wise)
+    vd = v[d:]
     for n in range(u.size - d):
-        u1 = u[n + d]
-        v1 = v[n + d]
+        u1 = ud[n]
+        v1 = vd[n]
         u0 = u[n]
         v0 = v[n]
         uu += u1 * u0
@@ -275,12 +259,12 @@ def _lag_dots(u, v, d):  # pragma: no cover - compiled
 
 
 def _relvar(u, v, starts):  # pragma: no cover - compiled
-    """:func:`ltpda_py.dsp._uncertainty.lpsd_relvar` compiled: the same terms in the same order."""
+    """:func:`ltpda_py.dsp._uncertainty.lpsd_relvar` compiled: the same terms in the same order
+    (lag q = 0 first, then every offset of each lag q in increasing order; one call site of
+    ``_lag_dots``, which keeps the compiled code small)."""
     length = u.size
     k = starts.size
-    a_sq, b_sq = _lag_dots(u, v, 0)
-    a0 = math.sqrt(a_sq)
-    total = k * (a_sq + b_sq)
+    smin = smax = 0
     if k > 1:
         smin = starts[1] - starts[0]
         smax = smin
@@ -288,30 +272,37 @@ def _relvar(u, v, starts):  # pragma: no cover - compiled
             st = starts[i + 1] - starts[i]
             smin = min(smin, st)
             smax = max(smax, st)
-        for q in range(1, k):
-            lo = q * smin
-            hi = q * smax
-            if lo >= length:
-                break
-            if lo == hi:  # equally spaced starts: K - q pairs at one offset
-                a2, b2 = _lag_dots(u, v, lo)
-                total += 2 * (k - q) * (a2 + b2)
-                continue
-            counts = np.zeros(min(hi, length - 1) - lo + 1, dtype=np.int64)
+    total = 0.0
+    a0 = 0.0
+    for q in range(k):
+        lo = q * smin
+        hi = q * smax
+        if lo >= length:  # q = 0 never: length >= 1
+            break
+        equal = lo == hi  # equally spaced starts (and q = 0): K - q pairs at one offset
+        noff = 1 if equal else min(hi, length - 1) - lo + 1
+        counts = np.zeros(0 if equal else noff, dtype=np.int64)
+        if not equal:
             for i in range(k - q):
                 dd = starts[i + q] - starts[i]
                 if dd < length:
                     counts[dd - lo] += 1
-            for off in range(counts.size):
-                if counts[off] != 0:
-                    a2, b2 = _lag_dots(u, v, lo + off)
-                    total += 2 * counts[off] * (a2 + b2)
+        for off in range(noff):
+            if equal:
+                weight = k if q == 0 else 2 * (k - q)
+            else:
+                weight = 2 * counts[off]
+                if weight == 0:
+                    continue
+            a2, b2 = _lag_dots(u, v, lo + off)
+            if q == 0:
+                a0 = math.sqrt(a2)
+            total += weight * (a2 + b2)
     return total / (a0 * a0 * k * k)
 
 
 if HAVE_NUMBA:
-    _lag_dots = numba.njit(cache=True, inline="always", boundscheck=False,
-                           fastmath={"reassoc", "contract"})(_lag_dots)  # fmt: skip
+    _lag_dots = numba.njit(cache=True, boundscheck=False, fastmath={"reassoc", "contract"})(_lag_dots)
     _relvar = numba.njit(cache=True, nogil=True, boundscheck=False)(_relvar)
 
 
@@ -358,18 +349,22 @@ def _rows(w, theta, blk, demean, out):  # pragma: no cover - compiled
             cc = math.cos(tb * b)
             sc = math.sin(tb * b)
             n0 = b * blk
-            for i in range(min(blk, length - n0)):
-                n = n0 + i
-                out[0, n] = w[n] * (cc * cf[i] - sc * sf[i])
-                out[1, n] = w[n] * (sc * cf[i] + cc * sf[i])
+            cnt = min(blk, length - n0)
+            wb = w[n0 : n0 + cnt]  # views indexed from 0: vectorised
+            ob = out[0, n0 : n0 + cnt]
+            pb = out[1, n0 : n0 + cnt]
+            for i in range(cnt):
+                ob[i] = wb[i] * (cc * cf[i] - sc * sf[i])
+                pb[i] = wb[i] * (sc * cf[i] + cc * sf[i])
     if demean:
         for c in range(2):
+            row = out[c]
             acc = 0.0
             for n in range(length):
-                acc += out[c, n]
+                acc += row[n]
             mu = acc / length
             for n in range(length):
-                out[c, n] -= mu
+                row[n] -= mu
 
 
 if HAVE_NUMBA:
