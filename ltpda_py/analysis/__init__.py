@@ -12,6 +12,7 @@ Collection), replayable from its file.
 
 from . import estimators
 from .estimators import *  # noqa: F403 - the estimators are the package's API
+from . import likelihoods  # noqa: F401 - registers the tdfit and force_coefficients likelihoods for mcmc
 from .forces import force_coefficients, lsq_svd
 from .tdfit import predict, tdfit
 

@@ -273,7 +273,7 @@ def force_coefficients(
         cov = cov + G @ des.tcov @ G.T
         ck = ck + Gk @ des.tcov @ Gk.T
     info = {"kind": "force_coefficients", "axis": axis, "tm_mass": des.mass, "noise": _jsonable(des.noise),
-            "covariance_scaled": scaled, "thermal_propagated": bool(propagate and des.tnames),
+            "covariance_scaled": scaled, "thermal_propagated": bool(propagate and des.tnames), "taper": taper,
             "singular_values": sing.tolist(),
             "sigma_noise_only": np.sqrt(np.diag(cov_noise)).tolist()}
     est = make_estimate(p, cov, des.pnames, [""] * p.size, chi2=chi2, dof=dof, model={})

@@ -260,8 +260,9 @@ class _Problem:
     """Residual function of a tdfit: rebuild, simulate, subtract, whiten."""
 
     def __init__(self, model: StateSpaceModel, data: Mapping[str, TimeSeries], inputs: Any, fit: Sequence[str],
-                 noise: Any, taper: float = 0.1, offsets: bool = True) -> None:
-        self.family, self.config, self.base = family_of(model)
+                 noise: Any, taper: float = 0.1, offsets: bool = True,
+                 source: tuple[ModelFamily, dict[str, Any], dict[str, float]] | None = None) -> None:
+        self.family, self.config, self.base = family_of(model) if source is None else source
         self.fit = list(fit)
         self.U, ref = _inputs_matrix(model, inputs)
         self.dt = 1.0 / ref.fs
