@@ -51,6 +51,9 @@ def run(
     mesh: float = 0.023,
     tm_mass: float = 1.96,
     n_samples: int = 200,
+    mcmc_walkers: int = 12,
+    mcmc_steps: int = 800,
+    mcmc_force_steps: int = 3000,
 ) -> dict[str, Any]:
     """Simulate the telemetry and analyse it; returns the named results.
 
@@ -76,6 +79,11 @@ def run(
         TM mass, kg.
     n_samples : int
         Parameter draws of the sampling check of the propagated uncertainty (0: none).
+    mcmc_walkers, mcmc_steps : int
+        emcee walkers and steps of the thermal-fit posterior (seed ``seed``; the likelihood is
+        tdfit's whitened objective with the model rebuilt at every sample).
+    mcmc_force_steps : int
+        Steps of the force-coefficient posterior (32 walkers, seed ``seed``; a quadratic form).
     """
     inject = {**DEFAULT_TRUTH, **(truth or {})}
     thermal_truth = {k: v for k, v in inject.items() if k in lp.lpf.families.eh_thermal.family.names}
@@ -91,7 +99,8 @@ def run(
     a_psd = lp.lpf.acceleration_noise_psd(a_spec["level"], a_spec["f_knee"], a_spec["scale"])
 
     start = lp.lpf.families.eh_thermal()
-    est = lp.analysis.tdfit(start, {k: tel[k] for k in sensors}, h, fit=list(fit), noise=s_psd, name="thermal_fit")
+    readouts = {k: tel[k] for k in sensors}
+    est = lp.analysis.tdfit(start, readouts, h, fit=list(fit), noise=s_psd, name="thermal_fit")
     names = [k for k in TRUTH_NAMES if k in inject]
     res: dict[str, Any] = {"H1": h["H1"], "H2": h["H2"], "thermal_start": start, "thermal_fit": est,
                            "truth": lp.ParameterEstimate([inject[k] for k in names], np.zeros((len(names),) * 2),
@@ -121,6 +130,8 @@ def run(
             acc = term if acc is None else acc + term
         res[f"true:{k}"] = acc.with_name(f"true:{k}")
     res["thermal_true"] = true_model
+    res["mcmc_thermal"] = lp.analysis.estimators.mcmc(est, [readouts, h], nwalkers=mcmc_walkers, nsteps=mcmc_steps,
+                                                      seed=seed, name="mcmc_thermal")
 
     forces = lp.lpf.families.force_effects(mesh=mesh)
     fc = lp.analysis.force_coefficients(tel["a_x"], h, est, forces, tm_mass=tm_mass, noise=a_psd)
@@ -128,6 +139,8 @@ def run(
     res["force_effects"] = fc["effects"].with_name("force_effects")
     res["k_x"] = fc["k_x"]
     res["fit:a_x"] = fc["fit:a_x"]
+    res["mcmc_forces"] = lp.analysis.estimators.mcmc(fc["effects"], [tel["a_x"], h, est, forces], nwalkers=32,
+                                                     nsteps=mcmc_force_steps, seed=seed, name="mcmc_forces")
     res["res:a_x"] = (tel["a_x"] - fc["fit:a_x"]).with_name("res:a_x")
     res["asd:res:a_x"] = lp.dsp.spectral.asd(res["res:a_x"], nfft=int(4000 * fs), window="bh92",
                                              detrend_order=1).with_name("asd:res:a_x")
@@ -180,6 +193,8 @@ def summary(results: lp.Collection) -> dict[str, Any]:
     floor = 1e-3 * max(float(mc.max()) for mc in mcs)  # channels at rounding level (ΔT_y = 0 by symmetry) excluded
     ratio = [abs(float(np.sqrt(np.mean(ts.dy[mc > floor] ** 2) / np.mean(mc[mc > floor] ** 2))) - 1.0)
              for ts, mc in zip(lin, mcs) if np.any(mc > floor)]
+    mcmc = {key: _mcmc_check(results[f"mcmc_{key}"], results[est_key])
+            for key, est_key in (("thermal", "thermal_fit"), ("forces", "force_effects"))}
     dtx = results["resim:dT_x"]
     pulls_dtx = (dtx.y - results["true:dT_x"].y) / np.where(dtx.dy > 0, dtx.dy, np.inf)
     return {
@@ -193,10 +208,27 @@ def summary(results: lp.Collection) -> dict[str, Any]:
                    "sigma_along_degenerate_direction": info["sigma_along_degenerate_direction"],
                    "best_combination_weights": w,
                    "k_x chi2/dof": results["k_x"].chi2 / results["k_x"].dof},
+        "mcmc": mcmc,
         "propagation": {"max over channels |rms(sigma_linear) / rms(sigma_sampled) - 1|": max(ratio),
                         "median over channels |rms(sigma_linear) / rms(sigma_sampled) - 1|": float(np.median(ratio)),
                         "dT_x: rms of (resim - true) / sigma": float(np.sqrt(np.mean(pulls_dtx**2)))},
     }
+
+
+def _mcmc_check(mc: lp.Collection, est: Any) -> dict[str, Any]:
+    """Posterior against the fit: (mean − estimate)/σ, σ_posterior/σ, the Monte-Carlo error of the
+    posterior mean in units of σ (sqrt(τ / (walkers · kept steps))) and the sampler diagnostics."""
+    post = mc["posterior"]
+    info = post.model
+    kept = (info["nsteps"] - info["burn"]) // info["thin"]
+    tau = np.array([np.nan if t is None else t for t in info["autocorr_time"]], dtype=float)
+    return {"names": list(post.names),
+            "seed": info["seed"], "nwalkers": info["nwalkers"], "nsteps": info["nsteps"], "burn": info["burn"],
+            "acceptance_fraction": info["acceptance_fraction"], "autocorr_time": info["autocorr_time"],
+            "autocorr_reliable (chain > 50 tau)": info["autocorr_reliable"],
+            "(posterior mean - estimate) / sigma": ((post.values - est.values) / est.errors).tolist(),
+            "posterior sigma / sigma": (post.errors / est.errors).tolist(),
+            "mc error of the mean / sigma": np.sqrt(tau / (info["nwalkers"] * kept)).tolist()}
 
 
 def figures(results: lp.Collection, outdir: Path) -> list[Path]:
@@ -263,37 +295,18 @@ def figures(results: lp.Collection, outdir: Path) -> list[Path]:
         ax2.legend(fontsize=7, loc="upper right")
     paths.append(_save(fig, outdir / "resimulated_dT.png"))
     truth = dict(zip(results["truth"].names, results["truth"].values.tolist()))
-    paths.append(_corner(results["thermal_fit"], truth, outdir / "corner_thermal.png"))
-    paths.append(_corner(results["force_effects"], truth, outdir / "corner_forces.png"))
+    paths.append(_corner(results["mcmc_thermal"], truth, outdir / "corner_thermal.png"))
+    paths.append(_corner(results["mcmc_forces"], truth, outdir / "corner_forces.png"))
     return paths
 
 
-def _corner(est: Any, truth: dict[str, float], path: Path, n: int = 4000) -> Path:
-    """Corner plot of draws from the Gaussian posterior N(estimate, covariance) (MCMC: not yet wired)."""
-    import matplotlib.pyplot as plt
-
-    rng = np.random.default_rng(0)
-    draws = rng.multivariate_normal(est.values, est.cov, size=n, method="eigh")
-    k = len(est.names)
-    fig, axes = plt.subplots(k, k, figsize=(2.6 * k, 2.6 * k), squeeze=False)
-    for i in range(k):
-        for j in range(k):
-            ax = axes[i, j]
-            if j > i:
-                ax.axis("off")
-                continue
-            if i == j:
-                ax.hist(draws[:, i], bins=40, color="0.5")
-                ax.axvline(truth[est.names[i]], color="r")
-            else:
-                ax.plot(draws[:, j], draws[:, i], ",", alpha=0.3)
-                ax.plot(truth[est.names[j]], truth[est.names[i]], "r+", ms=10)
-            if i == k - 1:
-                ax.set_xlabel(est.names[j], fontsize=8)
-            if j == 0 and i:
-                ax.set_ylabel(est.names[i], fontsize=8)
-            ax.tick_params(labelsize=6)
-    fig.suptitle(f"{est.name}: Gaussian posterior draws (red: truth)")
+def _corner(mc: lp.Collection, truth: dict[str, float], path: Path) -> Path:
+    """Corner plot of the recorded emcee chains (after burn-in), truth marked."""
+    post = mc["posterior"]
+    fig = lp.analysis.estimators.corner_plot(mc, truths={k: truth[k] for k in post.names if k in truth})
+    info = post.model
+    fig.suptitle(f"{mc.name}: emcee posterior ({info['nwalkers']} walkers x {info['nsteps']} steps, burn "
+                 f"{info['burn']}, acceptance {info['acceptance_fraction']:.2f}; blue: truth)", fontsize=9)
     return _save(fig, path)
 
 

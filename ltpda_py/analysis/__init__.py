@@ -10,9 +10,11 @@ Each is a registered operation returning a :class:`~ltpda_py.ParameterEstimate` 
 Collection), replayable from its file.
 """
 
-from . import estimators
+from . import (
+    estimators,
+    likelihoods,  # noqa: F401 - registers the tdfit and force_coefficients likelihoods for mcmc
+)
 from .estimators import *  # noqa: F403 - the estimators are the package's API
-from . import likelihoods  # noqa: F401 - registers the tdfit and force_coefficients likelihoods for mcmc
 from .forces import force_coefficients, lsq_svd
 from .tdfit import predict, tdfit
 

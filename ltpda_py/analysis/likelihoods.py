@@ -151,7 +151,7 @@ def force_likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
     acceleration, heaters, thermal, forces = data
     des = _Design(acceleration, heaters, thermal, forces, info["axis"], info["tm_mass"], info["noise"],
                   info.get("taper", 0.1))
-    p, cov_noise, chi2, *_ = des.solve(des.theta)
+    p, _, chi2, *_ = des.solve(des.theta)
     best = np.asarray(estimate.values, dtype=float)
     sig = np.sqrt(np.diag(np.asarray(estimate.cov, dtype=float)))
     if list(des.pnames) != list(estimate.names) or not np.all(np.abs(p - best) <= 1e-8 * sig):
