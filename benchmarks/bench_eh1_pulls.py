@@ -102,7 +102,11 @@ def _noise_of(seed: int) -> dict[str, np.ndarray]:
 def _data(seed: int, sign: float = 1.0) -> dict[str, lp.TimeSeries]:
     st = _setup()
     noise = _noise_of(seed)
-    return {k: st["clean"][k]._replace(y=np.asarray(st["clean"][k].y + sign * v), name=k) for k, v in noise.items()}
+    out = {}
+    for k, v in noise.items():
+        ref = st["clean"][k]
+        out[k] = lp.TimeSeries(ref.y + sign * v, fs=ref.fs, t0=ref.t0, units=ref.units, name=k)
+    return out
 
 
 def check_noise(seed: int) -> None:
