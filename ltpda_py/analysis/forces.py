@@ -13,9 +13,10 @@ identified thermal model (they are not observed), :math:`D(s)` a linear force fa
    one in each parameter; the differences are its gradients. Linearity is checked (a second
    step of two must give twice the change), so the fit is an exact linear least-squares
    problem :math:`a - c = \sum_i s_i g_i(t)`.
-2. **Whitening** by the acceleration-noise PSD (:class:`~ltpda_py.analysis.tdfit.Whitener`,
+2. **Whitening** by the acceleration-noise PSD (:class:`~ltpda_py.analysis.whiten.Whitener`,
    DC dropped = an unknown static force), then **linear least squares by SVD** of the
-   column-equilibrated regressors (:func:`lsq_svd`): estimates, covariance
+   column-equilibrated regressors (:func:`lsq_svd`, which is
+   ``linlsqsvd``'s :func:`~ltpda_py.analysis.linlsq.svd_solve`): estimates, covariance
    :math:`V \Sigma^{-2} V^T` (absolute with a noise model), χ².
 3. **The total coefficient** :math:`k` of :math:`F = k\,\Delta T` (N/K), with
    :math:`\Delta T` the difference of the face-mean temperatures of the +axis and −axis EH
@@ -48,13 +49,17 @@ from ..core.units import conversion_factor, parse_unit
 from ..dsp.noise import _model_arg
 from ..ssm.family import family_of
 from ..ssm.model import StateSpaceModel
-from .tdfit import Simulator, Whitener, _inputs_matrix, _jsonable, _product, _ts, correlation, fitted_family
+from .linlsq import svd_solve
+from .tdfit import Simulator, _inputs_matrix, _jsonable, _product, _ts, correlation, fitted_family
+from .whiten import Whitener
 
 __all__ = ["force_coefficients", "lsq_svd"]
 
 
 def lsq_svd(X: np.ndarray, y: np.ndarray, rcond: float = 1e-13) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Linear least squares ``y ≈ X p`` by SVD of the column-equilibrated ``X``.
+    """Linear least squares ``y ≈ X p`` (unit weights) by SVD of the column-equilibrated ``X``:
+    :func:`ltpda_py.analysis.linlsq.svd_solve` (the implementation of ``linlsqsvd``), refusing a
+    rank-deficient design.
 
     Returns ``(p, C, s, chi2)``: the solution, ``(XᵀX)⁻¹`` (unscaled), the singular values of
     the equilibrated matrix (their ratio measures how well the data separate the
@@ -70,17 +75,15 @@ def lsq_svd(X: np.ndarray, y: np.ndarray, rcond: float = 1e-13) -> tuple[np.ndar
     y = np.asarray(y, dtype=float)
     if X.ndim != 2 or y.shape != (X.shape[0],):
         raise ShapeError(f"lsq_svd: X must be (n, k) and y (n,), got {X.shape} and {y.shape}")
-    norm = np.linalg.norm(X, axis=0)
-    if np.any(norm == 0):
+    if np.any(np.linalg.norm(X, axis=0) == 0):
         raise ShapeError("lsq_svd: a regressor is identically zero (the data cannot determine its coefficient)")
-    u, s, vt = np.linalg.svd(X / norm, full_matrices=False)
-    if s[-1] <= rcond * s[0]:
-        raise ShapeError(f"lsq_svd: the regressors are linearly dependent (singular values {s.tolist()}); "
-                         "the coefficients cannot be separated: fix all but one of them")
-    p = (vt.T / s) @ (u.T @ y) / norm
-    cov = ((vt.T / s**2) @ vt) / np.outer(norm, norm)
-    r = y - X @ p
-    return p, 0.5 * (cov + cov.T), s, float(r @ r)
+    sol = svd_solve(X, y, np.ones(y.size), rcond)
+    if sol["rank"] < X.shape[1]:
+        raise ShapeError(f"lsq_svd: the regressors are linearly dependent (singular values "
+                         f"{sol['singular_values'].tolist()}); the coefficients cannot be separated: fix all but one "
+                         "of them")
+    cov = sol["cov"]
+    return sol["values"], 0.5 * (cov + cov.T), sol["singular_values"], sol["chi2"]
 
 
 def _thermal(thermal: Any) -> tuple[Any, dict[str, Any], dict[str, float], list[str], np.ndarray, np.ndarray]:

@@ -50,7 +50,6 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
-from scipy.signal.windows import tukey
 
 from ..core.collection import Collection, make_collection
 from ..core.errors import ShapeError, UnitError
@@ -59,12 +58,13 @@ from ..core.normalize import name_arg, seed_arg
 from ..core.registry import operation
 from ..core.series import TimeSeries
 from ..core.units import conversion_factor, parse_unit, unit_str
-from ..dsp.noise import _model_arg, psd_model
+from ..dsp.noise import _model_arg
 from ..ssm import _discretize, _simulate
 from ..ssm.family import ModelFamily, family, family_of
 from ..ssm.model import StateSpaceModel
+from .whiten import Whitener
 
-__all__ = ["tdfit", "predict", "correlation"]
+__all__ = ["tdfit", "predict", "correlation", "Simulator", "Whitener"]
 
 
 # ------------------------------------------------------------------------------ numerics
@@ -121,59 +121,6 @@ class Simulator:
             return _product(self.cv[rows], z).real + direct
         a, b, c, d = self.mats
         return np.asarray(_simulate.simulate(a, b, c[rows], d[rows], U))
-
-
-class Whitener:
-    """Whitening of residuals by a one-sided noise PSD (module notes, step 2).
-
-    ``Whitener(n, fs, psd, taper, offsets)(r)`` maps an array ``(..., n)`` to ``(..., n - 1)``
-    numbers (``n`` with ``offsets=False``) of unit variance under the noise; ``psd=None`` is the
-    identity. ``taper`` is the Tukey fraction (0: none); ``offsets=True`` removes the
-    window-weighted mean and drops the DC bin (an unknown constant per channel).
-    """
-
-    def __init__(self, n: int, fs: float, psd: Mapping[str, Any] | None, taper: float = 0.1,
-                 offsets: bool = True) -> None:
-        self.psd = psd
-        self.n = n
-        self.offsets = bool(offsets)
-        if psd is None:
-            return
-        if isinstance(taper, bool) or not (isinstance(taper, (int, float)) and 0.0 <= taper < 1.0):
-            raise ShapeError(f"taper: expected a Tukey taper fraction in [0, 1), got {taper!r}")
-        f = np.fft.rfftfreq(n, 1.0 / fs)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            s = np.asarray(psd_model(dict(psd), f), dtype=float)
-        if not np.all(np.isfinite(s[1:])) or np.any(s[1:] <= 0):
-            raise ShapeError("noise: the PSD model must be finite and > 0 at every frequency 0 < f <= fs/2")
-        if not self.offsets and not (np.isfinite(s[0]) and s[0] > 0):
-            raise ShapeError("offsets=False: the noise PSD model must be finite and > 0 at 0 Hz "
-                             "(fit the offsets, offsets=True, for a 1/f-type model)")
-        self.window = tukey(n, taper) if taper > 0 else np.ones(n)
-        self.wsum = self.window.sum()
-        var = n * fs * s * np.mean(self.window**2) / 4.0  # variance of Re X_k, Im X_k for 0 < k < n/2
-        self.nyquist = n % 2 == 0
-        edge = [0] + ([n // 2] if self.nyquist else [])
-        var[edge] *= 2.0  # DC and Nyquist coefficients are real, with twice that variance
-        start = 1 if self.offsets else 0
-        self.re = 1.0 / np.sqrt(var[start:])
-        stop = n // 2 if self.nyquist else n // 2 + 1
-        self.im = 1.0 / np.sqrt(var[1:stop])
-        self.start, self.stop = start, stop
-
-    @property
-    def size(self) -> int:
-        """Number of whitened values per channel."""
-        return self.n if self.psd is None or not self.offsets else self.n - 1
-
-    def __call__(self, r: np.ndarray) -> np.ndarray:
-        if self.psd is None:
-            return r
-        r = np.asarray(r, dtype=float)
-        if self.offsets:
-            r = r - (np.einsum("...k,k->...", r, self.window) / self.wsum)[..., None]
-        x = np.fft.rfft(self.window * r, axis=-1)
-        return np.concatenate([x.real[..., self.start:] * self.re, x.imag[..., 1:self.stop] * self.im], axis=-1)
 
 
 def correlation(estimate: ParameterEstimate) -> np.ndarray:

@@ -22,9 +22,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from scipy.signal.windows import tukey
 
 from ..core.ao import frozen
 from ..core.collection import make_collection
@@ -35,13 +37,14 @@ from ..core.registry import operation
 from ..core.series import TimeSeries
 from ..dsp.filters import Filter, _make_filter
 from ..dsp.filters import filter as apply_filter
+from ..dsp.noise import psd_model
 from ..dsp.spectral import psd as welch_psd
 from ..dsp.windows import get_window
 from . import _estimate
 from .fdfit import fdfit, window_variance_factor
 from .xfit import bounds_arg, fixed_arg, p0_arg, units_map_arg
 
-__all__ = ["whiten1D", "whitening_filter", "minimum_phase_taps"]
+__all__ = ["whiten1D", "whitening_filter", "minimum_phase_taps", "Whitener", "psd_on_grid"]
 
 
 def _int_arg(argument: str, lo: int, hi: int):
@@ -71,6 +74,73 @@ def minimum_phase_taps(log_mag: np.ndarray, numtaps: int) -> np.ndarray:
     fold[nfft // 2] = cep[nfft // 2]
     h = np.fft.irfft(np.exp(np.fft.rfft(fold)), nfft)
     return h[:numtaps].copy()
+
+
+def psd_on_grid(psd: Any, f: np.ndarray, argument: str, what: str) -> np.ndarray:
+    """One-sided PSD ``psd(f)`` on a frequency grid whose first point may be 0 Hz, refused unless
+    finite and > 0 at every f > 0 (the value at 0 Hz is returned as computed, possibly inf).
+
+    The one check of every whitening in this module (:func:`whitening_filter`, :class:`Whitener`).
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        s = np.asarray(psd(f), dtype=float)
+    pos = f > 0
+    if not np.all(np.isfinite(s[pos])) or np.any(s[pos] <= 0):
+        raise ShapeError(f"{argument}: {what} must be positive (> 0) and finite at every frequency 0 < f <= "
+                         f"{float(f[-1]):g} Hz; it cannot be whitened")
+    return s
+
+
+class Whitener:
+    """Whitening of residuals by a one-sided noise PSD in the frequency domain (used by
+    :func:`~ltpda_py.analysis.tdfit.tdfit` and :func:`~ltpda_py.analysis.force_coefficients`;
+    see the tdfit module notes, step 2): the DFT counterpart of :func:`whitening_filter`.
+
+    ``Whitener(n, fs, psd, taper, offsets)(r)`` maps an array ``(..., n)`` to ``(..., n - 1)``
+    numbers (``n`` with ``offsets=False``) of unit variance under the noise; ``psd=None`` is the
+    identity. ``taper`` is the Tukey fraction (0: none); ``offsets=True`` removes the
+    window-weighted mean and drops the DC bin (an unknown constant per channel).
+    """
+
+    def __init__(self, n: int, fs: float, psd: Mapping[str, Any] | None, taper: float = 0.1,
+                 offsets: bool = True) -> None:
+        self.psd = psd
+        self.n = n
+        self.offsets = bool(offsets)
+        if psd is None:
+            return
+        if isinstance(taper, bool) or not (isinstance(taper, (int, float)) and 0.0 <= taper < 1.0):
+            raise ShapeError(f"taper: expected a Tukey taper fraction in [0, 1), got {taper!r}")
+        f = np.fft.rfftfreq(n, 1.0 / fs)
+        s = psd_on_grid(lambda x: psd_model(dict(psd), x), f, "noise", "the PSD model")
+        if not self.offsets and not (np.isfinite(s[0]) and s[0] > 0):
+            raise ShapeError("offsets=False: the noise PSD model must be finite and > 0 at 0 Hz "
+                             "(fit the offsets, offsets=True, for a 1/f-type model)")
+        self.window = tukey(n, taper) if taper > 0 else np.ones(n)
+        self.wsum = self.window.sum()
+        var = n * fs * s * np.mean(self.window**2) / 4.0  # variance of Re X_k, Im X_k for 0 < k < n/2
+        self.nyquist = n % 2 == 0
+        edge = [0] + ([n // 2] if self.nyquist else [])
+        var[edge] *= 2.0  # DC and Nyquist coefficients are real, with twice that variance
+        start = 1 if self.offsets else 0
+        self.re = 1.0 / np.sqrt(var[start:])
+        stop = n // 2 if self.nyquist else n // 2 + 1
+        self.im = 1.0 / np.sqrt(var[1:stop])
+        self.start, self.stop = start, stop
+
+    @property
+    def size(self) -> int:
+        """Number of whitened values per channel."""
+        return self.n if self.psd is None or not self.offsets else self.n - 1
+
+    def __call__(self, r: np.ndarray) -> np.ndarray:
+        if self.psd is None:
+            return r
+        r = np.asarray(r, dtype=float)
+        if self.offsets:
+            r = r - (np.einsum("...k,k->...", r, self.window) / self.wsum)[..., None]
+        x = np.fft.rfft(self.window * r, axis=-1)
+        return np.concatenate([x.real[..., self.start:] * self.re, x.imag[..., 1:self.stop] * self.im], axis=-1)
 
 
 @operation("analysis.whitening_filter", 1, public_path="lp.analysis.estimators.whitening_filter",
@@ -104,11 +174,9 @@ def whitening_filter(noise_model: ParameterEstimate, fs: float, numtaps: int = 2
     nfft = max(16 * numtaps, 1 << 14)
     nfft += nfft % 2
     f = np.arange(nfft // 2 + 1) * fs / nfft
-    with np.errstate(all="ignore"):
-        s = np.real(g(noise_model.values, np.r_[f[1], f[1:]]))
-    if not np.all(np.isfinite(s)) or np.any(s <= 0):
-        raise ShapeError(f"noise_model: the PSD model {noise_model.model['expr']!r} is not positive and finite on "
-                         f"(0, fs/2] = (0, {fs / 2}] Hz; it cannot be whitened")
+    grid = np.r_[f[1], f[1:]]
+    s = psd_on_grid(lambda x: np.real(g(noise_model.values, x)), grid, "noise_model",
+                    f"the PSD model {noise_model.model['expr']!r}")
     target = 2.0 / fs
     taps = minimum_phase_taps(0.5 * np.log(target / s), numtaps)
     h = np.fft.rfft(taps, nfft)

@@ -18,7 +18,7 @@ def run_dir(tmp_path_factory, repo_root):
     out = tmp_path_factory.mktemp("eh1_analysis")
     code = main(["run", str(repo_root / "pipelines" / "eh1_analysis.py"), "--out", str(out),
                  "--set", f"truth={TRUTH!r}", "--set", "seed=7", "--set", "total=10000.0", "--set", "mesh=0.046",
-                 "--set", "n_samples=40"])
+                 "--set", "n_samples=40", "--set", "mcmc_steps=300", "--set", "mcmc_force_steps=1000"])
     assert code == 0
     return out
 
@@ -49,6 +49,32 @@ def test_degeneracy_and_propagation_are_reported(run_dir):
     # 40 draws: the sampled sigma has a relative error of about 11 %
     assert prop["median over channels |rms(sigma_linear) / rms(sigma_sampled) - 1|"] < 0.3
     assert prop["dT_x: rms of (resim - true) / sigma"] < 4
+
+
+def test_mcmc_posteriors_agree_with_the_fits(run_dir):
+    # the problem is near-linear: the emcee posterior of each fit must be its Gaussian estimate,
+    # mean within the Monte-Carlo error (from the chain's own autocorrelation time), width
+    # within the relative error of a sample sigma of that many effective samples
+    summary = json.loads((run_dir / "summary.json").read_text())
+    for key, names in (("thermal", 4), ("forces", 2)):
+        mc = summary["mcmc"][key]
+        assert len(mc["names"]) == names and mc["seed"] == "7"
+        assert 0.2 < mc["acceptance_fraction"] < 0.9
+        err = np.array(mc["mc error of the mean / sigma"])
+        assert np.all(err < 0.2), err
+        assert np.all(np.abs(mc["(posterior mean - estimate) / sigma"]) < 5 * err), mc
+        assert np.all(np.abs(np.array(mc["posterior sigma / sigma"]) - 1) < 5 * err), mc
+
+
+def test_chains_are_saved_with_the_results(run_dir):
+    import ltpda_py as lp
+
+    res = lp.load(run_dir / "results.nc")
+    post = res["mcmc_thermal"]["posterior"]
+    assert post.model["nsteps"] == 300 and post.model["nwalkers"] == 12 and post.model["seed"] == "7"
+    assert res["mcmc_thermal"]["chain:heater_efficiency"].value.shape == (300, 12)
+    assert res["mcmc_forces"]["chain:rp_scale"].value.shape == (1000, 32)
+    assert len(post.model["autocorr_time"]) == 4
 
 
 def test_figures_are_written(run_dir):
