@@ -11,7 +11,8 @@ PSD, starting from the nominal parameters) → **re-simulate the non-observable 
 temperatures** and ΔT_x, ΔT_y, ΔT_z with the identified model, uncertainty propagated
 (linearised, checked by sampling) → **force coefficients** from a_x: radiation-pressure and
 radiometer scale factors (with their degeneracy reported) and the total ΔT_x → F_x
-coefficient, thermal uncertainty propagated.
+coefficient, thermal uncertainty propagated → **posteriors** of the thermal and the force fit by
+emcee (seeded; chains, acceptance and autocorrelation times kept; corner plots from the chains).
 
 Every number is made by registered operations: ``ltpda replay DIR/results.nc`` re-creates it
 from the file alone. Run ``ltpda run pipelines/eh1_analysis.py --out out_analysis``; inject
