@@ -306,7 +306,7 @@ def _corner(mc: lp.Collection, truth: dict[str, float], path: Path) -> Path:
     post = mc["posterior"]
     fig = lp.analysis.estimators.corner_plot(mc, truths={k: truth[k] for k in post.names if k in truth})
     info = post.model
-    fig.suptitle(f"{mc.name}: emcee posterior ({info['nwalkers']} walkers x {info['nsteps']} steps, burn "
+    fig.suptitle(f"{mc.name}: emcee posterior\n({info['nwalkers']} walkers x {info['nsteps']} steps, burn "
                  f"{info['burn']}, acceptance {info['acceptance_fraction']:.2f}; blue: truth)", fontsize=9)
     return _save(fig, path)
 
