@@ -228,6 +228,9 @@ def main() -> int:
         verdict = "PASS" if scaled < TARGET_S else "MISS"
         print(f"time: {elapsed:.0f} s for {args.n} = {scaled:.0f} s per 100 realisations against the "
               f"{TARGET_S:.0f} s target: {verdict} (ratio {scaled / TARGET_S:.2f}; load average {load1[0]:.1f})")
+        idle = cpu * 100 / args.n / max(args.workers, 1)
+        print(f"CPU-bound estimate on {args.workers} idle cores: {idle:.0f} s per 100 realisations "
+              f"(ratio {idle / TARGET_S:.2f} to the target; the wall-clock line above is the measurement)")
     return 0 if ok else 1
 
 
