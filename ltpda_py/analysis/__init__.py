@@ -10,7 +10,10 @@ Each is a registered operation returning a :class:`~ltpda_py.ParameterEstimate` 
 Collection), replayable from its file.
 """
 
-from . import estimators
+from . import (
+    estimators,
+    likelihoods,  # noqa: F401 - registers the tdfit and force_coefficients likelihoods for mcmc
+)
 from .estimators import *  # noqa: F403 - the estimators are the package's API
 from .forces import force_coefficients, lsq_svd
 from .tdfit import predict, tdfit
