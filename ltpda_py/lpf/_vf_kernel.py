@@ -223,57 +223,81 @@ def _nan_argext(x, want_max):  # pragma: no cover - compiled
     return best
 
 
+def _ref_state(ref, b, u, v, c2, a, cu, cv, ang, st):  # pragma: no cover - compiled
+    """The discrete choices of the kink functions frozen at the point ``ref`` (3,), into the
+    int array ``st`` (5,): slab crossed, unbounded sides, cone lines used, and the silhouette
+    corners of the two cone lines (scratch ``ang`` (4,)).  Shared by all points evaluated
+    with the same reference."""
+    tlo, thi = _slab(ref[b], c2, a)
+    has = thi > tlo
+    st[0] = 1 if has else 0
+    st[1] = 1 if tlo <= 0.0 else 0
+    qu = ref[u]
+    qv = ref[v]
+    outside = has and (abs(qu) >= a or abs(qv) >= a)
+    st[2] = 1 if outside else 0
+    if outside:
+        _silhouette_angles(qu, qv, a, cu, cv, ang)
+        st[3] = _nan_argext(ang, False)
+        st[4] = _nan_argext(ang, True)
+
+
+def _event_row(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, st, blo, bhi, e1, e2):  # pragma: no cover - compiled
+    """Kink functions of one emitter point ``p`` (3,) with the choices ``st`` of
+    :func:`_ref_state` frozen at ``ref`` (3,), receiver box ``lo2``, ``hi2`` (3,), into ``e1``,
+    ``e2`` (8,); scratch ``blo``, ``bhi`` (2,)."""
+    has = st[0] != 0
+    inf = st[1] != 0
+    smin, smax = _point_scales(p[b], c2, a)
+    col = 0
+    for w in range(2):
+        ax = u if w == 0 else v
+        lo, hi = _bound(p[ax], ref[ax], a, inf, smin, smax)
+        blo[w] = lo
+        bhi[w] = hi
+        for sel in range(2):
+            s = lo if sel == 0 else hi
+            for ee in range(2):
+                e = lo2[ax] if ee == 0 else hi2[ax]
+                e1[col] = s - e if (math.isfinite(s) and has) else math.nan
+                col += 1
+    if st[2] == 0:
+        for col in range(8):
+            e2[col] = math.nan
+        return
+    ru0 = _npmax(lo2[u], blo[0])
+    ru1 = _npmin(hi2[u], bhi[0])
+    rv0 = _npmax(lo2[v], blo[1])
+    rv1 = _npmin(hi2[v], bhi[1])
+    pu = p[u]
+    pv = p[v]
+    col = 0
+    for wm in range(2):
+        cc = st[3 + wm]
+        eu = a * cu[cc] - pu
+        ev = a * cv[cc] - pv
+        for corner in range(4):
+            qx = ru0 if (corner == 0 or corner == 3) else ru1
+            qy = rv0 if corner < 2 else rv1
+            e2[col] = eu * (qy - pv) - ev * (qx - pu)
+            col += 1
+
+
 def _events(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, e1, e2):  # pragma: no cover - compiled
-    m = p.shape[0]
     ang = np.empty(4)
+    st = np.zeros(5, dtype=np.int64)
     blo = np.empty(2)
     bhi = np.empty(2)
-    for k in range(m):
-        # slab scales of the reference point (discrete choices) and of the point itself
-        tlo, thi = _slab(ref[k, b], c2, a)
-        has = thi > tlo
-        inf = tlo <= 0.0
-        smin, smax = _point_scales(p[k, b], c2, a)
-        col = 0
-        for w in range(2):
-            ax = u if w == 0 else v
-            lo, hi = _bound(p[k, ax], ref[k, ax], a, inf, smin, smax)
-            blo[w] = lo
-            bhi[w] = hi
-            for sel in range(2):
-                s = lo if sel == 0 else hi
-                for ee in range(2):
-                    e = lo2[k, ax] if ee == 0 else hi2[k, ax]
-                    e1[k, col] = s - e if (math.isfinite(s) and has) else math.nan
-                    col += 1
-        ru0 = _npmax(lo2[k, u], blo[0])
-        ru1 = _npmin(hi2[k, u], bhi[0])
-        rv0 = _npmax(lo2[k, v], blo[1])
-        rv1 = _npmin(hi2[k, v], bhi[1])
-        qu = ref[k, u]
-        qv = ref[k, v]
-        outside = has and (abs(qu) >= a or abs(qv) >= a)
-        if not outside:
-            for col in range(8):
-                e2[k, col] = math.nan
-            continue
-        _silhouette_angles(qu, qv, a, cu, cv, ang)
-        pu = p[k, u]
-        pv = p[k, v]
-        col = 0
-        for wm in range(2):
-            cc = _nan_argext(ang, wm == 1)
-            eu = a * cu[cc] - pu
-            ev = a * cv[cc] - pv
-            for corner in range(4):
-                qx = ru0 if (corner == 0 or corner == 3) else ru1
-                qy = rv0 if corner < 2 else rv1
-                e2[k, col] = eu * (qy - pv) - ev * (qx - pu)
-                col += 1
+    for k in range(p.shape[0]):
+        _ref_state(ref[k], b, u, v, c2, a, cu, cv, ang, st)
+        _event_row(p[k], ref[k], lo2[k], hi2[k], b, u, v, c2, a, cu, cv, st, blo, bhi, e1[k],
+                   e2[k])
 
 
 if HAVE_NUMBA:
     _nan_argext = numba.njit(cache=True, error_model="numpy")(_nan_argext)
+    _ref_state = numba.njit(cache=True, error_model="numpy")(_ref_state)
+    _event_row = numba.njit(cache=True, error_model="numpy")(_event_row)
     _events = numba.njit(cache=True, nogil=True, error_model="numpy")(_events)
 
 
@@ -292,100 +316,106 @@ def shadow_events(p: np.ndarray, ref: np.ndarray, lo2: np.ndarray, hi2: np.ndarr
     return e1, e2
 
 
+def _shadowed_row(p, lo2, hi2, b, u, v, c2, a, cu, cv, wmode, U, V, NU, NV, dd, ang):  # pragma: no cover - compiled
+    """Shadowed view factor of one point ``p`` (3,) to the receiver box ``lo2``, ``hi2`` (3,);
+    scratch ``U, V, NU, NV, dd`` (8,), ``ang`` (4,)."""
+    pb = p[b]
+    pu = p[u]
+    pv = p[v]
+    tlo, thi = _slab(pb, c2, a)
+    has = thi > tlo
+    inf = tlo <= 0.0
+    smin = 1.0 / (thi if has else 1.0)
+    smax = 1.0 / (1.0 if (inf or not has) else tlo)
+    su0, su1 = _bound(pu, pu, a, inf, smin, smax)
+    sv0, sv1 = _bound(pv, pv, a, inf, smin, smax)
+    ru0 = _npmax(lo2[u], su0)
+    ru1 = _npmin(hi2[u], su1)
+    rv0 = _npmax(lo2[v], sv0)
+    rv1 = _npmin(hi2[v], sv1)
+    if not (has and ru1 > ru0 and rv1 > rv0):
+        return 0.0
+    n = 4
+    U[0], U[1], U[2], U[3] = ru0, ru1, ru1, ru0
+    V[0], V[1], V[2], V[3] = rv0, rv0, rv1, rv1
+    ok = True
+    if abs(pu) >= a or abs(pv) >= a:
+        _silhouette_angles(pu, pv, a, cu, cv, ang)
+        for wm in range(2):
+            cc = _nan_argext(ang, wm == 1)
+            sg = 1.0 if wm == 0 else -1.0
+            eu = a * cu[cc] - pu
+            ev = a * cv[cc] - pv
+            A = sg * ev
+            B = -sg * eu
+            C = sg * (ev * pu - eu * pv)
+            n_in = 0
+            for i in range(n):
+                dd[i] = A * U[i] + B * V[i] - C
+                if dd[i] <= 0.0:
+                    n_in += 1
+            if n_in == 0:
+                ok = False
+                break
+            if n_in == n:
+                continue
+            cnt = 0
+            for i in range(n):
+                j = i + 1 if i + 1 < n else 0
+                ins_i = dd[i] <= 0.0
+                ins_j = dd[j] <= 0.0
+                if ins_i:
+                    NU[cnt] = U[i]
+                    NV[cnt] = V[i]
+                    cnt += 1
+                if ins_i != ins_j:
+                    t = dd[i] / (dd[i] - dd[j])
+                    NU[cnt] = U[i] + t * (U[j] - U[i])
+                    NV[cnt] = V[i] + t * (V[j] - V[i])
+                    cnt += 1
+            if cnt < 3:
+                ok = False
+                break
+            for i in range(cnt):
+                U[i] = NU[i]
+                V[i] = NV[i]
+            n = cnt
+    if not ok:
+        return 0.0
+    h = c2 - pb
+    s = 0.0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        x = U[i] - pu
+        y = V[i] - pv
+        xn = U[j] - pu
+        yn = V[j] - pv
+        gz = x * yn - y * xn
+        gx = h * (y - yn)
+        gy = h * (xn - x)
+        gn = math.sqrt(gx * gx + gy * gy + gz * gz)
+        if gn > 0:
+            th = math.atan2(gn, x * xn + y * yn + h * h)
+            g = gz if wmode == 0 else (gx if wmode == 1 else gy)
+            s += th * g / gn
+    return abs(s) / (2.0 * math.pi)
+
+
 def _shadowed(p, lo2, hi2, b, u, v, c2, a, cu, cv, wmode, out):  # pragma: no cover - compiled
     """Compiled ``_shadowed_point_view_factors`` (same clipping order, same Lambert sum)."""
-    m = p.shape[0]
     U = np.empty(8)
     V = np.empty(8)
     NU = np.empty(8)
     NV = np.empty(8)
     dd = np.empty(8)
     ang = np.empty(4)
-    for k in range(m):
-        out[k] = 0.0
-        pb = p[k, b]
-        pu = p[k, u]
-        pv = p[k, v]
-        tlo, thi = _slab(pb, c2, a)
-        has = thi > tlo
-        inf = tlo <= 0.0
-        smin = 1.0 / (thi if has else 1.0)
-        smax = 1.0 / (1.0 if (inf or not has) else tlo)
-        su0, su1 = _bound(pu, pu, a, inf, smin, smax)
-        sv0, sv1 = _bound(pv, pv, a, inf, smin, smax)
-        ru0 = _npmax(lo2[k, u], su0)
-        ru1 = _npmin(hi2[k, u], su1)
-        rv0 = _npmax(lo2[k, v], sv0)
-        rv1 = _npmin(hi2[k, v], sv1)
-        if not (has and ru1 > ru0 and rv1 > rv0):
-            continue
-        n = 4
-        U[0], U[1], U[2], U[3] = ru0, ru1, ru1, ru0
-        V[0], V[1], V[2], V[3] = rv0, rv0, rv1, rv1
-        ok = True
-        if abs(pu) >= a or abs(pv) >= a:
-            _silhouette_angles(pu, pv, a, cu, cv, ang)
-            for wm in range(2):
-                cc = _nan_argext(ang, wm == 1)
-                sg = 1.0 if wm == 0 else -1.0
-                eu = a * cu[cc] - pu
-                ev = a * cv[cc] - pv
-                A = sg * ev
-                B = -sg * eu
-                C = sg * (ev * pu - eu * pv)
-                n_in = 0
-                for i in range(n):
-                    dd[i] = A * U[i] + B * V[i] - C
-                    if dd[i] <= 0.0:
-                        n_in += 1
-                if n_in == 0:
-                    ok = False
-                    break
-                if n_in == n:
-                    continue
-                cnt = 0
-                for i in range(n):
-                    j = i + 1 if i + 1 < n else 0
-                    ins_i = dd[i] <= 0.0
-                    ins_j = dd[j] <= 0.0
-                    if ins_i:
-                        NU[cnt] = U[i]
-                        NV[cnt] = V[i]
-                        cnt += 1
-                    if ins_i != ins_j:
-                        t = dd[i] / (dd[i] - dd[j])
-                        NU[cnt] = U[i] + t * (U[j] - U[i])
-                        NV[cnt] = V[i] + t * (V[j] - V[i])
-                        cnt += 1
-                if cnt < 3:
-                    ok = False
-                    break
-                for i in range(cnt):
-                    U[i] = NU[i]
-                    V[i] = NV[i]
-                n = cnt
-        if not ok:
-            continue
-        h = c2 - pb
-        s = 0.0
-        for i in range(n):
-            j = i + 1 if i + 1 < n else 0
-            x = U[i] - pu
-            y = V[i] - pv
-            xn = U[j] - pu
-            yn = V[j] - pv
-            gz = x * yn - y * xn
-            gx = h * (y - yn)
-            gy = h * (xn - x)
-            gn = math.sqrt(gx * gx + gy * gy + gz * gz)
-            if gn > 0:
-                th = math.atan2(gn, x * xn + y * yn + h * h)
-                g = gz if wmode == 0 else (gx if wmode == 1 else gy)
-                s += th * g / gn
-        out[k] = abs(s) / (2.0 * math.pi)
+    for k in range(p.shape[0]):
+        out[k] = _shadowed_row(p[k], lo2[k], hi2[k], b, u, v, c2, a, cu, cv, wmode, U, V, NU, NV,
+                               dd, ang)
 
 
 if HAVE_NUMBA:
+    _shadowed_row = numba.njit(cache=True, error_model="numpy")(_shadowed_row)
     _shadowed = numba.njit(cache=True, nogil=True, error_model="numpy")(_shadowed)
 
 

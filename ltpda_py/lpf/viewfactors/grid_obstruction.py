@@ -15,14 +15,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._split_kernel import split_shadow
 from .._vf_kernel import HAVE_NUMBA, classify_pairs
 from ..geometry import IN_PLANE_AXES as _IN_PLANE
 from . import shadows
 from .grids import FaceGrid, grid_view_factors
+from .quadrature import _gauss01
 from .shadow_quadrature import _general_shadow, _general_shadow_split, _prism_shadow
 from .shadows import _slab_scales
 
 __all__ = ["obstructed_grid_view_factors"]
+
+#: With the compiled kernels on (``shadows._USE_KERNEL``), integrate the partially visible
+#: pairs in one compiled pass (:func:`ltpda_py.lpf._split_kernel.split_shadow`, the same
+#: arithmetic as ``_general_shadow_split``); False keeps the array code (tests compare both).
+_USE_SPLIT_KERNEL: bool = True
 
 
 def obstructed_grid_view_factors(*args, **kwargs) -> np.ndarray:
@@ -127,6 +134,10 @@ def _obstructed_grid_view_factors(
         rest = rest[cat == 2]
         if rest.size == 0:
             return np.clip(out, 0.0, None)
+        if split and _USE_SPLIT_KERNEL:
+            flat[rest] -= _split_shadow_kernel(rest, n2u * n2v, lo1, hi1, g1, lo2, hi2, g2, half,
+                                               n_general)
+            return np.clip(out, 0.0, None)
         p1, p2 = np.divmod(rest, n2u * n2v)
         L1, H1, L2, H2 = lo1[p1], hi1[p1], lo2[p2], hi2[p2]
         flat[rest] -= _partial_shadow(L1, H1, g1, L2, H2, g2, half, split, n_general,
@@ -152,6 +163,17 @@ def _obstructed_grid_view_factors(
         flat[rest[p]] -= _partial_shadow(L1[p], H1[p], g1, L2[p], H2[p], g2, half, split,
                                          n_general, node_size, n_min, n_max)
     return np.clip(out, 0.0, None)
+
+
+def _split_shadow_kernel(rest, n2, lo1, hi1, g1, lo2, hi2, g2, half, n):
+    """``_general_shadow_split`` of the flat pairs ``rest`` in one compiled pass."""
+    A, B = g1.axis, g2.axis
+    outer, inner = (B, 3 - A - B) if A != B else _IN_PLANE[A]
+    u, v = _IN_PLANE[B]
+    wmode = 0 if A == B else (1 if A == u else 2)
+    x, w = _gauss01(n)
+    return split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, g1.plane, g2.plane,
+                        half, u, v, wmode, x, w)
 
 
 def _partial_shadow(L1, H1, g1, L2, H2, g2, half, split, n_general, node_size, n_min, n_max):
