@@ -17,7 +17,18 @@ import math
 
 import numpy as np
 
-from ._vf_kernel import _CU, _CV, HAVE_NUMBA, _event_row, _ref_state, _shadowed_row
+from ._vf_kernel import (
+    _CU,
+    _CV,
+    HAVE_NUMBA,
+    _bound,
+    _event_row,
+    _npmax,
+    _npmin,
+    _point_scales,
+    _ref_state,
+    _shadowed_row,
+)
 
 if HAVE_NUMBA:
     import numba
@@ -31,17 +42,26 @@ _N_EVENTS = 16
 
 
 def _sorted_pieces(lo, hi, buf, cnt):  # pragma: no cover - compiled
-    """Sort ``[lo, buf[:cnt], hi]`` in place into ``buf[:cnt + 2]`` (as ``_pieces``, whose NaN
-    entries the callers have already replaced by ``hi``); returns the number of values."""
+    """Sort ``[lo, buf[:cnt], hi]`` into ``buf[:cnt + 2]`` (insertion sort: a few values) and
+    return ``cnt + 2``.  ``_pieces`` sorts NaN-padded columns with the NaNs replaced by ``hi``;
+    the callers store only the points inside ``(lo, hi)``, so the pieces of non-zero length,
+    the only ones used, are the same."""
     buf[cnt] = lo
     buf[cnt + 1] = hi
-    buf[: cnt + 2].sort()
-    return cnt + 2
+    n = cnt + 2
+    for i in range(1, n):
+        x = buf[i]
+        j = i - 1
+        while j >= 0 and buf[j] > x:
+            buf[j + 1] = buf[j]
+            j -= 1
+        buf[j + 1] = x
+    return n
 
 
 def _outer_points(w_lo, w_hi, e_lo, e_hi, same, perp, c1, c2, a, ell, buf):  # pragma: no cover - compiled
     """Collinearity kinks, pole points (perpendicular walls) and uniform points of the outer
-    interval into ``buf`` (entries outside the interval as ``w_hi``); returns their number."""
+    interval that lie inside it, into ``buf``; returns their number."""
     cnt = 0
     for ee in range(2):
         e = e_lo if ee == 0 else e_hi
@@ -53,8 +73,9 @@ def _outer_points(w_lo, w_hi, e_lo, e_hi, same, perp, c1, c2, a, ell, buf):  # p
                     s = cw + (e - cw) * (c1 - cb) / (c2 - cb)
                 else:
                     s = cb + (c2 - cb) * (c1 - cw) / (e - cw)
-                buf[cnt] = s if (math.isfinite(s) and s > w_lo and s < w_hi) else w_hi
-                cnt += 1
+                if math.isfinite(s) and s > w_lo and s < w_hi:
+                    buf[cnt] = s
+                    cnt += 1
     if perp:
         for sp in range(2):
             pole = a if sp == 0 else -a
@@ -66,8 +87,9 @@ def _outer_points(w_lo, w_hi, e_lo, e_hi, same, perp, c1, c2, a, ell, buf):  # p
                 for _k in range(10):
                     p2 = p2 * 2.0
                     pt = pole + side * d * p2
-                    buf[cnt] = pt if (use and pt > w_lo and pt < w_hi) else w_hi
-                    cnt += 1
+                    if use and pt > w_lo and pt < w_hi:
+                        buf[cnt] = pt
+                        cnt += 1
     return cnt + _uniform_points(w_lo, w_hi, ell, buf, cnt)
 
 
@@ -89,13 +111,41 @@ def _set_point(p, A, c1, outer, o, inner, s):  # pragma: no cover - compiled
 
 
 def _linear_roots(f0, f1, x0, x1, buf):  # pragma: no cover - compiled
-    """Roots strictly inside ``(x0, x1)`` of the 8 linear kink functions (as ``_linear_roots``;
-    none as ``x1``), into ``buf``; returns 8."""
+    """Roots strictly inside ``(x0, x1)`` of the 8 linear kink functions (as ``_linear_roots``)
+    into ``buf``; returns their number."""
+    cnt = 0
     for c in range(8):
         t = f0[c] / (f0[c] - f1[c])
-        ok = math.isfinite(t) and t > 1e-9 and t < 1 - 1e-9 and f0[c] * f1[c] < 0
-        buf[c] = x0 + t * (x1 - x0) if ok else x1
-    return 8
+        if math.isfinite(t) and t > 1e-9 and t < 1 - 1e-9 and f0[c] * f1[c] < 0:
+            buf[cnt] = x0 + t * (x1 - x0)
+            cnt += 1
+    return cnt
+
+
+def _event_col(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, st, ce):  # pragma: no cover - compiled
+    """Column ``ce`` of :func:`ltpda_py.lpf._vf_kernel._event_row` alone (the same
+    operations), for the regula falsi, which follows one kink function."""
+    inf = st[1] != 0
+    smin, smax = _point_scales(p[b], c2, a)
+    if ce < 8:
+        ax = u if ce < 4 else v
+        lo, hi = _bound(p[ax], ref[ax], a, inf, smin, smax)
+        s = lo if (ce // 2) % 2 == 0 else hi
+        e = lo2[ax] if ce % 2 == 0 else hi2[ax]
+        return s - e if (math.isfinite(s) and st[0] != 0) else math.nan
+    if st[2] == 0:
+        return math.nan
+    lo_u, hi_u = _bound(p[u], ref[u], a, inf, smin, smax)
+    lo_v, hi_v = _bound(p[v], ref[v], a, inf, smin, smax)
+    corner = (ce - 8) % 4
+    qx = _npmax(lo2[u], lo_u) if (corner == 0 or corner == 3) else _npmin(hi2[u], hi_u)
+    qy = _npmax(lo2[v], lo_v) if corner < 2 else _npmin(hi2[v], hi_v)
+    cc = st[3 + (ce - 8) // 4]
+    pu = p[u]
+    pv = p[v]
+    eu = a * cu[cc] - pu
+    ev = a * cv[cc] - pv
+    return eu * (qy - pv) - ev * (qx - pu)
 
 
 def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u, v, wmode, x,
@@ -114,7 +164,6 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
     ref = np.empty(3)
     fa = np.empty(_N_EVENTS)
     fb = np.empty(_N_EVENTS)
-    fm = np.empty(_N_EVENTS)
     ang = np.empty(4)
     st = np.zeros(5, dtype=np.int64)
     blo = np.empty(2)
@@ -166,9 +215,7 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
                     for _it in range(4):
                         xm = (xa * yb - xb * ya) / (yb - ya)
                         _set_point(p, A, c1, outer, xm, inner, v_end)
-                        _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fm[:8],
-                                   fm[8:])
-                        ym = fm[ce]
+                        ym = _event_col(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, ce)
                         left = ym * ya > 0
                         if left:
                             xa = xm
@@ -181,8 +228,9 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
                             yb = ym
                             side = -1.0
                     root = (xa * yb - xb * ya) / (yb - ya)
-                    pts[cnt] = w_hi if root != root else root
-                    cnt += 1
+                    if root == root:
+                        pts[cnt] = root
+                        cnt += 1
         npts = _sorted_pieces(w_lo, w_hi, pts, cnt)
         acc = 0.0
         i_lo = l1[inner]
@@ -245,6 +293,7 @@ if HAVE_NUMBA:
     _outer_points = numba.njit(cache=True, error_model="numpy")(_outer_points)
     _set_point = numba.njit(cache=True, error_model="numpy")(_set_point)
     _linear_roots = numba.njit(cache=True, error_model="numpy")(_linear_roots)
+    _event_col = numba.njit(cache=True, error_model="numpy")(_event_col)
     _split_shadow = numba.njit(cache=True, nogil=True, error_model="numpy")(_split_shadow)
 
 

@@ -19,12 +19,17 @@ from typing import Literal
 import numpy as np
 
 from ..viewfactors import rect_to_cube_vector_view_factors
+from . import _fold_kernel
 from .face_pairs import _face_pair_blocks
 from .mesh import RadiosityMesh
 from .pairwise import pairwise_operator_arrays
 from .symmetry import _CHI_OUT, _GROUP, _char
 
 __all__ = ["ExchangeOperators", "exchange_operators"]
+
+#: Fold the face-pair blocks with the compiled kernel (:mod:`._fold_kernel`, the same sums
+#: bit for bit) when numba is available; False keeps the numpy ``reduceat`` (tests compare).
+_USE_FOLD_KERNEL: bool = True
 
 
 # ------------------------------------------------------------------------ operators
@@ -150,6 +155,7 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
         g_of[mesh.mirror[g, reps]] = g
     chis = [0, *sorted(set(_CHI_OUT))]  # χ = 0 only for the closure diagnostic
     char = np.array([[_char(c, g) for g in _GROUP] for c in range(8)])
+    char_chis = np.ascontiguousarray(char[chis])
     PEE = {c: np.zeros((nre, nre)) for c in chis}
     PET = {c: np.zeros((nre, nrt)) for c in chis}
     # rows: the EH +X, +Y, +Z quadrants.  EH–EH blocks between perpendicular walls are
@@ -169,8 +175,11 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
         cp_sorted = cp[order]
         starts = np.flatnonzero(np.r_[True, cp_sorted[1:] != cp_sorted[:-1]])
         uq = cp_sorted[starts]
-        sub = blk[:, order]
         gsorted = g_of[cols][order]
+        if (_USE_FOLD_KERNEL and _fold_kernel.HAVE_NUMBA
+                and np.max(np.diff(np.r_[starts, len(order)])) <= _fold_kernel.MAX_GROUP):
+            return is_eh, rpos, uq, _fold_kernel.fold_block(blk, order, starts, gsorted, char_chis)
+        sub = blk[:, order]
         accs = [np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1) for c in chis]
         return is_eh, rpos, uq, accs
 
