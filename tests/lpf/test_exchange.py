@@ -289,3 +289,62 @@ def test_spd_solve_matches_scipy_and_rejects_indefinite():
     np.testing.assert_allclose(ex._spd_solve(s.copy(), b), ref, rtol=0, atol=1e-13 * np.abs(ref).max())
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
         ex._spd_solve(-s, b)
+
+
+def test_compiled_split_and_fold_equal_the_array_code(monkeypatch):
+    """The compiled shadow split quadrature (``_split_kernel``) and block folding
+    (``_fold_kernel``) compute what the numpy array code they replace computes, bit for bit:
+    operators and gains of a mesh with every face-pair type (parallel and perpendicular EH
+    walls, EH–TM), each path switched alone."""
+    from ltpda_py.lpf import _vf_kernel
+    from ltpda_py.lpf.exchange import operators
+    from ltpda_py.lpf.viewfactors import grid_obstruction
+
+    if not _vf_kernel.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    mesh = build_mesh(G0, 24e-3, refine=2)
+    out = {}
+    for split, fold in ((False, False), (True, False), (False, True), (True, True)):
+        monkeypatch.setattr(grid_obstruction, "_USE_SPLIT_KERNEL", split)
+        monkeypatch.setattr(operators, "_USE_FOLD_KERNEL", fold)
+        ops = ex._symmetric_operators(mesh, 3, 2, 8)
+        out[split, fold] = (ops, ex.exchange_gains(ops, *ex._rp_params()))
+    ref_ops, ref_g = out[False, False]
+    for key, (ops, g) in out.items():
+        for c, blk in ref_ops.blocks.items():
+            if isinstance(blk, dict):
+                for name, arr in blk.items():
+                    np.testing.assert_array_equal(ops.blocks[c][name], arr, err_msg=f"{key} {c} {name}")
+        np.testing.assert_array_equal(g, ref_g, err_msg=str(key))
+    # the shadow did something: the unobstructed rows would not close
+    assert ref_ops.raw_closure_error < 1e-4
+
+
+def test_fold_kernel_equals_reduceat_and_refuses_large_groups():
+    """``fold_block`` = ``np.add.reduceat`` of the character-weighted columns, bit for bit, on
+    random blocks with groups of 1-7 columns (numpy's own summation order); larger groups
+    are refused (numpy switches to pairwise summation at 8)."""
+    from ltpda_py.lpf import _vf_kernel
+    from ltpda_py.lpf.exchange._fold_kernel import fold_block
+
+    if not _vf_kernel.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    rng = np.random.default_rng(5)
+    done = 0
+    while done < 20:
+        nc, nr = 300, 20
+        cp = rng.integers(0, 150, nc)
+        order = np.argsort(cp, kind="stable")
+        cs = cp[order]
+        starts = np.flatnonzero(np.r_[True, cs[1:] != cs[:-1]])
+        if np.max(np.diff(np.r_[starts, nc])) > 7:
+            continue
+        blk = rng.random((nr, nc)) * 10.0 ** rng.integers(-9, 0, (nr, nc))
+        g = rng.integers(0, 8, nc)[order]
+        ch = np.where(rng.random((7, 8)) < 0.5, -1.0, 1.0)
+        ref = np.stack([np.add.reduceat(blk[:, order] * ch[c, g][None, :], starts, axis=1)
+                        for c in range(7)])
+        np.testing.assert_array_equal(fold_block(blk, order, starts, g, ch), ref)
+        done += 1
+    with pytest.raises(ValueError, match="groups of more than 7"):
+        fold_block(np.ones((1, 8)), np.arange(8), np.array([0]), np.zeros(8, int), np.ones((1, 8)))
