@@ -1,12 +1,18 @@
 """Benchmark: LPF radiation-pressure and radiometer gain matrices — time and convergence.
 
-Usage: ``python benchmarks/bench_lpf_gains.py [--no-reference] [--no-baseline] [--first-run]``
+Usage: ``python benchmarks/bench_lpf_gains.py [--no-reference] [--no-baseline] [--no-peer]
+[--first-run]``
 
 Prints, for the default 48-facet geometry, with a cold operator cache each time:
 
 1. **Default** (what ``radiation_pressure_gains`` / ``radiometer_gains`` / the pipeline use):
    both effects' 6 × 48 gain matrices, Richardson-extrapolated over the refinements
-   M = 2, 3, 4 of the 12 mm graded base mesh; wall time (operators shared by both effects).
+   M = 2, 3, 4 of the 12 mm graded base mesh; wall and CPU time (operators shared by both
+   effects), against the 2 s target.
+   **Peer in the same run** (``--no-peer`` skips it): the same gains with the array code of
+   0.1.x (shadow split quadrature and block folding in numpy, the compiled split and fold
+   kernels switched off), timed alternately with the default (2 rounds each); the gains must
+   agree bit for bit (correctness assertion) and the ratio of the best times is printed.
 2. **Reference** (``--no-reference`` skips it; a few minutes): the same extrapolation from
    M = 4, 5, 6 (meshes up to 2.25× finer per axis). The convergence of the default is
    ``max|G − G_ref| / max|G_ref|`` over the force rows and over the torque rows, and the
@@ -46,6 +52,22 @@ def _cold(fn, *a, **k):
     t = time.perf_counter()
     out = fn(*a, **k)
     return out, time.perf_counter() - t
+
+
+def _default_gains(g, compiled: bool = True):
+    """Both effects' default gains, cold operator cache; ``compiled=False``: the 0.1.x array
+    code (numpy split quadrature and folding).  Returns ``(rp, rm), wall, cpu``."""
+    from ltpda_py.lpf.exchange import operators
+    from ltpda_py.lpf.viewfactors import grid_obstruction
+
+    old = grid_obstruction._USE_SPLIT_KERNEL, operators._USE_FOLD_KERNEL
+    grid_obstruction._USE_SPLIT_KERNEL = operators._USE_FOLD_KERNEL = compiled
+    try:
+        c = time.process_time()
+        out, wall = _cold(lambda: (exchange.radiation_pressure_gains(g), exchange.radiometer_gains(g)))
+        return out, wall, time.process_time() - c
+    finally:
+        grid_obstruction._USE_SPLIT_KERNEL, operators._USE_FOLD_KERNEL = old
 
 
 def _both_estimates(g, h, levels):
@@ -104,6 +126,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-reference", action="store_true")
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--no-peer", action="store_true",
+                    help="skip the same-run timing of the 0.1.x array code")
     ap.add_argument("--first-run", action="store_true",
                     help="also measure numba compilation with an empty cache (child processes)")
     args = ap.parse_args(argv)
@@ -113,10 +137,27 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     if args.first_run:
         out.update(first_run())
 
-    (rp, rm), t_def = _cold(lambda: (exchange.radiation_pressure_gains(g), exchange.radiometer_gains(g)))
+    exchange.radiation_pressure_gains(g, mesh=0.024, extrapolate=False)  # compile / load kernels
+    (rp, rm), t_def, c_def = _default_gains(g)
     sizes = [exchange.build_mesh(g, exchange.DEFAULT_H, refine=k).size for k in exchange.DEFAULT_LEVELS]
-    print(f"default, both effects: {t_def:.1f} s (levels M = {exchange.DEFAULT_LEVELS} of h = "
-          f"{exchange.DEFAULT_H * 1e3:.0f} mm: {sizes} sub-patches)   target < 10 s")
+    if not args.no_peer:
+        walls, cpus = {True: [t_def], False: []}, {True: [c_def], False: []}
+        for compiled in (False, True, False):
+            (p_rp, p_rm), t, c = _default_gains(g, compiled)
+            assert np.array_equal(p_rp, rp) and np.array_equal(p_rm, rm), \
+                "compiled and array code give different gains"
+            walls[compiled].append(t)
+            cpus[compiled].append(c)
+        t_def, c_def = min(walls[True]), min(cpus[True])
+        t_peer, c_peer = min(walls[False]), min(cpus[False])
+        print(f"0.1.x array code (peer, same run): {t_peer:.1f} s wall, {c_peer:.1f} s CPU; the "
+              f"same gains bit for bit")
+        out["peer_seconds"] = t_peer
+    print(f"default, both effects: {t_def:.1f} s wall, {c_def:.1f} s CPU (levels M = "
+          f"{exchange.DEFAULT_LEVELS} of h = {exchange.DEFAULT_H * 1e3:.0f} mm: {sizes} sub-patches; "
+          f"load {os.getloadavg()[0]:.1f})   target <= 2 s warm: {t_def / 2.0:.1f}x the target")
+    if not args.no_peer:
+        print(f"  speed-up vs the array code: {t_peer / t_def:.2f}x wall, {c_peer / c_def:.2f}x CPU")
     out["default_seconds"] = t_def
 
     if not args.no_reference:
