@@ -311,10 +311,10 @@ def test_compiled_split_and_fold_equal_the_array_code(monkeypatch):
         out[split, fold] = (ops, ex.exchange_gains(ops, *ex._rp_params()))
     ref_ops, ref_g = out[False, False]
     for key, (ops, g) in out.items():
-        for c, blk in ref_ops.blocks.items():
+        for chi, blk in ref_ops.blocks.items():
             if isinstance(blk, dict):
                 for name, arr in blk.items():
-                    np.testing.assert_array_equal(ops.blocks[c][name], arr, err_msg=f"{key} {c} {name}")
+                    np.testing.assert_array_equal(ops.blocks[chi][name], arr, err_msg=f"{key} {chi} {name}")
         np.testing.assert_array_equal(g, ref_g, err_msg=str(key))
     # the shadow did something: the unobstructed rows would not close
     assert ref_ops.raw_closure_error < 1e-4
