@@ -8,7 +8,9 @@ visible (both in the closed outer half-space of one cube face, or the bounding b
 shadow misses the receiver: :func:`_shadow_box_misses`), certainly blocked
 (:func:`_swept_box_inside`, exact) or partial (integrated by
 :mod:`.shadow_quadrature`).  With numba the classification runs fused in
-:func:`ltpda_py.lpf._vf_kernel.classify_pairs`.
+:func:`ltpda_py.lpf._vf_kernel.classify_pairs` and the split quadrature of the partial pairs
+in :func:`ltpda_py.lpf._split_kernel.split_shadow` (the same arithmetic as
+``_general_shadow_split``, one pass without the GIL).
 """
 
 from __future__ import annotations
