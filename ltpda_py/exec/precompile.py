@@ -54,17 +54,17 @@ GROUPS: dict[str, tuple[tuple[str, str, str, float], ...]] = {
         ("ltpda_py.lpf._vf_kernel", "_classify",
          "(int64[::1], int64, float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64, "
          "int64, float64, int64, int64, int64, int64, int8[::1])", 1.6),
-        ("ltpda_py.lpf._vf_kernel", "_events",
-         "(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], int64, int64, int64, float64, "
-         "float64, float64[::1], float64[::1], float64[:, ::1], float64[:, ::1])", 1.3),
-        ("ltpda_py.lpf._vf_kernel", "_shadowed",
-         "(float64[:, ::1], float64[:, ::1], float64[:, ::1], int64, int64, int64, float64, float64, "
-         "float64[::1], float64[::1], int64, float64[::1])", 1.3),
+        ("ltpda_py.lpf._split_kernel", "_split_shadow",
+         "(int64[::1], int64, float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], int64, int64, "
+         "int64, int64, float64, float64, float64, int64, int64, int64, float64[::1], float64[::1], float64[::1])",
+         4.0),
+        ("ltpda_py.lpf.exchange._fold_kernel", "_fold",
+         "(float64[:, ::1], int64[::1], int64[::1], int64[::1], float64[:, ::1], float64[:, :, ::1])", 0.6),
     ),
     "dsp.lpsd": (
         ("ltpda_py.dsp._lpsd_numba", "_products",
          "(ro(float64[::1]), ro(int64[::1]), ro(float64[::1]), ro(float64[::1]), float64[:, ::1])", 1.0),
-        ("ltpda_py.dsp._lpsd_numba", "_kaiser_half", "(int64, float64, float64, float64[::1])", 1.0),
+        ("ltpda_py.dsp._lpsd_numba", "_kaiser_half", "(int64, float64, float64, float64, float64[::1])", 1.0),
         ("ltpda_py.dsp._lpsd_numba", "_relvar", "(ro(float64[::1]), ro(float64[::1]), ro(int64[::1]))", 0.8),
         ("ltpda_py.dsp._lpsd_numba", "_rows", "(ro(float64[::1]), float64, int64, boolean, float64[:, ::1])", 0.8),
     ),

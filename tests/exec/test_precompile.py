@@ -65,8 +65,12 @@ def test_gains_group_is_what_the_gains_compile():
     from ltpda_py.lpf.exchange import radiation_pressure_gains
     from ltpda_py.lpf.geometry import Geometry
 
+    from ltpda_py.lpf import _split_kernel
+    from ltpda_py.lpf.exchange import _fold_kernel
+
     radiation_pressure_gains(Geometry(), extrapolate=False)
-    _check_group("lpf.gains", _vf_kernel)
+    for module in (_vf_kernel, _split_kernel, _fold_kernel):
+        _check_group("lpf.gains", module)
 
 
 def test_lpsd_group_is_what_lpsd_compiles():
@@ -174,10 +178,12 @@ class R(event.Listener):
 event.register("numba:compile", R())
 from ltpda_py.cli import main
 from ltpda_py.exec.precompile import pending, resolve
-from ltpda_py.lpf import _vf_kernel
+from ltpda_py.lpf import _split_kernel, _vf_kernel
+from ltpda_py.lpf.exchange import _fold_kernel
 before = [k.function for k in pending(resolve(["lpf.gains"]))]
 rc = main(["-v", "run", sys.argv[1], "--out", sys.argv[2]])
-hits = {k: sum(getattr(_vf_kernel, k).stats.cache_hits.values()) for k in ("_classify", "_events", "_shadowed")}
+hits = {k: sum(getattr(m, k).stats.cache_hits.values())
+        for m, k in ((_vf_kernel, "_classify"), (_split_kernel, "_split_shadow"), (_fold_kernel, "_fold"))}
 print(json.dumps({"rc": rc, "before": before, "after": [k.function for k in pending(resolve(["lpf.gains"]))],
                   "compiled": compiled, "hits": hits}))
 """
@@ -199,10 +205,10 @@ def test_ltpda_run_compiles_declared_kernels_in_workers(tmp_path, subprocess_env
     assert p.returncode == 0, p.stderr[-3000:]
     out = json.loads(p.stdout.strip().splitlines()[-1])
     assert out["rc"] == 0
-    assert out["before"] == ["_classify", "_events", "_shadowed"] and out["after"] == []
+    assert out["before"] == ["_classify", "_split_shadow", "_fold"] and out["after"] == []
     assert re.search(r"compiled kernels: 3 kernels ready in [123] worker processes", p.stderr), p.stderr[-2000:]
     assert out["compiled"] == [], "the run compiled a kernel itself"
-    assert out["hits"] == {"_classify": 1, "_events": 1, "_shadowed": 1}
+    assert out["hits"] == {"_classify": 1, "_split_shadow": 1, "_fold": 1}
     G = radiation_pressure_gains(Geometry(), extrapolate=False)
     assert np.load(tmp_path / "G.npy").tobytes() == np.ascontiguousarray(G).tobytes()
 
