@@ -61,12 +61,9 @@ def _check_group(group: str, module) -> None:
 
 
 def test_gains_group_is_what_the_gains_compile():
-    from ltpda_py.lpf import _vf_kernel
-    from ltpda_py.lpf.exchange import radiation_pressure_gains
+    from ltpda_py.lpf import _split_kernel, _vf_kernel
+    from ltpda_py.lpf.exchange import _fold_kernel, radiation_pressure_gains
     from ltpda_py.lpf.geometry import Geometry
-
-    from ltpda_py.lpf import _split_kernel
-    from ltpda_py.lpf.exchange import _fold_kernel
 
     radiation_pressure_gains(Geometry(), extrapolate=False)
     for module in (_vf_kernel, _split_kernel, _fold_kernel):
