@@ -160,13 +160,48 @@ class Repository:
         Submitting an object whose content hash is already stored returns the existing entry
         (idempotent, also under concurrent submitters).
         """
-        if obj is None or getattr(obj, "history", None) is None:
-            raise RepositoryError(f"obj: expected an analysis object with a history, got {type(obj).__name__}")
-        kws = tuple(_keywords(keywords))
-        chash = content_hash(obj)
-        existing = self._by_hash(chash)
-        if existing is not None:
-            return existing
+        return self.submit_many([obj], experiment=experiment, keywords=keywords, author=author,
+                                description=description)[0]
+
+    def submit_many(self, objs: Sequence[Any], *, experiment: str = "", keywords: Iterable[str] = (),
+                    author: str = "", description: str = "") -> list[Entry]:
+        """Store several objects with the same metadata in one database transaction.
+
+        Each object still gets its own file and entry (as with :meth:`submit`, which this
+        generalises); their history nodes are indexed once for the whole batch. Objects already
+        stored (or repeated in ``objs``) return their existing entry. If another process
+        submits one of them at the same moment, the batch falls back to one transaction per
+        object, so nothing is lost or duplicated.
+
+        Returns
+        -------
+        list of Entry
+            One per object, in the order given.
+        """
+        objs = list(objs)
+        for obj in objs:
+            if obj is None or getattr(obj, "history", None) is None:
+                raise RepositoryError(f"obj: expected an analysis object with a history, got {type(obj).__name__}")
+        kws = ",".join(_keywords(keywords))
+        hashes = [content_hash(obj) for obj in objs]
+        known = self._by_hashes(set(hashes))
+        todo: dict[str, tuple[Any, dict[str, Any]]] = {}
+        for obj, chash in zip(objs, hashes):
+            if chash not in known and chash not in todo:
+                todo[chash] = (obj, self._store_file(obj, chash, experiment, kws, author, description))
+        if todo:
+            try:
+                with self.engine.begin() as conn:
+                    self._insert(conn, list(todo.values()))
+            except IntegrityError:  # a concurrent submitter won a race: one transaction per object
+                for obj, row in todo.values():
+                    self._insert_one(obj, row)
+            known = self._by_hashes(set(hashes))
+        return [known[h] for h in hashes]
+
+    def _store_file(self, obj: Any, chash: str, experiment: str, keywords: str, author: str,
+                    description: str) -> dict[str, Any]:
+        """Save ``obj`` atomically under its content hash; returns its index row."""
         folder = self.root / "objects" / chash[:2] / chash
         folder.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".submit.", suffix=".nc")
@@ -179,40 +214,55 @@ class Repository:
             os.replace(tmp_path, final)
         finally:
             tmp_path.unlink(missing_ok=True)
-        row = {"content_hash": chash, "name": obj.name, "type": type(obj).__name__,
-               "units": _units(obj), "history_id": obj.history.node.id, "selector": repr(obj.history.selector),
-               "experiment": experiment, "keywords": ",".join(kws), "author": author, "description": description,
-               "submitted": dt.datetime.now(dt.UTC), "path": str(final.relative_to(self.root)), "file_sha256": fsha}
+        return {"content_hash": chash, "name": obj.name, "type": type(obj).__name__,
+                "units": _units(obj), "history_id": obj.history.node.id, "selector": repr(obj.history.selector),
+                "experiment": experiment, "keywords": keywords, "author": author, "description": description,
+                "submitted": dt.datetime.now(dt.UTC), "path": str(final.relative_to(self.root)),
+                "file_sha256": fsha}
+
+    def _insert_one(self, obj: Any, row: dict[str, Any]) -> None:
         try:
             with self.engine.begin() as conn:
-                oid = conn.execute(insert(schema.objects).values(**row)).inserted_primary_key[0]
-                self._index_history(conn, oid, obj)
+                self._insert(conn, [(obj, row)])
         except IntegrityError:
-            winner = self._by_hash(chash)
+            winner = self._by_hash(row["content_hash"])
             if winner is None:  # pragma: no cover - an integrity error without a row is a real failure
                 raise
             if winner.path != row["path"]:
-                final.unlink(missing_ok=True)
-            return winner
-        return self._by_hash(chash)  # type: ignore[return-value]
+                (self.root / row["path"]).unlink(missing_ok=True)
+
+    def _insert(self, conn: Any, items: list[tuple[Any, dict[str, Any]]]) -> None:
+        """Insert the rows and index the histories of ``items`` (nodes shared in the batch once)."""
+        nodes: dict[str, Any] = {}
+        links = []
+        for obj, row in items:
+            oid = conn.execute(insert(schema.objects).values(**row)).inserted_primary_key[0]
+            anc = obj.history.node.ancestors()
+            for n in anc:
+                nodes.setdefault(n.id, n)
+            links.extend({"object_id": oid, "node_id": n.id} for n in anc)
+        known = set()
+        ids = list(nodes)
+        for i in range(0, len(ids), 500):  # skip nodes (and their parameters) indexed before
+            chunk = ids[i:i + 500]
+            known.update(conn.execute(select(schema.nodes.c.node_id).where(schema.nodes.c.node_id.in_(chunk)))
+                         .scalars())
+        new = [n for k, n in nodes.items() if k not in known]
+        if new:
+            conn.execute(_insert_ignore(self.engine, schema.nodes),
+                         [{"node_id": n.id, "op": n.op, "version": n.version, "params_json": n.params_json}
+                          for n in new])
+            params = [{"node_id": n.id, "key": k, "value_num": num, "value_text": text}
+                      for n in new for k, num, text in _flat_params(n.params)]
+            if params:
+                conn.execute(_insert_ignore(self.engine, schema.node_params), params)
+        conn.execute(insert(schema.object_nodes), links)
 
     def submit_file(self, path: str | os.PathLike[str], **metadata: Any) -> list[Entry]:
         """Submit every object of a saved file (the members of a saved Collection)."""
         obj = load(path)
         members = list(obj.values()) if isinstance(obj, Collection) else [obj]
-        return [self.submit(m, **metadata) for m in members]
-
-    def _index_history(self, conn: Any, oid: int, obj: Any) -> None:
-        nodes = obj.history.node.ancestors()
-        ins_node = _insert_ignore(self.engine, schema.nodes)
-        ins_param = _insert_ignore(self.engine, schema.node_params)
-        conn.execute(ins_node, [{"node_id": n.id, "op": n.op, "version": n.version, "params_json": n.params_json}
-                                for n in nodes])
-        params = [{"node_id": n.id, "key": k, "value_num": num, "value_text": text}
-                  for n in nodes for k, num, text in _flat_params(n.params)]
-        if params:
-            conn.execute(ins_param, params)
-        conn.execute(insert(schema.object_nodes), [{"object_id": oid, "node_id": n.id} for n in nodes])
+        return self.submit_many(members, **metadata)
 
     # --- retrieve ---------------------------------------------------------------------
     def entry(self, key: int | str) -> Entry:
@@ -259,7 +309,8 @@ class Repository:
     def search(self, *, type: str | None = None, name: str | None = None, op: str | None = None,
                params: Mapping[str, Any] | None = None, experiment: str | None = None,
                keyword: str | None = None, author: str | None = None, since: dt.datetime | None = None,
-               until: dt.datetime | None = None, derived_from: Any = None, limit: int | None = None) -> list[Entry]:
+               until: dt.datetime | None = None, derived_from: Any = None,
+               nodes: Sequence[Mapping[str, Any]] | None = None, limit: int | None = None) -> list[Entry]:
         """Entries matching every given criterion, newest first.
 
         Parameters
@@ -279,8 +330,13 @@ class Repository:
         derived_from : analysis object, Entry or node id, optional
             Only results whose history contains that object's node (every stored result
             derived from a given input).
+        nodes : list of dict, optional
+            Further node criteria ``{"op": ..., "params": {...}}``, each met by some node of
+            the history (not necessarily the same one), e.g. a sweep member by settings that
+            enter different operations: ``[{"op": "lpf.heater_inputs", "params": {"amplitude":
+            a}}, {"op": "lpf.force_block", "params": {"optics.eps_eh": e}}]``.
         """
-        o, on, n, p = schema.objects, schema.object_nodes, schema.nodes, schema.node_params
+        o, on = schema.objects, schema.object_nodes
         q = select(o)
         for col, value in (("type", type), ("experiment", experiment), ("author", author)):
             if value is not None:
@@ -293,22 +349,11 @@ class Repository:
             q = q.where(o.c.submitted >= since)
         if until is not None:
             q = q.where(o.c.submitted <= until)
-        if op is not None or params:
-            nq = select(on.c.object_id).join(n, n.c.node_id == on.c.node_id)
-            if op is not None:
-                nq = nq.where(n.c.op == op)
-            for i, (key, value) in enumerate((params or {}).items()):
-                alias = p.alias(f"p{i}")
-                nq = nq.join(alias, alias.c.node_id == n.c.node_id).where(alias.c.key == key)
-                if isinstance(value, bool):
-                    nq = nq.where(alias.c.value_text == str(value).lower())
-                elif isinstance(value, int | float):
-                    nq = nq.where(alias.c.value_num == float(value))
-                elif isinstance(value, str):
-                    nq = nq.where(alias.c.value_text == value)
-                else:
-                    raise RepositoryError(f"params[{key!r}]: expected a number, string or bool, got {value!r}")
-            q = q.where(o.c.id.in_(nq))
+        criteria = ([{"op": op, "params": params}] if op is not None or params else []) + list(nodes or [])
+        for crit in criteria:
+            if not isinstance(crit, Mapping) or set(crit) - {"op", "params"}:
+                raise RepositoryError(f"nodes: expected {{'op': ..., 'params': {{...}}}} per node, got {crit!r}")
+            q = q.where(o.c.id.in_(_node_query(crit.get("op"), crit.get("params"))))
         if derived_from is not None:
             q = q.where(o.c.id.in_(select(on.c.object_id).where(on.c.node_id == _node_id(self, derived_from))))
         q = q.order_by(o.c.submitted.desc(), o.c.id.desc())
@@ -321,10 +366,39 @@ class Repository:
         """All entries, newest first."""
         return self.search(limit=limit)
 
+    def _by_hashes(self, hashes: set[str]) -> dict[str, Entry]:
+        out: dict[str, Entry] = {}
+        hs = sorted(hashes)
+        with self.engine.connect() as conn:
+            for i in range(0, len(hs), 500):
+                rows = conn.execute(select(schema.objects).where(schema.objects.c.content_hash.in_(hs[i:i + 500])))
+                out.update((r.content_hash, _entry(r)) for r in rows)
+        return out
+
     def _by_hash(self, chash: str) -> Entry | None:
         with self.engine.connect() as conn:
             row = conn.execute(select(schema.objects).where(schema.objects.c.content_hash == chash)).first()
         return None if row is None else _entry(row)
+
+
+def _node_query(op: str | None, params: Mapping[str, Any] | None) -> Any:
+    """Ids of the objects whose history has a node of ``op`` (any op if None) with ``params``."""
+    on, n, p = schema.object_nodes, schema.nodes, schema.node_params
+    nq = select(on.c.object_id).join(n, n.c.node_id == on.c.node_id)
+    if op is not None:
+        nq = nq.where(n.c.op == op)
+    for i, (key, value) in enumerate((params or {}).items()):
+        alias = p.alias(f"p{i}")
+        nq = nq.join(alias, alias.c.node_id == n.c.node_id).where(alias.c.key == key)
+        if isinstance(value, bool):
+            nq = nq.where(alias.c.value_text == str(value).lower())
+        elif isinstance(value, int | float):
+            nq = nq.where(alias.c.value_num == float(value))
+        elif isinstance(value, str):
+            nq = nq.where(alias.c.value_text == value)
+        else:
+            raise RepositoryError(f"params[{key!r}]: expected a number, string or bool, got {value!r}")
+    return nq
 
 
 def _node_id(repo: Repository, ref: Any) -> str:

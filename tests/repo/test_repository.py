@@ -80,6 +80,46 @@ def test_search_by_type_op_params_metadata_time_and_derivation(tmp_path, db_url)
     assert [e.name for e in repo.ls(limit=1)] == ["c"]
 
 
+def test_batched_submit_is_the_same_as_single_submits(tmp_path, db_url):
+    repo = Repository(tmp_path / "r", url=db_url)
+    n1, n2, p1, c = _objs()
+    first = repo.submit(n1, experiment="B")
+    entries = repo.submit_many([p1, n1, c, p1, n2], experiment="B", keywords=["batch"], author="me")
+    assert entries[1].id == first.id and entries[0].id == entries[3].id  # stored and repeated objects
+    assert len(repo) == 4 and len({e.id for e in entries}) == 4
+    assert [e.name for e in entries] == ["p1", "n1", "c", "p1", "n2"]
+    assert entries[2].keywords == ("batch",) and entries[4].author == "me"
+    for obj, e in zip((p1, n1, c, p1, n2), entries):
+        assert repo.get(e.id).history.node.id == obj.history.node.id
+    # the history index of a batch equals that of single submits (into a SQLite repository)
+    single = Repository(tmp_path / "s")
+    for obj in (n1, p1, c, n2):
+        single.submit(obj)
+    for kw in ({"op": "noise.white", "params": {"sigma": 2.0}}, {"op": "dsp.psd"}, {"derived_from": n1},
+               {"params": {"units": "m"}}):
+        assert sorted(e.name for e in repo.search(**kw)) == sorted(e.name for e in single.search(**kw))
+    assert repo.submit_many([]) == []
+    with pytest.raises(RepositoryError, match="expected an analysis object"):
+        repo.submit_many([c, np.ones(2)])
+
+
+def test_search_by_several_nodes(tmp_path, db_url):
+    repo = Repository(tmp_path / "r", url=db_url)
+    a = lp.noise.white(fs=1.0, nsecs=64, sigma=1.0, seed=1, units="m", name="a")
+    b = lp.noise.white(fs=1.0, nsecs=64, sigma=2.0, seed=2, units="m", name="b")
+    objs = {"a16": a.psd(nfft=16), "a32": a.psd(nfft=32), "b16": b.psd(nfft=16)}
+    repo.submit_many([o.with_name(k) for k, o in objs.items()])
+    found = lambda **kw: sorted(e.name for e in repo.search(**kw))  # noqa: E731
+    white, psd = {"op": "noise.white", "params": {"seed": 1}}, {"op": "dsp.psd", "params": {"nfft": 16}}
+    assert found(nodes=[white, psd]) == ["a16"]
+    assert found(nodes=[white]) == ["a16", "a32"] and found(nodes=[psd]) == ["a16", "b16"]
+    assert found(op="dsp.psd", params={"nfft": 16}, nodes=[white]) == ["a16"]
+    # params of one criterion must hold on one node: seed and nfft are on different nodes
+    assert found(params={"seed": 1, "nfft": 16}) == []
+    with pytest.raises(RepositoryError, match="nodes"):
+        repo.search(nodes=[{"operation": "dsp.psd"}])
+
+
 def test_damaged_file_is_detected_on_retrieve(tmp_path, db_url):
     repo = Repository(tmp_path / "r", url=db_url)
     e = repo.submit(_objs()[0])
@@ -99,9 +139,15 @@ import sys, ltpda_py as lp
 from ltpda_py.repo import Repository
 root, url, worker = sys.argv[1], (sys.argv[2] or None), int(sys.argv[3])
 repo = Repository(root, url=url)
+objs = []
 for i in range(8):  # 4 objects every worker submits, 4 of its own
     seed = i if i < 4 else 1000 * (worker + 1) + i
-    repo.submit(lp.noise.white(fs=1.0, nsecs=32, sigma=1.0, seed=seed, name=f"s{seed}"), experiment="conc")
+    objs.append(lp.noise.white(fs=1.0, nsecs=32, sigma=1.0, seed=seed, name=f"s{seed}"))
+if worker % 2:  # odd workers in one batch, even ones one by one
+    repo.submit_many(objs, experiment="conc")
+else:
+    for obj in objs:
+        repo.submit(obj, experiment="conc")
 """
 
 
