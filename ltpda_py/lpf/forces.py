@@ -7,6 +7,11 @@ facet-temperature outputs, so :func:`ltpda_py.assemble` joins them — and outpu
 ``_RP`` (radiation pressure), ``_RM`` (radiometer); the ``total`` block has no suffix.
 
 The gain matrices are also available as plain arrays (:func:`gain_matrix`, or ``block.D``).
+
+``lpf.force_block`` version 2 solves the radiosity systems with a one-thread BLAS, so its gains
+are the same bits on every machine (:mod:`ltpda_py.lpf.exchange.solve`); version 1
+(:func:`force_block_v1`, kept to replay files that hold it) used the caller's BLAS thread
+count, and its last bits depended on it.
 """
 
 from __future__ import annotations
@@ -20,10 +25,11 @@ from ..core.errors import ShapeError
 from ..core.registry import operation
 from ..ssm.model import StateSpaceModel, make_ssm
 from .exchange import DEFAULT_H, radiation_pressure_gains, radiometer_gains
+from .exchange.solve import caller_blas_solve, solve_threads
 from .geometry import SurfaceOptics
 from .thermal_model import geometry_from
 
-__all__ = ["force_block", "gain_matrix", "EFFECTS", "AXES", "DEFAULT_OPTICS"]
+__all__ = ["force_block", "force_block_v1", "gain_matrix", "EFFECTS", "AXES", "DEFAULT_OPTICS"]
 
 AXES = ("F_x", "F_y", "F_z", "tau_x", "tau_y", "tau_z")
 EFFECTS = {"radiation_pressure": "_RP", "radiometer": "_RM", "total": ""}
@@ -50,7 +56,9 @@ def _optics(optics: dict[str, Any] | None) -> dict[str, float]:
 
 
 @lru_cache(maxsize=32)
-def _gains_cached(effect: str, geometry_key: tuple, optics_key: tuple, mesh: float, variant: str) -> np.ndarray:
+def _gains_cached(effect: str, geometry_key: tuple, optics_key: tuple, mesh: float, variant: str,
+                  threads: int | None = 1) -> np.ndarray:
+    """The gains; ``threads`` is :func:`solve_threads` of the call (a key only: the solve reads it)."""
     geometry = geometry_from({"side": geometry_key[0], "gaps": list(geometry_key[1]), "n": geometry_key[2]})
     o = dict(optics_key)
     try:
@@ -61,8 +69,8 @@ def _gains_cached(effect: str, geometry_key: tuple, optics_key: tuple, mesh: flo
             g = radiometer_gains(geometry, p=o["p"], T0=o["T0"], rho_tm=o["rm_rho_tm"], rho_eh=o["rm_rho_eh"],
                                  variant=variant, mesh=mesh, eps_tm=o["rm_eps_tm"], eps_eh=o["rm_eps_eh"])
         else:
-            g = (_gains_cached("radiation_pressure", geometry_key, optics_key, mesh, variant)
-                 + _gains_cached("radiometer", geometry_key, optics_key, mesh, variant))
+            g = (_gains_cached("radiation_pressure", geometry_key, optics_key, mesh, variant, threads)
+                 + _gains_cached("radiometer", geometry_key, optics_key, mesh, variant, threads))
     except ValueError as exc:
         raise ShapeError(f"force gains: {exc}") from None
     g = np.array(g, dtype=np.float64)
@@ -83,10 +91,10 @@ def gain_matrix(effect: str = "total", geometry: dict[str, Any] | None = None, o
         raise ShapeError(f"mesh: expected a radiosity-mesh size > 0 m, got {mesh!r}")
     geo = geometry_from(geometry)
     key = (geo.side, tuple(geo.gaps), geo.n)
-    return _gains_cached(effect, key, tuple(sorted(_optics(optics).items())), float(mesh), variant)
+    return _gains_cached(effect, key, tuple(sorted(_optics(optics).items())), float(mesh), variant, solve_threads())
 
 
-@operation("lpf.force_block", 1, public_path="lp.lpf.force_block")
+@operation("lpf.force_block", 2, public_path="lp.lpf.force_block")
 def force_block(
     effect: str = "total",
     geometry: dict[str, Any] | None = None,
@@ -116,6 +124,27 @@ def force_block(
     StateSpaceModel
         No states; inputs ``T_<facet>`` (K); outputs ``F_x<sfx> ... tau_z<sfx>`` (N, N m).
     """
+    return _force_block(effect, geometry, optics, mesh, variant, name)
+
+
+@operation("lpf.force_block", 1, public_path="lp.lpf.forces.force_block_v1")
+def force_block_v1(
+    effect: str = "total",
+    geometry: dict[str, Any] | None = None,
+    optics: dict[str, Any] | None = None,
+    mesh: float = DEFAULT_H,
+    variant: str = "accommodation",
+    name: str | None = None,
+) -> StateSpaceModel:
+    """Version 1 of :func:`force_block`: the same block, its radiosity solve on the caller's
+    BLAS thread count (the last bits of its gains depend on that count). Kept so that files
+    holding version 1 replay bit-exactly where they were made; use :func:`force_block`."""
+    with caller_blas_solve():
+        return _force_block(effect, geometry, optics, mesh, variant, name)
+
+
+def _force_block(effect: str, geometry: dict[str, Any] | None, optics: dict[str, Any] | None, mesh: float,
+                 variant: str, name: str | None) -> StateSpaceModel:
     g = gain_matrix(effect, geometry, optics, mesh, variant)
     geo = geometry_from(geometry)
     names = [f"T_{n}" for n in geo.facets().names]

@@ -4,19 +4,50 @@
 gains.  The symmetric solver eliminates the TM patches, solves each symmetry block by one
 Cholesky factorisation (:func:`_spd_solve`) and uses the adjoint (one solve per output);
 the dense and the uniform-facet solves are kept for checks (see :mod:`ltpda_py.lpf.exchange`).
+
+The solve runs with a one-thread BLAS (:func:`~ltpda_py.ssm._threads.single_threaded_blas`):
+the rounding of a multi-threaded Cholesky factorisation depends on the thread count, so the
+gains would otherwise differ in their last bits between machines (and between a serial run
+and Dask workers), and these small systems (≲ 800 unknowns per block) are faster on one
+thread — a two-thread ``potrf`` stalls whenever another process holds a core.
+:func:`caller_blas_solve` restores the caller's thread count for ``lpf.force_block`` version
+1, whose stored results were computed that way.
 """
 
 from __future__ import annotations
 
+import contextvars
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import scipy.linalg
 
+from ...ssm._threads import single_threaded_blas
 from .operators import ExchangeOperators
 from .symmetry import _CHI_OUT, _GROUP, _char
 
-__all__ = ["exchange_gains"]
+__all__ = ["caller_blas_solve", "exchange_gains", "solve_threads"]
+
+#: BLAS threads of the radiosity solve: 1, or None for the caller's thread count.
+_SOLVE_THREADS: contextvars.ContextVar[int | None] = contextvars.ContextVar("lpf_solve_threads", default=1)
+
+
+def solve_threads() -> int | None:
+    """BLAS threads the radiosity solve uses here: 1 (default), or None (the caller's)."""
+    return _SOLVE_THREADS.get()
+
+
+@contextmanager
+def caller_blas_solve() -> Iterator[None]:
+    """Inside the block the radiosity solve uses the caller's BLAS thread count (the
+    thread-count-dependent bits of ``lpf.force_block`` version 1)."""
+    token = _SOLVE_THREADS.set(None)
+    try:
+        yield
+    finally:
+        _SOLVE_THREADS.reset(token)
 
 
 # ---------------------------------------------------------------------------- solve
@@ -43,6 +74,13 @@ def exchange_gains(
         Assume radiosity uniform over each temperature facet (the coarse textbook method;
         needs ``solver="full"`` operators).
     """
+    if _SOLVE_THREADS.get() is None:
+        return _gains(ops, emission_per_kelvin, reflectivity, momentum_scale, uniform_facets)
+    with single_threaded_blas():
+        return _gains(ops, emission_per_kelvin, reflectivity, momentum_scale, uniform_facets)
+
+
+def _gains(ops, emission_per_kelvin, reflectivity, momentum_scale, uniform_facets):
     if uniform_facets:
         if ops.solver != "full":
             raise ValueError("uniform_facets=True needs operators with solver='full'")
