@@ -105,11 +105,12 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
 
 
 def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Path,
-                 store: Any = None) -> dict[str, Any]:
+                 store: Any = None, figures: bool = True) -> dict[str, Any]:
     """Run a pipeline and save everything it returns to ``outdir/results.nc``.
 
     ``store`` (e.g. an :class:`ltpda_py.exec.ResultCache`) is consulted by every recorded call
-    of the run: results computed before are read instead of recomputed.
+    of the run: results computed before are read instead of recomputed. ``figures=False``
+    skips the pipeline's ``figures()`` (e.g. for the members of a large sweep).
 
     Returns
     -------
@@ -153,13 +154,14 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
     log.info("pipeline %s: saving %d objects to %s", Path(path).name, len(results), outdir / "results.nc")
     file = save(results, outdir / "results.nc")
     try:
-        figures = list(module.figures(results, outdir)) if callable(getattr(module, "figures", None)) else []
+        figs = list(module.figures(results, outdir)) \
+            if figures and callable(getattr(module, "figures", None)) else []
         summary = module.summary(results) if callable(getattr(module, "summary", None)) else {}
     except Exception as exc:
         raise PipelineError(f"pipeline {Path(path).name}: figures()/summary() raised {type(exc).__name__}: {exc} "
                             f"(the results are saved in {file})") from exc
     if summary:
         (outdir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
-    return {"results": results, "file": file, "figures": figures, "summary": summary}
+    return {"results": results, "file": file, "figures": figs, "summary": summary}
 
 

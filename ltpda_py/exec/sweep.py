@@ -31,9 +31,10 @@ from ..core.errors import ShapeError, UnitError
 from ..core.progress import get_logger
 from ..core.registry import operation
 from ..core.units import unit_str
-from ..io.netcdf import load, save
+from ..io.netcdf import save
 from .cache import ResultCache
 from .executor import Executor, get_executor
+from .transport import from_payload, to_payload
 
 __all__ = ["Distribution", "member_settings", "spread_figure", "sweep", "sweep_table"]
 
@@ -127,13 +128,28 @@ def _merge(base: Mapping[str, Any], nested: Mapping[str, Any]) -> dict[str, Any]
     return out
 
 
-def _run_member(task: tuple[str, dict[str, Any], str, tuple[str, int, float] | None]) -> dict[str, Any]:
-    """Executor task: run one member's pipeline and save it; returns where and its summary."""
+def _run_member(task: dict[str, Any]) -> dict[str, Any]:
+    """Executor task: run one member's pipeline, save it (and submit it); returns its summary and
+    its scalar results as payloads (so the driver need not read the member's file again)."""
     from ..pipeline import run_pipeline
 
-    path, settings, outdir, cache = task
-    out = run_pipeline(path, settings, outdir, store=ResultCache(*cache) if cache else None)
-    return {"file": str(out["file"]), "summary": json.loads(json.dumps(out["summary"], default=float))}
+    store = ResultCache(*task["cache"]) if task["cache"] else None
+    out = run_pipeline(task["pipeline"], task["settings"], task["outdir"], store=store, figures=task["figures"])
+    results = out["results"]
+    wanted = task["keys"] if task["keys"] is not None else [
+        k for k, o in results.items() if isinstance(o, Constant) and np.asarray(o.value).size == 1]
+    payloads = {k: to_payload(results[k]) for k in wanted if k in results}
+    if task["repository"] is not None:
+        from ..repo import Repository  # here: the repository needs the optional sqlalchemy
+
+        root, url, experiment, member = task["repository"]
+        names = task["submit"] if task["submit"] is not None else list(results.names)
+        with Repository(root, url=url) as repo:
+            repo.submit_many([results[k] for k in names if k in results], experiment=experiment,
+                             keywords=["sweep", member],
+                             description=json.dumps(task["flat"], sort_keys=True, default=float))
+    return {"file": str(out["file"]), "summary": json.loads(json.dumps(out["summary"], default=float)),
+            "payloads": payloads, "cache": None if store is None else {"hits": store.hits, "misses": store.misses}}
 
 
 @operation("exec.sweep_table", 1, public_path="lp.exec.sweep_table", multi_output=True)
@@ -222,7 +238,8 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
           seed: int | None = None, vary: Mapping[str, Distribution | str] | None = None,
           base: Mapping[str, Any] | None = None, keys: Sequence[str] | None = None, out: str | Path = "sweep",
           executor: Executor | str | None = None, cache: ResultCache | str | Path | None = None,
-          repository: Any = None, plot: bool = True, name: str = "sweep") -> Collection:
+          repository: Any = None, submit: Sequence[str] | None = None, plot: bool = True,
+          member_figures: bool = True, name: str = "sweep") -> Collection:
     """Run a pipeline for every member of a grid or of a seeded Monte-Carlo sample.
 
     Parameters
@@ -241,13 +258,21 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
         Where members run (default serial); results are the same bits either way.
     repository : Repository, optional
         Submit every member's results to this :class:`ltpda_py.repo.Repository`, with the
-        sweep's name as experiment and the member's settings in the description (so members
-        are found by their parameters: ``repo.search(op=..., params={...})``).
+        sweep's name as experiment, keywords ``sweep`` and ``member_NNNN``, and the member's
+        settings in the description (so members are found by their parameters:
+        ``repo.search(op=..., params={...})`` or ``nodes=[...]``). Each member submits its
+        own results where it runs (on a Dask worker too: the repository's folder and database
+        must be reachable from there).
+    submit : list of str, optional
+        Names of the member results to submit (default: all of them).
     plot : bool
         Write ``out/sweep_spread.png``: a histogram of each result column over the members.
+    member_figures : bool
+        Let every member write the pipeline's figures into its folder (default True).
     cache : ResultCache, str or Path, optional
         Result-cache folder shared by the members (a second run of the same sweep reads
-        every expensive result from it).
+        every expensive result from it); each member's cache hits and misses are listed in
+        ``out/sweep.json``.
 
     Returns
     -------
@@ -261,7 +286,11 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
     if cache is not None and not isinstance(cache, ResultCache):
         cache = ResultCache(cache)
     spec = (str(cache.root.resolve()), cache.max_bytes, cache.min_seconds) if cache is not None else None
-    tasks = [(str(Path(pipeline).resolve()), _merge(base_nested, _nest(s)), str(out / f"member_{i:04d}"), spec)
+    repo_spec = None if repository is None else (str(Path(repository.root).resolve()), repository.url)
+    tasks = [{"pipeline": str(Path(pipeline).resolve()), "settings": _merge(base_nested, _nest(s)), "flat": s,
+              "outdir": str(out / f"member_{i:04d}"), "cache": spec, "keys": None if keys is None else list(keys),
+              "figures": bool(member_figures), "submit": None if submit is None else list(submit),
+              "repository": None if repo_spec is None else (*repo_spec, name, f"member_{i:04d}")}
              for i, s in enumerate(flat)]
     ex = get_executor(executor)
     try:
@@ -270,9 +299,9 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
     finally:
         if ex is not executor:
             ex.close()
-    members = [load(r["file"]) for r in runs]
+    members = [{k: from_payload(v) for k, v in r["payloads"].items()} for r in runs]
     if keys is None:
-        keys = [k for k, o in members[0].items() if isinstance(o, Constant) and np.asarray(o.value).size == 1]
+        keys = list(members[0])
     missing = [(i, k) for i, m in enumerate(members) for k in keys if k not in m]
     if missing:
         raise ShapeError(f"keys: member {missing[0][0]} has no result {missing[0][1]!r}")
@@ -280,14 +309,10 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
     table = sweep_table(objects, [dict(s) for s in flat], list(keys), name=name,
                         description=f"sweep of {Path(pipeline).name}: {len(flat)} members")
     save(table, out / "sweep.nc")
-    if repository is not None:
-        for i, (m, s) in enumerate(zip(members, flat)):
-            for obj in m.values():
-                repository.submit(obj, experiment=name, keywords=["sweep", f"member_{i:04d}"],
-                                  description=json.dumps(s, sort_keys=True, default=float))
     if plot:
         spread_figure(table, list(keys), out / "sweep_spread.png")
     (out / "sweep.json").write_text(json.dumps(
-        {"pipeline": str(pipeline), "members": [{"settings": s, "file": r["file"], "summary": r["summary"]}
-                                                for s, r in zip(flat, runs)]}, indent=1, default=float))
+        {"pipeline": str(pipeline), "members": [{"settings": s, "file": r["file"], "summary": r["summary"],
+                                                 "cache": r["cache"]} for s, r in zip(flat, runs)]},
+        indent=1, default=float))
     return table

@@ -145,6 +145,16 @@ class Repository:
         self.engine = _engine(self.url)
         schema.metadata.create_all(self.engine)
 
+    def close(self) -> None:
+        """Close the database connections (the repository can be opened again)."""
+        self.engine.dispose()
+
+    def __enter__(self) -> Repository:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
     def __repr__(self) -> str:
         return f"<Repository {self.root} ({self.engine.dialect.name}, {len(self)} objects)>"
 

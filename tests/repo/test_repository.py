@@ -101,6 +101,10 @@ def test_batched_submit_is_the_same_as_single_submits(tmp_path, db_url):
     assert repo.submit_many([]) == []
     with pytest.raises(RepositoryError, match="expected an analysis object"):
         repo.submit_many([c, np.ones(2)])
+    assert len(repo) == 4  # a refused batch stores nothing
+    repo.close()
+    with Repository(tmp_path / "r", url=db_url) as again:
+        assert len(again) == 4 and again.get(entries[4].id).name == "n2"
 
 
 def test_search_by_several_nodes(tmp_path, db_url):
