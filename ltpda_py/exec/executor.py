@@ -87,11 +87,16 @@ class DaskExecutor(Executor):
             import dask
 
             # workers' BLAS use the driver's thread count (dask's default of 1 changes the bits
-            # of BLAS-3 results, e.g. the Cholesky solve of the gains, against serial runs)
+            # of BLAS-3 results, e.g. the matrix exponential of ssm.discretize, against serial
+            # runs); OpenBLAS's idle threads sleep at once instead of spinning (2^4 cycles, not
+            # 2^28: a spinning thread of one worker takes the core of the other; bits unchanged),
+            # and the workers' sampling profiler is off (CPU that the members need)
             n = str(blas_threads() or 1)
             env = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}),
-                   "OMP_NUM_THREADS": n, "OPENBLAS_NUM_THREADS": n, "MKL_NUM_THREADS": n}
-            with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+                   "OMP_NUM_THREADS": n, "OPENBLAS_NUM_THREADS": n, "MKL_NUM_THREADS": n,
+                   "OPENBLAS_THREAD_TIMEOUT": "4"}
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": env,
+                                  "distributed.worker.profile.enabled": False}):
                 self._cluster = LocalCluster(n_workers=int(n_workers), threads_per_worker=int(threads_per_worker),
                                              processes=True, dashboard_address=None, silence_logs=40)
             self.client = Client(self._cluster)
