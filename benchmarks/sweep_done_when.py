@@ -3,7 +3,8 @@
 1. The sweep runs serially and on a 2-worker Dask LocalCluster (or ``--scheduler tcp://…``);
    the Dask table has the same bits and the same history id as the serial one, and so does
    every member's tabulated result.
-2. The Dask run submits every member's results to a repository (SQLite in a temporary folder,
+2. The Dask run submits every member's results (``--submit-all``; by default its tabulated
+   results and the force ``F_x``, each a file with its whole history) to a repository (SQLite in a temporary folder,
    or ``--db URL``, e.g. PostgreSQL); each member is then found by its parameters — the heater
    amplitude (an argument of ``lpf.heater_inputs``) and the EH emissivity (of
    ``lpf.force_block``) — and only that member, and the stored value equals the serial one.
@@ -41,6 +42,8 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=14)
     ap.add_argument("--db", help="repository database URL (default: SQLite in a temporary folder)")
     ap.add_argument("--scheduler", help="Dask scheduler address (default: a 2-worker LocalCluster)")
+    ap.add_argument("--submit-all", action="store_true",
+                    help="submit all 65 results of every member (default: the tabulated ones and F_x)")
     args = ap.parse_args()
     from ltpda_py.exec import DaskExecutor, ResultCache, member_settings, sweep
     from ltpda_py.repo import Repository
@@ -69,7 +72,8 @@ def main() -> int:
         cache = ResultCache(tmp / "cache")
         with DaskExecutor(args.scheduler, n_workers=2) as ex:
             t = time.perf_counter()
-            dask = sweep(PIPELINE, out=tmp / "dask", executor=ex, repository=repo, cache=cache, **kw)
+            dask = sweep(PIPELINE, out=tmp / "dask", executor=ex, repository=repo, cache=cache,
+                         submit=None if args.submit_all else [*KEYS, "F_x"], **kw)
             t_dask = time.perf_counter() - t
             print(f"Dask sweep ({ex!r}), submitting to {repo!r}, filling the cache: {t_dask:.1f} s", flush=True)
             check(f"Dask table == serial table, bit for bit, same history id ({len(serial.names)} columns)",

@@ -144,6 +144,18 @@ class Repository:
         self.url = url or f"sqlite:///{(self.root / 'repository.sqlite').resolve()}"
         self.engine = _engine(self.url)
         schema.metadata.create_all(self.engine)
+        self._index_old_keywords()
+
+    def _index_old_keywords(self) -> None:
+        """Fill the keyword index for entries of a repository made before it existed."""
+        o, k = schema.objects, schema.object_keywords
+        with self.engine.begin() as conn:
+            if conn.execute(select(k.c.object_id).limit(1)).first() is not None:
+                return
+            rows = conn.execute(select(o.c.id, o.c.keywords).where(o.c.keywords != "")).all()
+            links = [{"object_id": r.id, "keyword": w} for r in rows for w in r.keywords.split(",") if w]
+            if links:
+                conn.execute(_insert_ignore(self.engine, k), links)
 
     def close(self) -> None:
         """Close the database connections (the repository can be opened again)."""
@@ -247,6 +259,9 @@ class Repository:
         links = []
         for obj, row in items:
             oid = conn.execute(insert(schema.objects).values(**row)).inserted_primary_key[0]
+            words = list(dict.fromkeys(w for w in row["keywords"].split(",") if w))
+            if words:
+                conn.execute(insert(schema.object_keywords), [{"object_id": oid, "keyword": w} for w in words])
             anc = obj.history.node.ancestors()
             for n in anc:
                 nodes.setdefault(n.id, n)
@@ -354,7 +369,8 @@ class Repository:
         if name is not None:
             q = q.where(o.c.name.like(name.replace("*", "%")) if "*" in name else o.c.name == name)
         if keyword is not None:
-            q = q.where(("," + o.c.keywords + ",").like(f"%,{keyword},%"))
+            kw = schema.object_keywords
+            q = q.where(o.c.id.in_(select(kw.c.object_id).where(kw.c.keyword == keyword)))
         if since is not None:
             q = q.where(o.c.submitted >= since)
         if until is not None:

@@ -8,6 +8,8 @@
   searches by parameter value.
 * ``object_nodes``: which nodes each object's history contains (the history-aware view:
   every stored result derived from a given input).
+* ``object_keywords``: one row per keyword of an object, indexed (a search by keyword is an
+  index lookup, not a scan of the ``keywords`` text of every entry).
 """
 
 from __future__ import annotations
@@ -79,3 +81,11 @@ object_nodes = Table(
     UniqueConstraint("object_id", "node_id", name="uq_ltpda_object_node"),
 )
 Index("ix_ltpda_object_nodes_node", object_nodes.c.node_id)
+
+object_keywords = Table(
+    "ltpda_object_keywords", metadata,
+    Column("object_id", Integer, ForeignKey("ltpda_objects.id"), nullable=False),
+    Column("keyword", Text, nullable=False),
+    UniqueConstraint("object_id", "keyword", name="uq_ltpda_object_keyword"),
+)
+Index("ix_ltpda_object_keywords_keyword", object_keywords.c.keyword)

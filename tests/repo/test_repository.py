@@ -107,6 +107,26 @@ def test_batched_submit_is_the_same_as_single_submits(tmp_path, db_url):
         assert len(again) == 4 and again.get(entries[4].id).name == "n2"
 
 
+def test_keyword_index_and_repositories_made_before_it(tmp_path, db_url):
+    import sqlalchemy as sa
+
+    from ltpda_py.repo import schema
+
+    repo = Repository(tmp_path / "r", url=db_url)
+    n1, n2, p1, c = _objs()
+    repo.submit(n1, keywords=["a", "b", "a"])
+    repo.submit_many([n2, p1], keywords=["b"])
+    repo.submit(c)
+    names = lambda es: sorted(e.name for e in es)  # noqa: E731
+    assert names(repo.search(keyword="a")) == ["n1"] and names(repo.search(keyword="b")) == ["n1", "n2", "p1"]
+    assert repo.search(keyword="a,b") == [] and repo.entry("n1").keywords == ("a", "b", "a")
+    with repo.engine.begin() as conn:  # a repository written before the keyword index existed
+        conn.execute(sa.delete(schema.object_keywords))
+    repo.close()
+    with Repository(tmp_path / "r", url=db_url) as again:
+        assert names(again.search(keyword="b")) == ["n1", "n2", "p1"] and names(again.search(keyword="a")) == ["n1"]
+
+
 def test_search_by_several_nodes(tmp_path, db_url):
     repo = Repository(tmp_path / "r", url=db_url)
     a = lp.noise.white(fs=1.0, nsecs=64, sigma=1.0, seed=1, units="m", name="a")
