@@ -42,6 +42,8 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=14)
     ap.add_argument("--db", help="repository database URL (default: SQLite in a temporary folder)")
     ap.add_argument("--scheduler", help="Dask scheduler address (default: a 2-worker LocalCluster)")
+    ap.add_argument("--min-seconds", type=float, default=0.0,
+                    help="cache only results that took this long (default 0: every recorded result)")
     ap.add_argument("--submit-all", action="store_true",
                     help="submit all 65 results of every member (default: the tabulated ones and F_x)")
     args = ap.parse_args()
@@ -69,7 +71,7 @@ def main() -> int:
         t_serial = time.perf_counter() - t
         print(f"serial sweep: {args.members} members ({base}) in {t_serial:.1f} s", flush=True)
         repo = Repository(tmp / "repo", url=args.db)
-        cache = ResultCache(tmp / "cache")
+        cache = ResultCache(tmp / "cache", min_seconds=args.min_seconds)
         with DaskExecutor(args.scheduler, n_workers=2) as ex:
             t = time.perf_counter()
             dask = sweep(PIPELINE, out=tmp / "dask", executor=ex, repository=repo, cache=cache,

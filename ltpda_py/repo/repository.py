@@ -30,7 +30,7 @@ from typing import Any
 
 from sqlalchemy import create_engine, event, func, insert, select
 from sqlalchemy.engine import Engine
-from sqlalchemy.exc import IntegrityError
+from sqlalchemy.exc import DBAPIError, IntegrityError
 
 from ..core.collection import Collection
 from ..core.errors import LtpdaError, TamperError
@@ -143,7 +143,13 @@ class Repository:
         (self.root / "objects").mkdir(parents=True, exist_ok=True)
         self.url = url or f"sqlite:///{(self.root / 'repository.sqlite').resolve()}"
         self.engine = _engine(self.url)
-        schema.metadata.create_all(self.engine)
+        for attempt in range(3):  # several processes opening a new (or older) repository at once
+            try:
+                schema.metadata.create_all(self.engine)
+                break
+            except DBAPIError:  # another process created a table between the check and the CREATE
+                if attempt == 2:
+                    raise
         self._index_old_keywords()
 
     def _index_old_keywords(self) -> None:
