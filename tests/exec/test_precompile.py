@@ -27,23 +27,32 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _compiled_specialisations(module) -> set[tuple[str, str]]:
-    """(function, signature string) of every dispatcher of ``module`` compiled by a call."""
+    """(function, signature string) of every dispatcher defined in ``module`` (not imported into
+    it) compiled by a call."""
     out = set()
     for name, obj in vars(module).items():
-        if isinstance(obj, numba.core.registry.CPUDispatcher):
+        if isinstance(obj, numba.core.registry.CPUDispatcher) and obj.py_func.__module__ == module.__name__:
             out |= {(name, pc.format_signature(s)) for s in obj.signatures}
     return out
 
 
-def _callees(module, names: set[str]) -> set[str]:
-    """Dispatchers of ``module`` that the named ones call, transitively (names in their code)."""
-    out, todo = set(), list(names)
+def _callees(group: str) -> set[tuple[str, str]]:
+    """(module, name) of the dispatchers that the group's listed kernels call, transitively,
+    across modules (names resolved in each kernel's own globals: a helper of
+    ``_vf_kernel`` called by ``_split_kernel`` counts)."""
+    import importlib
+
+    todo = [getattr(importlib.import_module(k.module), k.function) for k in pc.resolve([group])]
+    out: set[tuple[str, str]] = set()
     while todo:
-        code = getattr(module, todo.pop()).py_func.__code__
-        for n in code.co_names:
-            if n not in out and isinstance(getattr(module, n, None), numba.core.registry.CPUDispatcher):
-                out.add(n)
-                todo.append(n)
+        func = todo.pop().py_func
+        for n in func.__code__.co_names:
+            obj = func.__globals__.get(n)
+            if isinstance(obj, numba.core.registry.CPUDispatcher):
+                key = (obj.py_func.__module__, n)
+                if key not in out:
+                    out.add(key)
+                    todo.append(obj)
     return out
 
 
@@ -55,7 +64,7 @@ def _check_group(group: str, module) -> None:
     assert listed <= compiled, (
         f"GROUPS[{group!r}] in ltpda_py/exec/precompile.py lists {sorted(listed - compiled)}, but the library "
         f"compiled {sorted(compiled)} (pc.format_signature(dispatcher.signatures[0]) writes a signature)")
-    helpers = _callees(module, {f for f, _ in listed})
+    helpers = {n for m, n in _callees(group) if m == module.__name__}
     stray = {(f, s) for f, s in compiled - listed if f not in helpers}
     assert not stray, f"kernels called from Python but missing in GROUPS[{group!r}]: {sorted(stray)}"
 
