@@ -24,7 +24,8 @@ UNITS = ["", "K", "W", "m s-2", "Hz(-1/2)", "K2/Hz", "N m", "mK", "V / Hz(1/2)",
 finite = st.floats(
     allow_nan=False, allow_infinity=False, width=64, min_value=-1e200, max_value=1e200
 )
-names = st.text(st.characters(blacklist_categories=("Cs", "Cc")), min_size=0, max_size=12)
+names = st.text(st.characters(blacklist_categories=("Cs", "Cc")), min_size=0, max_size=12).filter(
+    lambda s: s not in (".", ".."))  # reserved path components: refused, tested separately
 
 
 @st.composite

@@ -29,8 +29,10 @@ SETTINGS = settings(max_examples=30, deadline=None, suppress_health_check=[Healt
 UNIT_PAIRS = [("", "%"), ("K", "mK"), ("Hz(-1/2)", "kHz(-1/2)"), ("m / (Hz(1/2) s2)", "um / (Hz(1/2) s2)"),
               ("V Hz(-1/3)", "mV Hz(-1/3)"), ("W", "kW"), ("kg m2 s-3", "g m2 s-3"), ("K2 / Hz", "mK2 / Hz")]
 values = st.floats(allow_nan=False, allow_infinity=False, width=64, min_value=-1e100, max_value=1e100)
+# "." and ".." are refused as names (reserved path components; tested in tests/io/test_files_boundaries.py)
 names = st.one_of(st.text(st.characters(blacklist_categories=("Cs", "Cc")), max_size=8),
-                  st.text(st.characters(blacklist_categories=("Cs", "Cc")), min_size=200, max_size=400))
+                  st.text(st.characters(blacklist_categories=("Cs", "Cc")), min_size=200, max_size=400)
+                  ).filter(lambda s: s not in (".", ".."))
 
 
 @st.composite
