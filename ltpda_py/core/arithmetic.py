@@ -20,7 +20,6 @@ arrays broadcastable to the data (arrays are recorded as literal blobs).
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable
 from fractions import Fraction
 from functools import cache
@@ -33,8 +32,7 @@ from .buffers import _lock_in_place
 from .canonical import _ENC_STR as _json_str
 from .canonical import _HASH_CACHE, dumps
 from .canonical import _float as _encode_float
-from .elision import MIN_BYTES, donor, offer, produced, take
-from .elision import enabled as _elision_enabled
+from .elision import MIN_BYTES, take
 from .epoch import same_epoch
 from .errors import ShapeError, UnitError, UnsupportedError
 from .history import same_node
@@ -42,11 +40,10 @@ from .interop import is_gwpy_series
 from .registry import operation
 from .units import DIMENSIONLESS, conversion_factor, unit_div, unit_mul, unit_pow, unit_str
 
-__all__ = ["apply_ufunc", "array_ufunc", "ARITHMETIC_DUNDERS", "SUPPORTED_UFUNCS"]
+__all__ = ["apply_ufunc", "array_ufunc", "SUPPORTED_UFUNCS"]
 
 Arr = np.ndarray
 _PLAIN = frozenset({float, int, complex, np.ndarray, np.float64, list})
-_ELIDE = _elision_enabled()
 _SERIES: frozenset[type] = frozenset()  # filled by _classes(): TimeSeries, FrequencySeries, XYData
 
 # unary: name -> (derivative f'(a) given a and f(a), unit rule)
@@ -494,70 +491,3 @@ def array_ufunc(ufunc: np.ufunc, method: str, inputs: tuple[Any, ...], kwargs: d
         raise TypeError(f"{ufunc.__name__}: keyword arguments {sorted(kwargs)} are not supported "
                         "(analysis objects are immutable; no out=)")
     return apply_ufunc(ufunc.__name__, *(_quantity_operand(v) for v in inputs))
-
-
-def _binop(name: str, reflected: bool = False) -> Callable[[Any, Any], Any]:
-    elide = name in _FAST
-    if reflected:
-        def method(self: Any, other: Any) -> Any:
-            if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
-                other = _quantity_operand(other)
-            if not (elide and _ELIDE) or not _large(self, other):
-                return apply_ufunc(name, other, self)
-            # elision.donor() must see self / other as this frame holds them (calibrated call shape)
-            buf = donor(self, True) if type(self) in _SERIES else None
-            if buf is None and type(other) in _SERIES:
-                buf = donor(other, False)
-            return _elided(name, other, self, buf)
-    else:
-        def method(self: Any, other: Any) -> Any:
-            if type(other) not in _PLAIN and isinstance(other, np.ndarray) and isinstance(other, u.Quantity):
-                other = _quantity_operand(other)
-            if not (elide and _ELIDE) or not _large(self, other):
-                return apply_ufunc(name, self, other)
-            buf = donor(self, False) if type(self) in _SERIES else None
-            if buf is None and type(other) in _SERIES:
-                buf = donor(other, True)
-            return _elided(name, self, other, buf)
-    return method
-
-
-def _large(a: Any, b: Any) -> bool:
-    """True when an operand is a series whose data are worth an elision check."""
-    ya = getattr(a, "_y", None)
-    if ya is not None and ya.nbytes >= MIN_BYTES:
-        return True
-    yb = getattr(b, "_y", None)
-    return yb is not None and yb.nbytes >= MIN_BYTES
-
-
-def _elided(name: str, a: Any, b: Any, buf: np.ndarray | None) -> Any:
-    """``apply_ufunc(name, a, b)``, offering ``buf`` (an unobservable operand's buffer) for the
-    result, and recording the result for the next operator (see :mod:`ltpda_py.core.elision`)."""
-    if buf is not None:
-        offer(buf)
-        try:
-            out = apply_ufunc(name, a, b)
-        finally:
-            offer(None)
-    else:
-        out = apply_ufunc(name, a, b)
-    if type(out) in _SERIES:
-        produced(out, sys._getframe(2))  # 0: here, 1: the dunder, 2: the code with the operator
-    return out
-
-
-def _unop(name: str) -> Callable[[Any], Any]:
-    def method(self: Any) -> Any:
-        return apply_ufunc(name, self)
-    return method
-
-
-ARITHMETIC_DUNDERS: dict[str, Callable[..., Any]] = {
-    "__add__": _binop("add"), "__radd__": _binop("add", True),
-    "__sub__": _binop("subtract"), "__rsub__": _binop("subtract", True),
-    "__mul__": _binop("multiply"), "__rmul__": _binop("multiply", True),
-    "__truediv__": _binop("divide"), "__rtruediv__": _binop("divide", True),
-    "__pow__": _binop("power"), "__rpow__": _binop("power", True),
-    "__neg__": _unop("negative"), "__pos__": _unop("positive"), "__abs__": _unop("absolute"),
-}

@@ -66,7 +66,7 @@ class Series(AnalysisObject):
 
         raise refuse_array(self)
 
-    from .arithmetic import ARITHMETIC_DUNDERS as _dunders
+    from .operators import ARITHMETIC_DUNDERS as _dunders
 
     locals().update(_dunders)
     del _dunders

@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import ltpda_py as lp
-from ltpda_py.core import arithmetic, elision
+from ltpda_py.core import arithmetic, elision, operators
 from ltpda_py.core.buffers import is_locked
 
 N = 40_000  # 320 kB of float64: above elision.MIN_BYTES
@@ -76,7 +76,7 @@ def test_same_node_ids_with_and_without_elision(monkeypatch, into_calls):
 
     with_elision = chain()
     assert len(into_calls) > 0
-    monkeypatch.setattr(arithmetic, "_ELIDE", False)
+    monkeypatch.setattr(operators, "_ELIDE", False)
     n = len(into_calls)
     without = chain()
     assert len(into_calls) == n
@@ -171,7 +171,12 @@ def test_random_expressions_same_bits_and_inputs_untouched(expr, seed):
     digests = [_digest(o) for o in (a, b, held)]
     code = compile(expr, "<expr>", "eval")
     with np.errstate(all="ignore"):
-        want = eval(code, {"a": ya, "b": yb})
+        try:
+            want = eval(code, {"a": ya, "b": yb})
+        except ZeroDivisionError:  # Python numbers divided by zero (``2.5 / (2.5 - 2.5)``): the same error
+            with pytest.raises(ZeroDivisionError):
+                eval(code, {"a": a, "b": b})
+            return
         got = eval(code, {"a": a, "b": b})
         again = eval(code, {"a": held, "b": b})
     assert got.y.tobytes() == np.asarray(want, dtype=float).tobytes()

@@ -1,6 +1,6 @@
 """The cheaper recorded call (issue 15) changes nothing: ids, parameters, bits, errors.
 
-Oracles: the general arithmetic path (``_fast_binary`` switched off), the generic encoder
+Oracles: the general arithmetic path (``_fast_binary`` and the operators' short road switched off), the generic encoder
 (``dumps`` of ``Encoder.encode``), and the node-id recipe :func:`ltpda_py.core.history.node_id`.
 """
 
@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import ltpda_py as lp
-from ltpda_py.core import arithmetic
+from ltpda_py.core import arithmetic, operators
 from ltpda_py.core.canonical import ArgumentLayout, Encoder, dumps
 from ltpda_py.core.history import Node, node_id
 from ltpda_py.core.registry import _is_ao
@@ -45,6 +45,7 @@ def _both(monkeypatch, fn):
     fast = run()
     with monkeypatch.context() as m:
         m.setattr(arithmetic, "_fast_binary", lambda *a: None)
+        m.setattr(operators, "_ON", False)  # the operators' short road (core/operators.py) too
         general = run()
     return fast, general
 
