@@ -21,6 +21,10 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
+# the exchange-operator store (lpf/exchange/operator_cache.py) is off unless a test switches it
+# on: runs stay hermetic and write nothing to ~/.cache (subprocesses inherit this)
+os.environ.setdefault("LTPDA_OPERATOR_CACHE", "off")
+
 
 def _env() -> dict[str, str]:
     env = dict(os.environ)

@@ -103,6 +103,14 @@ class DaskExecutor(Executor):
         else:
             self.client = Client(address)
         self.address = self.client.scheduler.address
+        # every worker imports ltpda_py now, while the caller prepares its work (as the calling
+        # process already has): the first task on each worker does not wait for the import
+        self._warm = [self.client.submit(_warm_worker, key=f"ltpda-warm-{w}", workers=[w], allow_other_workers=False,
+                                         pure=False) for w in self.client.scheduler_info()["workers"]]
+
+    def ready(self) -> None:
+        """Wait until every worker that was up at start has imported ltpda_py."""
+        self.client.gather(self._warm)
 
     def map(self, fn: Callable[..., Any], items: Sequence[Any]) -> list[Any]:
         futures = self.client.map(fn, list(items), pure=False)
@@ -121,6 +129,11 @@ class DaskExecutor(Executor):
 
     def __repr__(self) -> str:
         return f"<DaskExecutor {self.address}>"
+
+
+def _warm_worker() -> None:
+    """Worker task that does nothing: unpickling it by name imports ltpda_py and its executor
+    modules on the worker, which is the point."""
 
 
 def _after(fn: Callable[..., Any], args: tuple[Any, ...], deps: list[Any]) -> Any:

@@ -19,7 +19,7 @@ from typing import Literal
 import numpy as np
 
 from ..viewfactors import rect_to_cube_vector_view_factors
-from . import _fold_kernel
+from . import _fold_kernel, operator_cache
 from .face_pairs import _face_pair_blocks
 from .mesh import RadiosityMesh
 from .pairwise import pairwise_operator_arrays
@@ -81,7 +81,8 @@ def exchange_operators(
     ng: int = 8,
     enforce_closure: bool = False,
 ) -> ExchangeOperators:
-    """Assemble the exchange operators on a radiosity mesh (cached in-process).
+    """Assemble the exchange operators on a radiosity mesh (cached in-process; the symmetric
+    ones also on disk, shared by processes and runs: :mod:`.operator_cache`).
 
     Parameters
     ----------
@@ -117,7 +118,9 @@ def exchange_operators(
                                  timings={"assembly": seconds})
     if solver == "full":
         return _full_operators(mesh, n_prism, n_general, ng)
-    return _symmetric_operators(mesh, n_prism, n_general, ng)
+    # shared with other processes and later runs through the verified on-disk store
+    return operator_cache.fetch(mesh, n_prism, n_general, ng,
+                                lambda: _symmetric_operators(mesh, n_prism, n_general, ng))
 
 
 def _full_operators(mesh, n_prism, n_general, ng):

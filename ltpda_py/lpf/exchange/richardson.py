@@ -15,6 +15,7 @@ from typing import Literal
 import numpy as np
 
 from ..geometry import Geometry
+from . import operator_cache
 from .effects import _rm_params, _rp_params
 from .mesh import DEFAULT_GRADING, DEFAULT_H, build_mesh
 from .operators import exchange_operators
@@ -120,6 +121,7 @@ def _observed_order(g, k):
 
 def _level_gains(geometry, h, grading, levels, solver, params):
     meshes = [build_mesh(geometry, h, grading, 0, k) for k in levels]
+    operator_cache.prefetch(meshes, solver)  # missing levels: shared out with concurrent processes
     g = np.stack([exchange_gains(exchange_operators(m, solver), *params) for m in meshes])
     return g, np.array([m.size for m in meshes])
 
