@@ -108,10 +108,13 @@ def test_estimators_agree_between_paths(data, order, monkeypatch) -> None:
 def test_numpy_path_keeps_the_stored_fingerprint_and_compiled_path_is_within_1e12(monkeypatch) -> None:
     """The numpy path is the pre-kernel arithmetic, bit for bit (the ``lpsd`` fingerprint as it
     was stored before the compiled kernels, below); the compiled path is the stored fingerprint
-    now and agrees with the numpy path to 1e-12 relative, values and dy."""
-    from tests.regression.snapshot import REF, _h
+    now (on a numeric platform with a fingerprint record: the compiled kernels' last bits depend
+    on the CPU, tests/numeric_platform.py) and agrees with the numpy path to 1e-12 relative,
+    values and dy, everywhere."""
+    from tests.regression.snapshot import REF, _h, stored_fingerprints
 
-    stored = json.loads(REF.read_text())["lpsd"]
+    here = stored_fingerprints()
+    stored = json.loads(REF.read_text())["lpsd"]  # the numpy path and f: the same bits on every platform seen
     before_kernels = "c0e3866d56ba011b45d41fae91a04758a77d3823db2448290527852cf4abe69e"  # y hash, numpy path
     wn = lp.noise.white(fs=10.0, nsecs=2000.0, sigma=1.0, units="m", seed=7, name="wn")
     monkeypatch.setattr(_lpsd_kernel, "_USE_NUMBA", False)
@@ -119,7 +122,9 @@ def test_numpy_path_keeps_the_stored_fingerprint_and_compiled_path_is_within_1e1
     assert _h(ref.y) == before_kernels and _h(ref.f) == stored["f"]
     monkeypatch.setattr(_lpsd_kernel, "_USE_NUMBA", True)
     new = wn.lpsd()
-    assert new.history.node.id == stored["id"] and _h(new.y) == stored["y"]
+    assert new.history.node.id == stored["id"]
+    if here is not None:
+        assert _h(new.y) == here["lpsd"]["y"]
     np.testing.assert_array_equal(np.asarray(new.f), np.asarray(ref.f))
     np.testing.assert_allclose(np.asarray(new.y), np.asarray(ref.y), rtol=1e-12, atol=0)
     np.testing.assert_allclose(np.asarray(new.dy), np.asarray(ref.dy), rtol=1e-12, atol=0)

@@ -6,6 +6,13 @@ The fingerprints were written *before* the module split of issue 10, from commit
 they are an independent record of what the code computed then, not a copy of what it computes
 now. Each fingerprint is the SHA-256 of the float64/complex128 bytes of an array, plus the
 history node id where the result is an analysis object.
+
+Bits depend on the numeric platform (:mod:`tests.numeric_platform`: the CPU's SIMD paths in
+numpy and numba), so the fingerprints are kept per platform: ``regression_fingerprints.json``
+for the platform of the original record, ``regression_fingerprints/<platform>.json`` for
+others, each written by ``--write`` on that platform from a commit whose results matched the
+original record on its platform (the AVX-512 Zen 5 record: main at 8e8905e). A platform
+without a record has nothing to compare bits with, and its test is skipped with that reason.
 """
 
 from __future__ import annotations
@@ -18,7 +25,23 @@ from typing import Any
 
 import numpy as np
 
-REF = Path(__file__).resolve().parents[1] / "data" / "regression_fingerprints.json"
+DATA = Path(__file__).resolve().parents[1] / "data"
+REF = DATA / "regression_fingerprints.json"
+
+
+def reference_file() -> Path:
+    """The fingerprint record of this process's numeric platform (it may not exist yet)."""
+    from tests import numeric_platform
+
+    if numeric_platform.is_reference():
+        return REF
+    return DATA / "regression_fingerprints" / (numeric_platform.key().replace(" ", "-") + ".json")
+
+
+def stored_fingerprints() -> dict[str, Any] | None:
+    """This platform's stored fingerprints, or None if it has no record."""
+    path = reference_file()
+    return json.loads(path.read_text()) if path.is_file() else None
 
 
 def _h(arr: Any) -> str:
@@ -63,7 +86,9 @@ def fingerprints() -> dict[str, Any]:
 if __name__ == "__main__":
     fp = fingerprints()
     if "--write" in sys.argv:
-        REF.write_text(json.dumps(fp, indent=1, sort_keys=True) + "\n")
-        print(f"wrote {REF}")
+        out = reference_file()
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(fp, indent=1, sort_keys=True) + "\n")
+        print(f"wrote {out}")
     else:
         print(json.dumps(fp, indent=1, sort_keys=True))
