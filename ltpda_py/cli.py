@@ -64,7 +64,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     with precompiled(declared_kernels(args.pipeline) if Path(args.pipeline).is_file() else ()):
         out = run_pipeline(args.pipeline, settings, args.out, store=store)
     if store is not None:
-        print(f"cache {args.cache}: {store.hits} results read, {store.misses} computed")
+        if store.run_hits:
+            print(f"cache {args.cache}: the results of an identical earlier run were read (verified)")
+        else:
+            print(f"cache {args.cache}: {store.hits} results read, {store.misses} computed")
     print(f"saved {len(out['results'])} objects with history to {out['file']}")
     for fig in out["figures"]:
         print(f"figure: {fig}")

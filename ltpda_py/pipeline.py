@@ -137,7 +137,11 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
     """Run a pipeline and save everything it returns to ``outdir/results.nc``.
 
     ``store`` (e.g. an :class:`ltpda_py.exec.ResultCache`) is consulted by every recorded call
-    of the run: results computed before are read instead of recomputed. ``figures=False``
+    of the run: results computed before are read instead of recomputed. A store that also keeps
+    whole runs (``run_token``, ``lookup_run``, ``keep_run``) is asked first for the verified
+    results file of an identical earlier run (same pipeline code, library code, versions and
+    settings); a run is computed, and then kept, only when there is none. A run that draws a
+    seed from OS entropy is not kept (it is not repeatable from its settings). ``figures=False``
     skips the pipeline's ``figures()`` (e.g. for the members of a large sweep).
 
     Returns
@@ -153,8 +157,16 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
         raise TypeError(f"--set: unknown pipeline parameter(s) {unknown}; the pipeline takes {known}")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    runs = store if store is not None and callable(getattr(store, "lookup_run", None)) else None
+    token = runs.run_token(path, settings) if runs is not None else None
+    results = runs.lookup_run(token, outdir / "results.nc") if runs is not None else None
+    if results is not None:
+        log.info("pipeline %s: results of an identical earlier run read from the cache", Path(path).name)
+        return _finish(module, path, results, outdir / "results.nc", outdir, figures)
+    from .core.normalize import seeds_drawn
     from .core.registry import set_result_store
 
+    drawn = seeds_drawn()
     previous = set_result_store(store) if store is not None else None
     log.info("pipeline %s: running with %s", Path(path).name, settings or "its defaults")
     try:
@@ -181,6 +193,18 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
         results = _collection(objs, name=Path(path).stem)
     log.info("pipeline %s: saving %d objects to %s", Path(path).name, len(results), outdir / "results.nc")
     file = save(results, outdir / "results.nc")
+    if runs is not None:
+        if seeds_drawn() == drawn:
+            runs.keep_run(token, file, results)
+        else:
+            log.info("pipeline %s: a seed was drawn from OS entropy; the run is not kept in the cache",
+                     Path(path).name)
+    return _finish(module, path, results, file, outdir, figures)
+
+
+def _finish(module: ModuleType, path: str | Path, results: Collection, file: Path, outdir: Path,
+            figures: bool) -> dict[str, Any]:
+    """Figures and summary of a run's (saved) results."""
     try:
         figs = list(module.figures(results, outdir)) \
             if figures and callable(getattr(module, "figures", None)) else []

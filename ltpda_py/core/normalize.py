@@ -48,9 +48,20 @@ def finite_float(argument: str):
     return check
 
 
+_SEEDS_DRAWN = 0
+
+
+def seeds_drawn() -> int:
+    """How many seeds :func:`seed_arg` has drawn from OS entropy in this process (a run that
+    draws one is not repeatable from its settings, so the result cache does not keep it)."""
+    return _SEEDS_DRAWN
+
+
 def seed_arg(value: Any) -> int:
     """A seed: given ints are kept; ``None`` draws 128 bits of OS entropy (recorded)."""
     if value is None:
+        global _SEEDS_DRAWN
+        _SEEDS_DRAWN += 1
         return int(np.random.SeedSequence().entropy)
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ShapeError(f"seed: expected a non-negative integer or None, got {value!r}")

@@ -8,13 +8,23 @@ atomic (temporary file + rename), so concurrent writers from several processes a
 last rename wins and every version is a complete, valid file of the same computation. The
 cache is size-bounded: after a write, the least recently used entries are evicted until the
 total is below ``max_bytes``.
+
+Besides node results, the cache keeps whole pipeline runs (what a second run of the same sweep
+member, or of the same ``ltpda run``, needs): the run's saved results file, stored under its
+SHA-256 (``runs/``), and an index from the run's full specification (:mod:`.runkey`: the
+pipeline's code, the library's code, versions, settings) to that file and to the node ids of
+the objects in it (``index/``). Reading a run checks the index's specification, the file's
+SHA-256, every hash inside the file and the node ids; anything else is dropped and the run is
+recomputed.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -51,9 +61,12 @@ class ResultCache:
         self.min_seconds = float(min_seconds)
         self.hits = 0
         self.misses = 0
+        self.run_hits = 0
+        self.run_misses = 0
 
     def __repr__(self) -> str:
-        return f"<ResultCache {self.root} ({len(self._entries())} entries, hits {self.hits}, misses {self.misses})>"
+        return (f"<ResultCache {self.root} ({len(self._entries())} entries, hits {self.hits}, misses {self.misses}, "
+                f"runs {self.run_hits} hits, {self.run_misses} misses)>")
 
     def path(self, node_id: str) -> Path:
         """File of the entry for ``node_id``."""
@@ -126,8 +139,103 @@ class ResultCache:
                 is not None and result.history.selector is None:
             self.put(result)
 
+    # whole pipeline runs: the run-store protocol of ltpda_py.pipeline.run_pipeline ----------
+    def run_token(self, pipeline: str | os.PathLike[str], settings: Mapping[str, Any]) -> tuple[str, dict] | None:
+        """``(key, specification)`` of running ``pipeline`` with ``settings`` here
+        (:func:`ltpda_py.exec.runkey.run_spec`), or None when the run cannot be pinned down."""
+        from .runkey import run_key, run_spec
+
+        spec = run_spec(pipeline, settings)
+        return None if spec is None else (run_key(spec), spec)
+
+    def _index_path(self, key: str) -> Path:
+        return self.root / "index" / key[:2] / f"{key}.json"
+
+    def _run_path(self, sha: str) -> Path:
+        if not isinstance(sha, str) or len(sha) != 64 or any(c not in "0123456789abcdef" for c in sha):
+            raise ValueError(f"expected a SHA-256, got {sha!r}")
+        return self.root / "runs" / sha[:2] / f"{sha}.nc"
+
+    def lookup_run(self, token: tuple[str, dict] | None, dest: str | os.PathLike[str]) -> Any | None:
+        """The results of an earlier identical run, written (byte for byte) to ``dest`` and
+        read back verified; None on a miss (nothing is left at ``dest`` then).
+
+        Checked in turn: the index entry's specification equals ``token``'s; the results
+        file's SHA-256 is the one indexed; every hash inside the file (``lp.load``); the names
+        and node ids of its objects are the indexed ones. A failed check deletes the entry.
+        """
+        if token is None:
+            self.run_misses += 1
+            return None
+        key, spec = token
+        ipath = self._index_path(key)
+        try:
+            entry = json.loads(ipath.read_text())
+            sha, objects, stored_spec = entry["sha256"], entry["objects"], entry["spec"]
+            rpath = self._run_path(sha)
+        except FileNotFoundError:
+            self.run_misses += 1
+            return None
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            return self._drop_run(ipath, None, f"unreadable index entry ({exc})")
+        if stored_spec != json.loads(json.dumps(spec)):
+            return self._drop_run(ipath, None, "index entry of another specification")
+        try:
+            data = rpath.read_bytes()
+        except OSError:  # evicted (or never completed): the index entry is stale
+            return self._drop_run(ipath, None, "results file missing")
+        if hashlib.sha256(data).hexdigest() != sha:
+            return self._drop_run(ipath, rpath, "results file does not match its SHA-256")
+        dest = Path(dest)
+        _write_atomic(dest, data)
+        try:
+            obj = load(dest)
+        except FileInUseError:  # pragma: no cover - dest is this run's own file
+            dest.unlink(missing_ok=True)
+            self.run_misses += 1
+            return None
+        except (LtpdaError, OSError, KeyError, ValueError) as exc:
+            dest.unlink(missing_ok=True)
+            return self._drop_run(ipath, rpath, str(exc))
+        if _object_ids(obj) != objects:
+            dest.unlink(missing_ok=True)
+            return self._drop_run(ipath, rpath, "results file holds other objects than indexed")
+        for path in (rpath, ipath):
+            try:
+                os.utime(path)  # recently used
+            except OSError:  # pragma: no cover - a concurrent eviction; the run is already read
+                pass
+        self.run_hits += 1
+        return obj
+
+    def _drop_run(self, ipath: Path, rpath: Path | None, why: str) -> None:
+        log.warning("cache run entry %s dropped: %s", ipath.stem[:12], why)
+        ipath.unlink(missing_ok=True)
+        if rpath is not None:
+            rpath.unlink(missing_ok=True)
+        self.run_misses += 1
+        return None
+
+    def keep_run(self, token: tuple[str, dict] | None, file: str | os.PathLike[str], results: Any) -> Path | None:
+        """Keep a run: a copy of its saved results ``file`` under the file's SHA-256, and an
+        index entry from the run's specification to it; returns the index entry's file."""
+        if token is None:
+            return None
+        key, spec = token
+        data = Path(file).read_bytes()
+        sha = hashlib.sha256(data).hexdigest()
+        rpath = self._run_path(sha)
+        if not rpath.is_file():
+            _write_atomic(rpath, data)
+        entry = {"spec": spec, "sha256": sha, "objects": _object_ids(results), "bytes": len(data)}
+        ipath = self._index_path(key)
+        _write_atomic(ipath, json.dumps(entry, sort_keys=True).encode())
+        self.evict()
+        return ipath
+
     def _entries(self) -> list[Path]:
-        return [p for p in self.root.glob("??/*.nc") if not p.name.startswith(".")]
+        return [p for pattern in ("??/*.nc", "runs/??/*.nc") for p in self.root.glob(pattern)
+                if not p.name.startswith(".")]
 
     def size(self) -> int:
         """Bytes in the cache now."""
@@ -159,9 +267,30 @@ class ResultCache:
         return removed
 
     def clear(self) -> None:
-        """Remove every entry."""
-        for p in self._entries():
+        """Remove every entry (node results, runs and the run index)."""
+        for p in [*self._entries(), *self.root.glob("index/??/*.json")]:
             p.unlink(missing_ok=True)
+
+
+def _object_ids(results: Any) -> list[list[Any]]:
+    """``[name, node id, selector]`` of every object of a results Collection."""
+    out = []
+    for name in results.names:
+        h = results[name].history
+        out.append([name, h.node.id, None if h.selector is None else repr(h.selector)])
+    return out
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to a private temporary file beside ``path``, then rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".put.", suffix=path.suffix)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
 
 
 class using_cache:

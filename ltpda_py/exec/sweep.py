@@ -149,7 +149,8 @@ def _run_member(task: dict[str, Any]) -> dict[str, Any]:
                              keywords=["sweep", member],
                              description=json.dumps(task["flat"], sort_keys=True, default=float))
     return {"file": str(out["file"]), "summary": json.loads(json.dumps(out["summary"], default=float)),
-            "payloads": payloads, "cache": None if store is None else {"hits": store.hits, "misses": store.misses}}
+            "payloads": payloads, "cache": None if store is None else {
+                "run": "hit" if store.run_hits else "miss", "hits": store.hits, "misses": store.misses}}
 
 
 @operation("exec.sweep_table", 1, public_path="lp.exec.sweep_table", multi_output=True)
@@ -270,9 +271,13 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
     member_figures : bool
         Let every member write the pipeline's figures into its folder (default True).
     cache : ResultCache, str or Path, optional
-        Result-cache folder shared by the members (a second run of the same sweep reads
-        every expensive result from it); each member's cache hits and misses are listed in
-        ``out/sweep.json``.
+        Result-cache folder shared by the members. Each member run is kept whole (its results
+        file, indexed by the member's full specification: pipeline and library code, versions,
+        settings), so a second run of the same sweep reads every member's verified results
+        instead of running it; a member that is not there runs with the node-level cache
+        (results that took at least the cache's ``min_seconds``). ``out/sweep.json`` lists for
+        each member whether the run came from the cache (``"run": "hit"``) and its node hits
+        and misses.
 
     Returns
     -------

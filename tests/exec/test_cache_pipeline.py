@@ -27,17 +27,24 @@ def test_recorded_calls_read_the_cache():
 
 
 def test_second_pipeline_run_comes_from_the_cache(tmp_path, tiny_pipeline):
+    import shutil
+
     c = ResultCache(tmp_path / "cache", min_seconds=0.0)
     first = run_pipeline(tiny_pipeline, {"sigma": 2.0}, tmp_path / "a", store=c)
     n_first = c.hits
+    shutil.rmtree(tmp_path / "cache" / "index")  # no whole run to read: the nodes are read one by one
     second = run_pipeline(tiny_pipeline, {"sigma": 2.0}, tmp_path / "b", store=c)
-    assert n_first == 0 and c.hits > 0
-    for key in first["results"].names:
-        x, y = first["results"][key], second["results"][key]
-        assert x.history.node.id == y.history.node.id
-        for name, arr in x._data_arrays().items():
-            np.testing.assert_array_equal(arr, y._data_arrays()[name])
+    assert n_first == 0 and c.hits > 0 and c.run_hits == 0
+    third = run_pipeline(tiny_pipeline, {"sigma": 2.0}, tmp_path / "c", store=c)  # the whole run is read
+    assert c.run_hits == 1
+    for other in (second, third):
+        for key in first["results"].names:
+            x, y = first["results"][key], other["results"][key]
+            assert x.history.node.id == y.history.node.id
+            for name, arr in x._data_arrays().items():
+                np.testing.assert_array_equal(arr, y._data_arrays()[name])
     assert main(["replay", str(tmp_path / "b" / "results.nc")]) == 0
+    assert main(["replay", str(tmp_path / "c" / "results.nc")]) == 0
 
 
 def test_cli_run_and_replay_with_cache(tmp_path, tiny_pipeline, capsys):
