@@ -8,8 +8,16 @@
    or ``--db URL``, e.g. PostgreSQL); each member is then found by its parameters — the heater
    amplitude (an argument of ``lpf.heater_inputs``) and the EH emissivity (of
    ``lpf.force_block``) — and only that member, and the stored value equals the serial one.
-3. A second run of the same sweep with the same result cache reads the expensive results from
-   it (every member has cache hits, nothing new is computed to keep) and gives the same bits.
+3. A second run of the same sweep with the same result cache is served from it: every member's
+   run is read whole (its verified results file, found by the member's full specification), no
+   member's pipeline runs, nothing new is written to the cache, and the table has the same bits
+   (check 4).
+
+The first (Dask) run keeps one results file per member in the cache and only the node results
+that took at least ``--min-seconds`` (default: the cache's 0.05 s); ``--node-cache-only
+--min-seconds 0`` is the cache of session 4 (every recorded result, no whole runs) for
+comparison. Wall times, the driver's CPU time and the Dask workers' CPU time of each phase are
+printed, with the load average.
 
 Each check prints PASS or FAIL; the exit status is 0 only when all pass. The members write no
 figures (``member_figures=False``) to keep the run short; the rest is the pipeline as it is.
@@ -42,8 +50,10 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=14)
     ap.add_argument("--db", help="repository database URL (default: SQLite in a temporary folder)")
     ap.add_argument("--scheduler", help="Dask scheduler address (default: a 2-worker LocalCluster)")
-    ap.add_argument("--min-seconds", type=float, default=0.0,
-                    help="cache only results that took this long (default 0: every recorded result)")
+    ap.add_argument("--min-seconds", type=float, default=None,
+                    help="node results kept only if they took this long (default: the cache's 0.05 s)")
+    ap.add_argument("--node-cache-only", action="store_true",
+                    help="no whole runs in the cache (session 4's cache; with --min-seconds 0: every node)")
     ap.add_argument("--submit-all", action="store_true",
                     help="submit all 65 results of every member (default: the tabulated ones and F_x)")
     args = ap.parse_args()
@@ -66,18 +76,29 @@ def main() -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        t = time.perf_counter()
+        t_chain = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         serial = sweep(PIPELINE, out=tmp / "serial", **kw)
-        t_serial = time.perf_counter() - t
-        print(f"serial sweep: {args.members} members ({base}) in {t_serial:.1f} s", flush=True)
+        t_serial, c_serial = time.perf_counter() - t, time.process_time() - c
+        print(f"serial sweep: {args.members} members ({base}) in {t_serial:.1f} s, {c_serial:.1f} s CPU; "
+              f"load {os.getloadavg()[0]:.1f}", flush=True)
         repo = Repository(tmp / "repo", url=args.db)
-        cache = ResultCache(tmp / "cache", min_seconds=args.min_seconds)
+        cache = ResultCache(tmp / "cache", runs=not args.node_cache_only,
+                            **({} if args.min_seconds is None else {"min_seconds": args.min_seconds}))
         with DaskExecutor(args.scheduler, n_workers=2) as ex:
-            t = time.perf_counter()
+
+            def worker_cpu() -> float:
+                return sum(ex.client.run(time.process_time).values())
+
+            t, c, w = time.perf_counter(), time.process_time(), worker_cpu()
             dask = sweep(PIPELINE, out=tmp / "dask", executor=ex, repository=repo, cache=cache,
                          submit=None if args.submit_all else [*KEYS, "F_x"], **kw)
-            t_dask = time.perf_counter() - t
-            print(f"Dask sweep ({ex!r}), submitting to {repo!r}, filling the cache: {t_dask:.1f} s", flush=True)
+            t_dask, c_dask, w_dask = time.perf_counter() - t, time.process_time() - c, worker_cpu() - w
+            runs_kept = len(list((tmp / "cache").glob("runs/*/*.nc")))
+            nodes_kept = len(list((tmp / "cache").glob("??/*.nc")))
+            print(f"Dask sweep ({ex!r}), submitting to {repo!r}, filling the cache ({runs_kept} runs, "
+                  f"{nodes_kept} node results kept): {t_dask:.1f} s, CPU {c_dask:.1f} s driver + {w_dask:.1f} s "
+                  f"workers; load {os.getloadavg()[0]:.1f}", flush=True)
             check(f"Dask table == serial table, bit for bit, same history id ({len(serial.names)} columns)",
                   same(dask, serial))
 
@@ -97,21 +118,29 @@ def main() -> int:
                   f"({len(repo)} objects stored; {1e3 * t_search / args.members:.1f} ms per member: search + "
                   f"retrieve + verify)", found_ok == args.members)
 
-            entries = len(list((tmp / "cache").rglob("*.nc")))
-            t = time.perf_counter()
+            entries = sorted(p.relative_to(tmp / "cache") for p in (tmp / "cache").rglob("*") if p.is_file())
+            t, c, w = time.perf_counter(), time.process_time(), worker_cpu()
             again = sweep(PIPELINE, out=tmp / "again", executor=ex, cache=cache, **kw)
-            t_again = time.perf_counter() - t
+            t_again, c_again, w_again = time.perf_counter() - t, time.process_time() - c, worker_cpu() - w
+        t_chain = time.perf_counter() - t_chain
         stats = [m["cache"] for m in json.loads((tmp / "again" / "sweep.json").read_text())["members"]]
-        n_hits = sum(c["hits"] for c in stats)
-        print(f"second run of the same sweep with the cache: {t_again:.1f} s", flush=True)
-        check(f"second run from the cache: every member had hits ({n_hits} in all, "
-              f"{sum(c['misses'] for c in stats)} misses: cheap steps are recomputed), "
-              f"no new cache entries ({entries})",
-              all(c["hits"] > 0 for c in stats) and len(list((tmp / "cache").rglob("*.nc"))) == entries)
+        n_runs = sum(c["run"] == "hit" for c in stats)
+        print(f"second run of the same sweep with the cache: {t_again:.1f} s, CPU {c_again:.1f} s driver + "
+              f"{w_again:.1f} s workers; load {os.getloadavg()[0]:.1f}", flush=True)
+        new = sorted(p.relative_to(tmp / "cache") for p in (tmp / "cache").rglob("*") if p.is_file())
+        if args.node_cache_only:
+            check(f"second run from the cache: every member had node hits ({sum(c['hits'] for c in stats)} in all, "
+                  f"{sum(c['misses'] for c in stats)} misses), no new cache entries ({len(entries)})",
+                  all(c["hits"] > 0 for c in stats) and new == entries)
+        else:
+            check(f"second run from the cache: {n_runs}/{args.members} member runs read whole (verified), "
+                  f"{sum(c['hits'] + c['misses'] for c in stats)} node look-ups, no new cache entries "
+                  f"({len(entries)} files)", n_runs == args.members and new == entries)
         check("second run == serial table, bit for bit, same history id", same(again, serial))
         repo.close()
     print(f"times: serial {t_serial:.1f} s, Dask {t_dask:.1f} s ({t_serial / t_dask:.2f}x, with repository "
-          f"submits and cache writes), cached rerun on Dask {t_again:.1f} s ({t_serial / t_again:.2f}x serial)")
+          f"submits and cache writes), repository checks {t_search:.1f} s, cached rerun on Dask {t_again:.1f} s "
+          f"({t_serial / t_again:.2f}x serial); whole chain {t_chain:.1f} s")
     print(f"load average after: {os.getloadavg()}")
     ok = all(c for _, c in checks)
     print("ALL CHECKS PASS" if ok else "SOME CHECKS FAILED")

@@ -50,15 +50,19 @@ class ResultCache:
         Serial replay and pipelines store only results that took at least this long to
         compute (default 0.05 s): reading a verified file costs more than redoing cheap
         arithmetic. Parallel executors store every result (the cache is their transport).
+    runs : bool
+        Also keep and read whole pipeline runs (default True; see :meth:`lookup_run`).
     """
 
-    def __init__(self, root: str | os.PathLike[str], max_bytes: int = 10 * 2**30, min_seconds: float = 0.05) -> None:
+    def __init__(self, root: str | os.PathLike[str], max_bytes: int = 10 * 2**30, min_seconds: float = 0.05,
+                 runs: bool = True) -> None:
         if int(max_bytes) <= 0:
             raise ValueError(f"max_bytes: expected a positive size in bytes, got {max_bytes!r}")
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
         self.max_bytes = int(max_bytes)
         self.min_seconds = float(min_seconds)
+        self.runs = bool(runs)
         self.hits = 0
         self.misses = 0
         self.run_hits = 0
@@ -145,7 +149,7 @@ class ResultCache:
         (:func:`ltpda_py.exec.runkey.run_spec`), or None when the run cannot be pinned down."""
         from .runkey import run_key, run_spec
 
-        spec = run_spec(pipeline, settings)
+        spec = run_spec(pipeline, settings) if self.runs else None
         return None if spec is None else (run_key(spec), spec)
 
     def _index_path(self, key: str) -> Path:

@@ -290,7 +290,7 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
     out.mkdir(parents=True, exist_ok=True)
     if cache is not None and not isinstance(cache, ResultCache):
         cache = ResultCache(cache)
-    spec = (str(cache.root.resolve()), cache.max_bytes, cache.min_seconds) if cache is not None else None
+    spec = (str(cache.root.resolve()), cache.max_bytes, cache.min_seconds, cache.runs) if cache is not None else None
     repo_spec = None if repository is None else (str(Path(repository.root).resolve()), repository.url)
     tasks = [{"pipeline": str(Path(pipeline).resolve()), "settings": _merge(base_nested, _nest(s)), "flat": s,
               "outdir": str(out / f"member_{i:04d}"), "cache": spec, "keys": None if keys is None else list(keys),

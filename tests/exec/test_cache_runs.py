@@ -219,21 +219,36 @@ for rep in range(3):
 """
 
 
-def test_concurrent_runs_share_the_cache_safely(tmp_path, counted):
+def _writers(tmp_path: Path, counted: Path, tag: str) -> None:
     procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(tmp_path / "c"), str(counted.parent),
-                               str(tmp_path / f"w{i}")], cwd=REPO, stderr=subprocess.PIPE, text=True)
+                               str(tmp_path / f"{tag}{i}")], cwd=REPO, stderr=subprocess.PIPE, text=True)
              for i in range(3)]
     errs = [p.communicate(timeout=600)[1] for p in procs]
     assert all(p.returncode == 0 for p in procs), errs
-    c = ResultCache(tmp_path / "c")
-    for sigma in (1.0, 2.0):
-        ref = run_pipeline(counted, {"sigma": sigma, "nsecs": 2000.0}, tmp_path / f"ref{sigma}")["results"]
-        got = c.lookup_run(c.run_token(counted, {"sigma": sigma, "nsecs": 2000.0}), tmp_path / f"got{sigma}.nc")
-        assert got is not None and same(got, ref)
-        for i in range(3):
-            for rep in range(3):
-                assert same(lp.load(tmp_path / f"w{i}" / f"{rep}_{sigma}" / "results.nc"), ref)
-    assert not [p for p in (tmp_path / "c").rglob("*") if p.is_file() and p.name.startswith(".")]
+
+
+def test_concurrent_runs_share_the_cache_safely_also_over_damaged_entries(tmp_path, counted):
+    refs = {sigma: run_pipeline(counted, {"sigma": sigma, "nsecs": 2000.0}, tmp_path / f"ref{sigma}")["results"]
+            for sigma in (1.0, 2.0)}
+
+    def all_valid(tag: str) -> None:
+        c = ResultCache(tmp_path / "c")
+        for sigma, ref in refs.items():
+            got = c.lookup_run(c.run_token(counted, {"sigma": sigma, "nsecs": 2000.0}), tmp_path / f"got{sigma}.nc")
+            assert got is not None and same(got, ref)
+            for i in range(3):
+                for rep in range(3):
+                    assert same(lp.load(tmp_path / f"{tag}{i}" / f"{rep}_{sigma}" / "results.nc"), ref)
+        assert not [p for p in (tmp_path / "c").rglob("*") if p.is_file() and p.name.startswith(".")]
+
+    _writers(tmp_path, counted, "w")  # three processes fill the same entries at once
+    all_valid("w")
+    for rpath in (tmp_path / "c").glob("runs/*/*.nc"):  # damage every results file, then run again at once
+        data = bytearray(rpath.read_bytes())
+        data[-100] ^= 0xFF
+        rpath.write_bytes(bytes(data))
+    _writers(tmp_path, counted, "d")
+    all_valid("d")
 
 
 def test_second_sweep_is_served_whole_from_the_cache(tmp_path, counted):

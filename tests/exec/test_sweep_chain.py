@@ -36,7 +36,7 @@ def test_eh1_sweep_on_dask_repository_and_cache(tmp_path, dask_executor):
           "member_figures": False, "plot": False, "name": "eh1mc"}
     serial = sweep(EH1, out=tmp_path / "serial", **kw)
     repo = Repository(tmp_path / "repo")
-    cache = ResultCache(tmp_path / "cache", min_seconds=0.0)
+    cache = ResultCache(tmp_path / "cache")
     dask = sweep(EH1, out=tmp_path / "dask", executor=dask_executor, repository=repo,
                  submit=["snr_a_x", "P_for_snr", "F_x"], cache=cache, **kw)
     # 1. the same bits as serial execution: every column and the whole history
@@ -57,14 +57,19 @@ def test_eh1_sweep_on_dask_repository_and_cache(tmp_path, dask_executor):
         assert json.loads(found[0].description) == s
         snr = repo.get(next(e.id for e in found if e.name == "snr_a_x"))
         assert float(snr.value) == serial["snr_a_x"].value[i]
-    # 3. a second run of the same sweep comes from the cache, with the same bits
-    entries = len(list((tmp_path / "cache").rglob("*.nc")))
+    # 3. a second run of the same sweep comes from the cache, with the same bits: every member's
+    #    run is read whole (its verified results file), none is computed
+    entries = sorted(p for p in (tmp_path / "cache").rglob("*") if p.is_file())
+    assert len(list((tmp_path / "cache").glob("runs/*/*.nc"))) == 3
     again = sweep(EH1, out=tmp_path / "again", executor=dask_executor, cache=cache, **kw)
     stats = [m["cache"] for m in json.loads((tmp_path / "again" / "sweep.json").read_text())["members"]]
     first = [m["cache"] for m in json.loads((tmp_path / "dask" / "sweep.json").read_text())["members"]]
-    # (the first run already shares what does not vary, e.g. the thermal model, between members)
-    assert all(b["hits"] > a["hits"] and b["misses"] < a["misses"] for a, b in zip(first, stats))
-    assert len(list((tmp_path / "cache").rglob("*.nc"))) == entries  # nothing new was computed to keep
+    assert [a["run"] for a in first] == ["miss"] * 3 and [b["run"] for b in stats] == ["hit"] * 3
+    assert all(b["hits"] == b["misses"] == 0 for b in stats)  # no node was looked up, none computed
+    assert sorted(p for p in (tmp_path / "cache").rglob("*") if p.is_file()) == entries  # nothing new to keep
+    again_member = lp.load(tmp_path / "again" / "member_0001" / "results.nc")
+    for key in ("F_x", "tau_z_RM", "T_EH+X_00", "asd_a_x"):
+        assert again_member[key].y.tobytes() == twin[key].y.tobytes(), key
     for key in serial.names:
         assert again[key].value.tobytes() == serial[key].value.tobytes(), key
     assert again.history.node.id == serial.history.node.id
