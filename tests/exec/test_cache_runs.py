@@ -27,8 +27,8 @@ import ltpda_py as lp
 import helper_mod
 
 def run(sigma=1.0, seed=1, nsecs=200.0):
-    counter = Path(__file__).with_suffix(".count")
-    counter.write_text(str(int(counter.read_text() if counter.exists() else 0) + 1))
+    with open(Path(__file__).with_suffix(".count"), "a") as counter:  # one line per run (appends of
+        counter.write("run\\n")                                       # concurrent runs do not mix)
     n = lp.noise.white(fs=10.0, nsecs=nsecs, sigma=sigma * helper_mod.SCALE, seed=seed, units='m', name='n')
     return {'n': n, 'p': n.psd(nfft=100), 'rms': n.rms()}
 """
@@ -48,7 +48,7 @@ def counted(tmp_path, monkeypatch):
 
 def runs(path: Path) -> int:
     c = path.with_suffix(".count")
-    return int(c.read_text()) if c.exists() else 0
+    return len(c.read_text().splitlines()) if c.exists() else 0
 
 
 def same(a, b) -> bool:
@@ -219,6 +219,22 @@ for rep in range(3):
 """
 
 
+READER = """
+import json, sys
+sys.path.insert(0, sys.argv[2])
+from ltpda_py.exec import ResultCache
+c = ResultCache(sys.argv[1])
+token = c.run_token(sys.argv[2] + '/counted.py', {'sigma': float(sys.argv[3]), 'nsecs': 2000.0})
+if c.lookup_run(token, sys.argv[4]) is None:
+    kept = [json.loads(p.read_text())['spec'] for p in c.root.glob('index/*/*.json')]
+    ours = json.loads(json.dumps(token[1]))
+    sys.exit(f"not found; parts differing from the {len(kept)} kept entries: "
+             f"{[sorted(k for k in ours if ours[k] != e.get(k)) for e in kept]}; ours: "
+             f"{ {k: ours[k] for k in ('blas', 'library', 'settings')} }; kept: "
+             f"{[{k: e.get(k) for k in ('blas', 'library', 'settings')} for e in kept]}")
+"""
+
+
 def _writers(tmp_path: Path, counted: Path, tag: str) -> None:
     procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(tmp_path / "c"), str(counted.parent),
                                str(tmp_path / f"{tag}{i}")], cwd=REPO, stderr=subprocess.PIPE, text=True)
@@ -232,10 +248,15 @@ def test_concurrent_runs_share_the_cache_safely_also_over_damaged_entries(tmp_pa
             for sigma in (1.0, 2.0)}
 
     def all_valid(tag: str) -> None:
-        c = ResultCache(tmp_path / "c")
         for sigma, ref in refs.items():
-            got = c.lookup_run(c.run_token(counted, {"sigma": sigma, "nsecs": 2000.0}), tmp_path / f"got{sigma}.nc")
-            assert got is not None and same(got, ref)
+            # looked up by a fresh process, as a later run would (not by this test process, whose
+            # BLAS and module state earlier tests may have touched); on a miss it says which part
+            # of the run's specification differs from the kept entries
+            dest = tmp_path / f"got_{tag}_{sigma}.nc"
+            p = subprocess.run([sys.executable, "-c", READER, str(tmp_path / "c"), str(counted.parent), str(sigma),
+                                str(dest)], cwd=REPO, capture_output=True, text=True, timeout=600)
+            assert p.returncode == 0, p.stdout + p.stderr
+            assert same(lp.load(dest), ref)
             for i in range(3):
                 for rep in range(3):
                     assert same(lp.load(tmp_path / f"{tag}{i}" / f"{rep}_{sigma}" / "results.nc"), ref)
