@@ -25,6 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
+# the on-disk exchange-operator store (lpf/exchange/operator_cache.py) is off unless the caller
+# sets LTPDA_OPERATOR_CACHE: what is timed here is the computation, not a read of stored operators
+os.environ.setdefault("LTPDA_OPERATOR_CACHE", "off")
+
 
 def _clear_caches() -> None:
     """Forget in-process caches of gains and exchange operators (cold timings)."""

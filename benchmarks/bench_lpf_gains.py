@@ -45,6 +45,11 @@ import numpy as np
 from ltpda_py.lpf import exchange
 from ltpda_py.lpf.geometry import Geometry
 
+# the on-disk exchange-operator store (lpf/exchange/operator_cache.py) is off unless the caller
+# sets LTPDA_OPERATOR_CACHE: what is timed here is the computation, not a read of stored operators
+# (child processes inherit it)
+os.environ.setdefault("LTPDA_OPERATOR_CACHE", "off")
+
 
 def _cold(fn, *a, **k):
     exchange.exchange_operators.cache_clear()
