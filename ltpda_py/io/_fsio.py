@@ -13,6 +13,13 @@ previous file stays as it was.
   the same target removes such files: only names of exactly that pattern for that target,
   only regular files, and only those no live writer holds (each writer keeps an exclusive
   ``flock`` on its temporary file until it is renamed).
+* Speed (Linux, large writes only; neither changes a byte of the file): the blocks of each
+  write of at least 1 MiB are reserved first with ``fallocate(FALLOC_FL_KEEP_SIZE)``, one
+  extent instead of page-by-page allocation (on ext4 it also spares the rename its forced
+  allocation); and a replaced file of at least 1 MiB is released on a background thread: it
+  is held open across the rename and closed there, so the kernel frees its blocks and pages
+  off the caller's path. Measured on ext4 for 80 MB (docs/performance.md): 52 ms to 21 ms.
+  A file system without ``fallocate`` simply writes as before.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ import os
 import re
 import stat
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -113,6 +121,7 @@ def atomic_file(target: Path) -> Iterator[Callable[[int, Any], None]]:
     def write_at(offset: int, data: Any) -> None:
         os.lseek(fd, offset, os.SEEK_SET)
         view = memoryview(data).cast("B")
+        _reserve(fd, offset, view.nbytes)
         while view.nbytes:
             written = os.write(fd, view)
             if written <= 0:  # pragma: no cover - os.write raises instead
@@ -126,7 +135,14 @@ def atomic_file(target: Path) -> Iterator[Callable[[int, Any], None]]:
                 old.unlink(missing_ok=True)
         yield write_at
         os.fchmod(fd, 0o666 & ~current_umask())
-        os.replace(tmp, target)  # still locked: no cleaner can take it before the rename
+        old = _hold_replaced(target)
+        try:
+            os.replace(tmp, target)  # still locked: no cleaner can take it before the rename
+        except BaseException:
+            if old is not None:
+                os.close(old)
+            raise
+        _release_later(old)
     except BaseException as exc:
         os.close(fd)
         Path(tmp).unlink(missing_ok=True)
@@ -136,6 +152,61 @@ def atomic_file(target: Path) -> Iterator[Callable[[int, Any], None]]:
                                  "if any, is unchanged") from None
         raise
     os.close(fd)
+
+
+_LARGE = 1 << 20  # bytes; below this neither speed-up pays for its system call
+_FALLOC_FL_KEEP_SIZE = 1  # linux/falloc.h: reserve blocks, leave the file size to the writes
+_fallocate: Any = None  # ctypes libc.fallocate64, False where there is none
+
+
+def _reserve(fd: int, offset: int, length: int) -> None:
+    """Ask the file system to allocate ``[offset, offset + length)`` of ``fd`` in one go.
+
+    Only a hint: any failure (no Linux, no libc symbol, a file system without ``fallocate``,
+    a full disk, which the write then reports) is ignored. ``FALLOC_FL_KEEP_SIZE``: the file
+    size is set by the writes alone, and unlike glibc's ``posix_fallocate`` nothing is
+    emulated by writing zeros.
+    """
+    global _fallocate
+    if length < _LARGE:
+        return
+    if _fallocate is None:
+        _fallocate = False
+        if os.uname().sysname == "Linux":
+            try:
+                import ctypes
+
+                func = ctypes.CDLL(None, use_errno=True).fallocate64
+                func.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int64, ctypes.c_int64]
+                func.restype = ctypes.c_int
+                _fallocate = func
+            except (OSError, AttributeError):  # pragma: no cover - no such libc symbol
+                pass
+    if _fallocate:
+        _fallocate(fd, _FALLOC_FL_KEEP_SIZE, offset, length)
+
+
+def _hold_replaced(target: Path) -> int | None:
+    """An open descriptor of the large regular file ``target`` is about to replace, or None."""
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(target, flags)
+    except OSError:
+        return None
+    try:
+        info = os.fstat(fd)
+    except OSError:  # pragma: no cover - fstat of an open descriptor
+        info = None
+    if info is None or not stat.S_ISREG(info.st_mode) or info.st_size < _LARGE:
+        os.close(fd)
+        return None
+    return fd
+
+
+def _release_later(fd: int | None) -> None:
+    """Close ``fd`` (the last reference to a replaced file) on a background thread."""
+    if fd is not None:
+        threading.Thread(target=os.close, args=(fd,), name="ltpda-release", daemon=True).start()
 
 
 def write_atomic(target: Path, data: memoryview | bytes) -> None:
