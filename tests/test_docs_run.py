@@ -2,8 +2,9 @@
 
 Blocks of one file share a namespace (as a reader types them one after the other) and run in
 a fresh temporary folder (where ``tests/`` and ``pipelines/`` of the repository are linked, so
-examples can name the test data and pipelines by relative path). A block fenced as ```` ```python no-run ```` is shown, not run: use
-that only for fragments that cannot run on their own (a signature, a placeholder).
+examples can name the test data and pipelines by relative path). A block fenced as
+```` ```python no-run ```` is shown, not run: use that only for fragments that cannot run on
+their own (a signature, a placeholder).
 """
 
 from __future__ import annotations
