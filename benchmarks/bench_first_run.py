@@ -30,6 +30,7 @@ import hashlib
 import json
 import os
 import re
+import resource
 import subprocess
 import sys
 import tempfile
@@ -67,12 +68,39 @@ _WORKERS = re.compile(r"(\d+) kernels ready in (\d+) worker processes, ([\d.]+) 
                       r"waited ([\d.]+) s; worker CPU ([\d.]+) s")
 
 
+_WAIT = r"""
+import fcntl, json, time
+from ltpda_py.exec import precompile as pc
+t, out = time.perf_counter(), []
+for name in pc.FALLBACKS:
+    for k in pc._kernels_of(name):
+        path = pc.lock_path(k)
+        with open(path, "a") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)  # released when the background compilation of k ends
+        log = path.with_suffix(".log")
+        out.append({"kernel": k.name, "cached": pc.is_cached(k),
+                    **(json.loads(log.read_text()) if log.exists() else {})})
+print("BENCH " + json.dumps({"waited": time.perf_counter() - t, "kernels": out}))
+"""
+
+
+def _wait_background(env: dict, cwd: Path) -> dict:
+    """Wait until no background compilation holds a kernel lock; what it compiled (its log)."""
+    p = subprocess.run([sys.executable, "-c", _WAIT], cwd=cwd, env=env, capture_output=True, text=True)
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("BENCH ")]
+    if p.returncode != 0 or not lines:
+        raise SystemExit(f"waiting for the background compilation failed:\n{p.stderr[-3000:]}")
+    return json.loads(lines[-1][6:])
+
+
 def _command(src: Path, env: dict, argv: list[str], cwd: Path) -> dict:
-    """Run ``ltpda ARGV`` (the console script's ``main``) in a child; wall time and compile data."""
-    t = time.perf_counter()
+    """Run ``ltpda ARGV`` (the console script's ``main``) in a child; wall and CPU time, compile data."""
+    t, r0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
     p = subprocess.run([sys.executable, "-c", _CHILD, "-v", *argv], cwd=cwd, env=env, capture_output=True,
                        text=True)
     wall = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     lines = [ln for ln in p.stdout.splitlines() if ln.startswith("BENCH ")]
     if p.returncode != 0 or not lines:
         raise SystemExit(f"ltpda {' '.join(argv)} failed (exit {p.returncode}):\n"
@@ -81,7 +109,8 @@ def _command(src: Path, env: dict, argv: list[str], cwd: Path) -> dict:
     if out["rc"] != 0:
         raise SystemExit(f"ltpda {' '.join(argv)} returned {out['rc']}:\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
     m = _WORKERS.search(p.stderr)
-    out.update(wall=wall, workers=int(m[2]) if m else 0, worker_compile=float(m[3]) if m else 0.0,
+    out.update(wall=wall, cpu=cpu, deferred="in a background process" in p.stderr,
+               workers=int(m[2]) if m else 0, worker_compile=float(m[3]) if m else 0.0,
                waited=float(m[4]) if m else 0.0, worker_cpu=float(m[5]) if m else 0.0)
     if argv[0] == "replay":
         assert re.search(r"^(\d+) of \1 objects replayed$", p.stdout, re.M), p.stdout[-2000:]
@@ -89,10 +118,13 @@ def _command(src: Path, env: dict, argv: list[str], cwd: Path) -> dict:
 
 
 def _job(src: Path, env: dict, out: Path) -> dict:
-    """The README main job: run, then replay; returns both commands' measurements."""
+    """The README main job: run, then replay; returns both commands' measurements, then waits
+    for a background compilation the job started (``background``: seconds waited after the
+    job, and the background's own log)."""
     run = _command(src, env, ["run", str(src / "pipelines" / "eh1_heater_experiment.py"), "--out", str(out)], src)
     replay = _command(src, env, ["replay", str(out / "results.nc")], src)
-    return {"run": run, "replay": replay, "fingerprint": _fingerprint(out)}
+    bg = _wait_background(env, src) if run["deferred"] or replay["deferred"] else None
+    return {"run": run, "replay": replay, "background": bg, "fingerprint": _fingerprint(out)}
 
 
 def _fingerprint(out: Path) -> str:
@@ -118,32 +150,55 @@ def _row(label: str, job: dict) -> str:
     workers = (f"; {r['workers']} workers compiled {r['worker_compile']:.2f} s using {r['worker_cpu']:.2f} s "
                f"CPU in all, run waited {r['waited']:.2f} s" if r["workers"] else
                f"; {r['compile_cpu'] + p['compile_cpu']:.2f} s CPU")
-    return (f"  {label:<22} run {r['wall']:6.2f} s + replay {p['wall']:6.2f} s = {r['wall'] + p['wall']:6.2f} s; "
+    bg = job["background"]
+    deferred = ""
+    if bg:
+        ks = [k for k in bg["kernels"] if "seconds" in k]
+        names = ", ".join(k["kernel"].split(":")[1] for k in ks)
+        deferred = (f"\n  {'':<22} deferred to a background process: {names} "
+                    f"compiled in {sum(k['seconds'] for k in ks):.2f} s wall, {sum(k['cpu'] for k in ks):.2f} s CPU "
+                    f"(process CPU {max([k['process_cpu'] for k in ks] or [0.0]):.2f} s); finished "
+                    f"{bg['waited']:.2f} s after the job; all cached: {all(k['cached'] for k in bg['kernels'])}")
+    return (f"  {label:<22} run {r['wall']:6.2f} s + replay {p['wall']:6.2f} s = {r['wall'] + p['wall']:6.2f} s "
+            f"(CPU {r['cpu']:.2f} + {p['cpu']:.2f} s); "
             f"compilation on first use {first_use:5.2f} s (in-process {r['compile']:.2f} + {p['compile']:.2f}"
-            f"{workers})")
+            f"{workers}){deferred}")
+
+
+_PEERS = {
+    "compiled in the run": {"LTPDA_DEFER_COMPILE": "0"},
+    "fallback, no background": {"LTPDA_DEFER_COMPILE": "fallback"},
+    "other precompile mode": None,
+}
+
+
+def _first_use(job: dict) -> float:
+    return job["run"]["compile"] + job["run"]["waited"] + job["replay"]["compile"]
 
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fresh-clone", action="store_true",
                     help="git clone this repository (committed HEAD) and run the clone's code")
-    ap.add_argument("--no-peer", action="store_true",
-                    help="skip the first run in the other compilation mode (lazy / parallel workers)")
+    ap.add_argument("--peers", default="compiled in the run,fallback, no background",
+                    help=f"comma-separated first-run peers in the same run, of: {', '.join(_PEERS)}; '' for none")
+    ap.add_argument("--no-peer", action="store_true", help="no peer (the same as --peers '')")
     args = ap.parse_args(argv)
+    peers = [] if args.no_peer else [p.strip() for p in args.peers.split(",") if p.strip()]
+    # "fallback, no background" contains a comma: re-join the known names
+    peers = [n for n in _PEERS if n in ", ".join(peers)]
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
     res: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        cases = [("cold", {})]
-        if not args.no_peer:
-            cases.append(("cold, peer", None))
+        cases: list[tuple[str, dict | None]] = [("cold", {}), *((f"cold, {n}", _PEERS[n]) for n in peers)]
         for i, (label, extra) in enumerate(cases):
             if extra is None:  # the other compilation mode than the one "auto" chose
                 used = res["cold"]["run"]["workers"] > 0
-                label, extra = ("cold, lazy (peer)", {"LTPDA_PRECOMPILE": "0"}) if used else (
-                    "cold, parallel (peer)", {"LTPDA_PRECOMPILE": "1"})
-                cases[i] = (label, extra)
-            env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "LTPDA_PRECOMPILE")}
+                label, extra = ("cold, lazy workers off", {"LTPDA_PRECOMPILE": "0"}) if used else (
+                    "cold, 2 compile workers", {"LTPDA_PRECOMPILE": "1"})
+            env = {k: v for k, v in os.environ.items()
+                   if k not in ("NUMBA_CACHE_DIR", "LTPDA_PRECOMPILE", "LTPDA_DEFER_COMPILE")}
             env.update(extra)
             if args.fresh_clone:
                 src = tmp / f"clone{i}"
@@ -157,10 +212,11 @@ def main(argv: list[str] | None = None) -> dict:
             if i == 0:
                 res["warm"] = _job(src, env, tmp / "out_warm")
                 print(_row("warm (cache filled)", res["warm"]), flush=True)
+                assert res["warm"]["background"] is None, "the warm run deferred a kernel: the cache was not filled"
     prints = {k: v["fingerprint"] for k, v in res.items()}
     assert len(set(prints.values())) == 1, f"saved results differ between the runs: {prints}"
     cold, warm = res["cold"], res["warm"]
-    first_use = cold["run"]["compile"] + cold["run"]["waited"] + cold["replay"]["compile"]
+    first_use = _first_use(cold)
     total = cold["run"]["wall"] + cold["replay"]["wall"]
     print("results (ids, data, summary.json) identical in every run; every replay bit-identical")
     print(f"first use: {first_use:.2f} s of compilation in the main job (target <= 5 s): "
@@ -169,15 +225,16 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"main job on a first run: {total:.2f} s (target < 30 s): {total / 30:.2f}x the target -> "
           f"{'MET' if total < 30 else 'NOT MET'}  (first run - warm run: {total - warm_total:.2f} s)")
     mode = "parallel workers" if cold["run"]["workers"] else "lazy, in-process"
-    print(f"compilation mode chosen by LTPDA_PRECOMPILE=auto on the cold run: {mode} "
-          f"(load now {os.getloadavg()[0]:.1f})")
-    for label in ("cold, lazy (peer)", "cold, parallel (peer)"):
-        if label in res:
-            peer = res[label]
-            pw = peer["run"]["compile"] + peer["run"]["waited"] + peer["replay"]["compile"]
-            pt = peer["run"]["wall"] + peer["replay"]["wall"]
-            print(f"{label[6:]}, same run: {pw:.2f} s of compilation on first use, main job {pt:.2f} s; "
-                  f"auto / peer: compilation {first_use / pw:.2f}, main job {total / pt:.2f}")
+    print(f"compilation mode chosen by LTPDA_PRECOMPILE=auto on the cold run: {mode}; deferred kernels: "
+          f"{'yes' if cold['background'] else 'none'} (load now {os.getloadavg()[0]:.1f})")
+    for label, peer in res.items():
+        if label.startswith("cold, "):
+            pw, pt = _first_use(peer), peer["run"]["wall"] + peer["replay"]["wall"]
+            pc = peer["run"]["cpu"] + peer["replay"]["cpu"]
+            ct = cold["run"]["cpu"] + cold["replay"]["cpu"]
+            print(f"peer '{label[6:]}', same run: {pw:.2f} s of compilation on first use, main job {pt:.2f} s "
+                  f"(CPU {pc:.2f} s); cold / peer: compilation {first_use / max(pw, 1e-9):.2f}, "
+                  f"main job {total / pt:.2f}, CPU {ct / pc:.2f}")
     print(f"warm pipeline run (ltpda run, cache filled): {warm['run']['wall']:.2f} s (target <= 10 s): "
           f"{warm['run']['wall'] / 10:.2f}x the target -> {'MET' if warm['run']['wall'] <= 10 else 'NOT MET'}")
     return res

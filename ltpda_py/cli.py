@@ -52,7 +52,7 @@ def _pick(obj: Any, name: str | None) -> Any:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .exec.precompile import precompiled
+    from .exec.precompile import deferring, precompiled
     from .pipeline import declared_kernels, parse_settings, run_pipeline
 
     settings = parse_settings(args.set or [])
@@ -61,7 +61,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         from .exec.cache import ResultCache
 
         store = ResultCache(args.cache)
-    with precompiled(declared_kernels(args.pipeline) if Path(args.pipeline).is_file() else ()):
+    with deferring(), precompiled(declared_kernels(args.pipeline) if Path(args.pipeline).is_file() else ()):
         out = run_pipeline(args.pipeline, settings, args.out, store=store)
     if store is not None:
         print(f"cache {args.cache}: {store.hits} results read, {store.misses} computed")
@@ -91,6 +91,13 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from .exec.precompile import deferring
+
+    with deferring():  # a kernel not compiled yet: its same-bits fallback, compiled in the background
+        return _replay(args)
+
+
+def _replay(args: argparse.Namespace) -> int:
     from .core.errors import LtpdaError
     from .core.replay import replay_many
     from .io.netcdf import load

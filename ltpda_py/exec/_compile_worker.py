@@ -8,6 +8,14 @@ looks in the cache) and prints one JSON line per kernel (its name, wall and CPU 
 whether it came from the cache), then the CPU seconds of the whole worker process.  Same
 module names and source files as a normal import, so the cache entries are the ones a normal
 import finds.
+
+``python _compile_worker.py --background SPEC`` is the deferred compilation of
+:func:`ltpda_py.exec.precompile.use_compiled`: at the lowest CPU priority (``nice`` 19), for
+each kernel it takes the kernel's lock file (``fcntl.flock``, released by the kernel when the
+process ends, killed or not) without waiting, skips the kernel if another process holds the
+lock or the cache already has it, else compiles it into numba's cache; a failure is written
+beside the lock (``.err``, removed by a later success) so that later runs stop deferring it,
+a success as one JSON line (``.log``: wall and CPU seconds, the process's CPU so far).
 """
 
 from __future__ import annotations
@@ -56,5 +64,40 @@ def main(spec: str) -> int:
     return 0
 
 
+def background(spec: str) -> int:
+    """Compile the kernels of ``spec`` at low priority, one lock per kernel (see above)."""
+    import fcntl
+    import os
+
+    try:
+        os.nice(19)
+    except OSError:  # not permitted: compile at the normal priority
+        pass
+    pc = _leaf_import("ltpda_py.exec.precompile")
+    for module, function, signature in json.loads(spec):
+        k = pc.Kernel(module, function, signature)
+        lock = pc.lock_path(k)
+        with open(lock, "a") as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:  # another process is compiling it
+                continue
+            if pc.is_cached(k):
+                continue
+            t, c = time.perf_counter(), time.process_time()
+            try:
+                getattr(_leaf_import(module), function).compile(pc.parse_signature(signature))
+            except Exception as exc:  # recorded: later runs compile it in-process instead
+                lock.with_suffix(".err").write_text(f"{type(exc).__name__}: {exc}"[:2000])
+                continue
+            lock.with_suffix(".err").unlink(missing_ok=True)
+            lock.with_suffix(".log").write_text(json.dumps({
+                "kernel": k.name, "seconds": time.perf_counter() - t, "cpu": time.process_time() - c,
+                "process_cpu": time.process_time(), "pid": os.getpid(), "end": time.time()}) + "\n")
+    return 0
+
+
 if __name__ == "__main__":
+    if sys.argv[1] == "--background":
+        sys.exit(background(sys.argv[2]))
     sys.exit(main(sys.argv[1]))

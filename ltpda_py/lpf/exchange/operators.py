@@ -168,6 +168,8 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
     def reduce_block(_k1, rows, k2, cols, blk):
         """Fold one face-pair block onto the orbit representatives, per character (runs in
         the worker threads; the main thread only adds the folded blocks)."""
+        from ...exec.precompile import use_compiled  # False while ltpda run defers the kernel
+
         rpos = rep_pos[rows]
         is_eh = k2 < 6
         cp = rep_pos[cols] - (0 if is_eh else nre)
@@ -177,7 +179,8 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
         uq = cp_sorted[starts]
         gsorted = g_of[cols][order]
         if (_USE_FOLD_KERNEL and _fold_kernel.HAVE_NUMBA
-                and np.max(np.diff(np.r_[starts, len(order)])) <= _fold_kernel.MAX_GROUP):
+                and np.max(np.diff(np.r_[starts, len(order)])) <= _fold_kernel.MAX_GROUP
+                and use_compiled("ltpda_py.lpf.exchange._fold_kernel:_fold")):
             return is_eh, rpos, uq, _fold_kernel.fold_block(blk, order, starts, gsorted, char_chis)
         sub = blk[:, order]
         accs = [np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1) for c in chis]

@@ -136,7 +136,7 @@ def _obstructed_grid_view_factors(
         rest = rest[cat == 2]
         if rest.size == 0:
             return np.clip(out, 0.0, None)
-        if split and _USE_SPLIT_KERNEL:
+        if split and _USE_SPLIT_KERNEL and _kernel_ready():
             flat[rest] -= _split_shadow_kernel(rest, n2u * n2v, lo1, hi1, g1, lo2, hi2, g2, half,
                                                n_general)
             return np.clip(out, 0.0, None)
@@ -165,6 +165,14 @@ def _obstructed_grid_view_factors(
         flat[rest[p]] -= _partial_shadow(L1[p], H1[p], g1, L2[p], H2[p], g2, half, split,
                                          n_general, node_size, n_min, n_max)
     return np.clip(out, 0.0, None)
+
+
+def _kernel_ready() -> bool:
+    """False while ``ltpda run`` defers the split kernel (not compiled yet): the array code,
+    the same bits, runs meanwhile (:func:`ltpda_py.exec.precompile.use_compiled`)."""
+    from ...exec.precompile import use_compiled
+
+    return use_compiled("ltpda_py.lpf._split_kernel:_split_shadow")
 
 
 def _split_shadow_kernel(rest, n2, lo1, hi1, g1, lo2, hi2, g2, half, n):
