@@ -52,7 +52,8 @@ def _pick(obj: Any, name: str | None) -> Any:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .exec.precompile import deferring, precompiled
+    from .exec.deferred import deferring
+    from .exec.precompile import precompiled
     from .pipeline import declared_kernels, parse_settings, run_pipeline
 
     settings = parse_settings(args.set or [])
@@ -94,7 +95,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .exec.precompile import deferring
+    from .exec.deferred import deferring
 
     with deferring():  # a kernel not compiled yet: its same-bits fallback, compiled in the background
         return _replay(args)

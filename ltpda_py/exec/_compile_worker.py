@@ -10,11 +10,12 @@ module names and source files as a normal import, so the cache entries are the o
 import finds.
 
 ``python _compile_worker.py --background SPEC`` is the deferred compilation of
-:func:`ltpda_py.exec.precompile.use_compiled`: at the lowest CPU priority (``nice`` 19), for
-each kernel it takes the kernel's lock file (``fcntl.flock``, released by the kernel when the
-process ends, killed or not) without waiting, skips the kernel if another process holds the
-lock or the cache already has it, else compiles it into numba's cache; a failure is written
-beside the lock (``.err``, removed by a later success) so that later runs stop deferring it,
+:mod:`ltpda_py.exec.deferred`: at the lowest CPU priority (``nice`` 19) it compiles each
+kernel of ``SPEC`` (``[module, function, signature, fd, lock]``) into numba's cache, unless
+the cache has it already.  ``fd`` is the kernel's lock (``flock``), taken by the run that
+started this process and inherited; it is closed, releasing the lock, when the kernel is
+done (and by the kernel when the process ends, killed or not).  A failure is written beside
+the lock (``.err``, removed by a later success) so that later runs stop deferring the kernel,
 a success as one JSON line (``.log``: wall and CPU seconds, the process's CPU so far).
 """
 
@@ -65,35 +66,45 @@ def main(spec: str) -> int:
 
 
 def background(spec: str) -> int:
-    """Compile the kernels of ``spec`` at low priority, one lock per kernel (see above)."""
-    import fcntl
+    """Compile ``[module, function, signature, fd, lock]`` items at low priority (see above).
+
+    ``fd`` is the kernel's lock, taken by the starting run and inherited; closing it releases
+    the lock.  Any error is written to the lock's ``.err`` (also one that stops the process
+    before a kernel's turn), a success to its ``.log``.
+    """
     import os
 
+    items = json.loads(spec)
     try:
         os.nice(19)
     except OSError:  # not permitted: compile at the normal priority
         pass
-    pc = _leaf_import("ltpda_py.exec.precompile")
-    for module, function, signature in json.loads(spec):
-        k = pc.Kernel(module, function, signature)
-        lock = pc.lock_path(k)
-        with open(lock, "a") as fh:
+    try:
+        pc = _leaf_import("ltpda_py.exec.precompile")
+        for i, (module, function, signature, fd, lock) in enumerate(items):
+            lock = Path(lock)
             try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:  # another process is compiling it
-                continue
-            if pc.is_cached(k):
-                continue
-            t, c = time.perf_counter(), time.process_time()
-            try:
-                getattr(_leaf_import(module), function).compile(pc.parse_signature(signature))
-            except Exception as exc:  # recorded: later runs compile it in-process instead
-                lock.with_suffix(".err").write_text(f"{type(exc).__name__}: {exc}"[:2000])
-                continue
-            lock.with_suffix(".err").unlink(missing_ok=True)
-            lock.with_suffix(".log").write_text(json.dumps({
-                "kernel": k.name, "seconds": time.perf_counter() - t, "cpu": time.process_time() - c,
-                "process_cpu": time.process_time(), "pid": os.getpid(), "end": time.time()}) + "\n")
+                k = pc.Kernel(module, function, signature)
+                if pc.is_cached(k):
+                    continue
+                t, c = time.perf_counter(), time.process_time()
+                try:
+                    getattr(_leaf_import(module), function).compile(pc.parse_signature(signature))
+                except Exception as exc:  # recorded: later runs compile it in-process instead
+                    lock.with_suffix(".err").write_text(f"{type(exc).__name__}: {exc}"[:2000])
+                    continue
+                lock.with_suffix(".err").unlink(missing_ok=True)
+                lock.with_suffix(".log").write_text(json.dumps({
+                    "kernel": k.name, "seconds": time.perf_counter() - t, "cpu": time.process_time() - c,
+                    "process_cpu": time.process_time(), "pid": os.getpid(), "end": time.time()}) + "\n")
+            finally:
+                items[i] = None
+                os.close(fd)  # releases this kernel's lock
+    except BaseException as exc:  # the kernels not reached get the error too
+        for item in items:
+            if item is not None:
+                Path(item[4]).with_suffix(".err").write_text(f"{type(exc).__name__}: {exc}"[:2000])
+        raise
     return 0
 
 

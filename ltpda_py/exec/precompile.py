@@ -15,14 +15,10 @@ Three uses:
   :func:`start` when it is run (``ltpda run``): the workers compile while the pipeline
   starts; the calling process waits for a kernel only when it first calls it
   (:meth:`Precompile.guard`).  With a filled cache nothing is started;
-* *deferred compilation* (:func:`deferring`, on in ``ltpda run`` and ``ltpda replay``): a
-  kernel with a declared same-bits fallback (:data:`FALLBACKS`) that is not in numba's cache
-  yet is not compiled in the run at all: its call site asks :func:`use_compiled`, which
-  returns False and starts one low-priority background process that compiles the kernel into
-  numba's ordinary cache; the run takes the fallback (the same bits, more run time), the next
-  run loads the kernel.  The background process takes a lock per kernel (two runs started
-  at once compile it once) and writes the cache as numba does (a temporary file renamed into
-  place), so killing it leaves no partial entry.
+* *deferred compilation* (:mod:`ltpda_py.exec.deferred`, on in ``ltpda run`` and ``ltpda
+  replay``; ``LTPDA_DEFER_COMPILE``): a kernel with a declared same-bits fallback that is not
+  in numba's cache yet is not compiled in the run at all; one low-priority background process
+  compiles it into numba's cache while the run takes the fallback (the same bits).
 
 Which cache: numba's own, unchanged (``__pycache__`` beside the source, or ``NUMBA_CACHE_DIR``).
 What invalidates it (numba 0.68): the content of the kernel's source file (a hash), the
@@ -49,9 +45,8 @@ from pathlib import Path
 
 from ..core.progress import get_logger
 
-__all__ = ["FALLBACKS", "GROUPS", "Fallback", "Kernel", "Precompile", "compile_groups", "deferring",
-           "format_signature", "parse_signature", "pending", "parallel_pays_off", "precompiled", "resolve", "start",
-           "use_compiled"]
+__all__ = ["GROUPS", "Kernel", "Precompile", "compile_groups", "format_signature", "is_cached", "parse_signature",
+           "pending", "parallel_pays_off", "precompiled", "resolve", "start"]
 
 #: Kernel groups: (module, function, signature) of each specialisation that library code
 #: calls, and a relative compile cost (seconds measured on a quiet machine) used to balance the
@@ -84,46 +79,6 @@ GROUPS: dict[str, tuple[tuple[str, str, str, float], ...]] = {
     ),
 }
 
-
-@dataclass(frozen=True)
-class Fallback:
-    """The same-bits alternative path of a kernel, taken while the kernel is not compiled.
-
-    Attributes
-    ----------
-    kernel : str
-        ``module:function`` of the kernel (its specialisations are those of :data:`GROUPS`).
-    uses : tuple of (module, function, signature)
-        Kernels the fallback path itself calls (compiled in the run if not cached; cheaper).
-    site : str
-        Where the choice is made (the call site asks :func:`use_compiled`).
-    proof : str
-        The test that asserts that the kernel and the fallback give the same bits.
-    """
-
-    kernel: str
-    uses: tuple[tuple[str, str, str], ...]
-    site: str
-    proof: str
-
-
-_EXCHANGE_PROOF = "tests/lpf/test_exchange.py::test_compiled_split_and_fold_equal_the_array_code"
-
-#: Kernels that may be *deferred* (:func:`use_compiled`): each has a fallback path that gives
-#: the same bits.  ``tests/exec/test_precompile.py`` checks that ``uses`` is what the
-#: fallback path compiles.
-FALLBACKS: dict[str, Fallback] = {f.kernel: f for f in (
-    Fallback("ltpda_py.lpf._split_kernel:_split_shadow", (
-        ("ltpda_py.lpf._vf_kernel", "_events",
-         "(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], int64, int64, int64, float64, "
-         "float64, float64[::1], float64[::1], float64[:, ::1], float64[:, ::1])"),
-        ("ltpda_py.lpf._vf_kernel", "_shadowed",
-         "(float64[:, ::1], float64[:, ::1], float64[:, ::1], int64, int64, int64, float64, float64, float64[::1], "
-         "float64[::1], int64, float64[::1])")),
-        "ltpda_py.lpf.viewfactors.grid_obstruction: the array code _general_shadow_split", _EXCHANGE_PROOF),
-    Fallback("ltpda_py.lpf.exchange._fold_kernel:_fold", (),
-             "ltpda_py.lpf.exchange.operators: numpy's add.reduceat", _EXCHANGE_PROOF),
-)}
 
 _WORKER = Path(__file__).with_name("_compile_worker.py")
 _TIMEOUT = 900.0  # s; a worker still compiling then is killed and the caller compiles lazily
@@ -357,10 +312,10 @@ def start(groups: Iterable[str], workers: int | None = None) -> Precompile:
     off (:func:`parallel_pays_off`).  ``workers`` defaults to the number of CPUs.  Use
     :meth:`Precompile.guard` around the work that calls the kernels.
     """
-    kernels = resolve(groups)
-    if _defer["depth"]:  # a deferred kernel is compiled in the background; its fallback's kernels here
-        kernels = [*dict.fromkeys(u for k in kernels for u in (
-            [k] if k.name not in FALLBACKS or use_compiled(k.name) else _uses(k.name)))]
+    from .deferred import substitute_deferred  # same layer; deferred imports this module
+
+    # inside deferring(): a deferred kernel compiles in the background, its fallback's kernels here
+    kernels = substitute_deferred(resolve(groups))
     if not parallel_pays_off():
         return Precompile([])
     return _launch(pending(kernels), workers or default_workers())
@@ -412,131 +367,3 @@ def compile_groups(groups: Iterable[str], workers: int | None = None) -> Precomp
         job.results.append({"kernel": k.name, "seconds": time.perf_counter() - t,
                             "cpu": time.process_time() - c, "cached": False})
     return job
-
-
-# ------------------------------------------------------------------ deferred compilation
-_RECHECK = 1.0  # s between two looks into the disk cache for a deferred kernel
-_defer: dict = {"depth": 0, "background": True}
-_state: dict[str, bool | float] = {}  # kernel -> True (use it) or the time of the next look
-_handed: set[str] = set()  # kernels this process gave to a background compilation
-_background_procs: list[subprocess.Popen] = []
-_state_lock = threading.RLock()
-
-
-def defer_mode() -> str:
-    """``LTPDA_DEFER_COMPILE``: ``auto`` (default: deferred compilation inside
-    :func:`deferring`, i.e. ``ltpda run`` and ``ltpda replay``), ``0`` (never: a kernel compiles
-    in the process at its first call) or ``fallback`` (take the fallback of an uncached kernel
-    but start no background compilation)."""
-    mode = os.environ.get("LTPDA_DEFER_COMPILE", "auto").strip().lower()
-    if mode not in ("auto", "0", "fallback"):
-        raise ValueError(f"LTPDA_DEFER_COMPILE must be auto, 0 or fallback, got {mode!r}")
-    return mode
-
-
-@contextmanager
-def deferring() -> Iterator[bool]:
-    """Inside the block, a kernel of :data:`FALLBACKS` that is not compiled yet is deferred.
-
-    Its call site then takes the same-bits fallback and one low-priority background process
-    compiles the kernel into numba's cache (see :func:`use_compiled`).  Yields whether
-    deferral is on (off with ``LTPDA_DEFER_COMPILE=0`` or without POSIX file locks).
-    """
-    mode = defer_mode()
-    if mode == "0" or not _CAN_LOCK:
-        yield False
-        return
-    with _state_lock:
-        _defer["depth"] += 1
-        _defer["background"] = mode != "fallback"
-    try:
-        yield True
-    finally:
-        with _state_lock:
-            _defer["depth"] -= 1
-
-
-def _kernels_of(name: str) -> list[Kernel]:
-    mod, fn = name.split(":")
-    return [k for g in GROUPS for k in resolve([g]) if (k.module, k.function) == (mod, fn)]
-
-
-def _uses(name: str) -> list[Kernel]:
-    return [Kernel(m, f, s) for m, f, s in FALLBACKS[name].uses]
-
-
-def use_compiled(name: str) -> bool:
-    """Whether the call site of kernel ``name`` (``module:function``) calls the kernel now.
-
-    True outside :func:`deferring`, and inside it once the kernel is compiled in this process
-    or in numba's disk cache.  Otherwise False (the caller takes the fallback of
-    :data:`FALLBACKS`, the same bits) and, the first time, one background process is started
-    that compiles every deferrable kernel not yet cached; the disk cache is looked at again at
-    most once per second, so the run switches to the kernel when it is ready.  A kernel whose
-    background compilation failed before is compiled in the process (as without deferral).
-
-    Raises
-    ------
-    ValueError
-        For a kernel without a declared fallback.
-    """
-    if not _defer["depth"] or _state.get(name) is True:
-        return True
-    if name not in FALLBACKS:
-        raise ValueError(f"precompile: {name} has no declared fallback (FALLBACKS)")
-    with _state_lock:
-        st = _state.get(name)
-        if st is True or (st is not None and time.monotonic() < st):
-            return st is True
-        kernels = _kernels_of(name)
-        if all(is_cached(k) for k in kernels):
-            _state[name] = True
-            return True
-        failed = [e for k in kernels if (e := _failure(k))]
-        if failed:
-            log.warning("background compilation of %s failed before (%s); compiling it in this process",
-                        name, failed[0])
-            _state[name] = True
-            return True
-        _state[name] = time.monotonic() + _RECHECK
-        if _defer["background"] and name not in _handed:
-            todo = [k for n in dict.fromkeys([name, *FALLBACKS]) if n not in _handed
-                    for k in _kernels_of(n) if not is_cached(k)]
-            _handed.update(k.name for k in todo)
-            _start_background(todo)
-        return False
-
-
-def lock_path(k: Kernel) -> Path:
-    """The lock file of a kernel's background compilation, in numba's cache directory of it."""
-    path = Path(_dispatcher(k)._cache.cache_path)
-    path.mkdir(parents=True, exist_ok=True)
-    return path / f"{k.function}.ltpda-compile.lock"
-
-
-def _failure(k: Kernel) -> str:
-    """The error a background compilation of ``k`` recorded (beside its lock), or ''."""
-    try:
-        return lock_path(k).with_suffix(".err").read_text().strip()
-    except OSError:
-        return ""
-
-
-def _start_background(todo: list[Kernel]) -> None:
-    """Start one detached, low-priority process compiling ``todo`` into numba's cache."""
-    if not todo:
-        return
-    spec = json.dumps([[k.module, k.function, k.signature] for k in todo])
-    proc = subprocess.Popen([sys.executable, str(_WORKER), "--background", spec], stdin=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    _background_procs.append(proc)
-    log.info("compiling %s in a background process (pid %d); this run takes their same-bits fallbacks",
-             ", ".join(k.function for k in todo), proc.pid)
-
-
-try:
-    import fcntl as _fcntl  # noqa: F401  (the background worker locks with it)
-
-    _CAN_LOCK = True
-except ImportError:  # not POSIX: no deferral, kernels compile at their first call
-    _CAN_LOCK = False

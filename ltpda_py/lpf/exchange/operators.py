@@ -18,6 +18,7 @@ from typing import Literal
 
 import numpy as np
 
+from ...core.kernel_gate import use_compiled
 from ..viewfactors import rect_to_cube_vector_view_factors
 from . import _fold_kernel, operator_cache
 from .face_pairs import _face_pair_blocks
@@ -30,6 +31,8 @@ __all__ = ["ExchangeOperators", "exchange_operators"]
 #: Fold the face-pair blocks with the compiled kernel (:mod:`._fold_kernel`, the same sums
 #: bit for bit) when numba is available; False keeps the numpy ``reduceat`` (tests compare).
 _USE_FOLD_KERNEL: bool = True
+#: the fold kernel's name at the gate (``core.kernel_gate``; its fallback is ``np.add.reduceat``)
+_FOLD_KERNEL = "ltpda_py.lpf.exchange._fold_kernel:_fold"
 
 
 # ------------------------------------------------------------------------ operators
@@ -171,8 +174,6 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
     def reduce_block(_k1, rows, k2, cols, blk):
         """Fold one face-pair block onto the orbit representatives, per character (runs in
         the worker threads; the main thread only adds the folded blocks)."""
-        from ...exec.precompile import use_compiled  # False while ltpda run defers the kernel
-
         rpos = rep_pos[rows]
         is_eh = k2 < 6
         cp = rep_pos[cols] - (0 if is_eh else nre)
@@ -183,7 +184,7 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
         gsorted = g_of[cols][order]
         if (_USE_FOLD_KERNEL and _fold_kernel.HAVE_NUMBA
                 and np.max(np.diff(np.r_[starts, len(order)])) <= _fold_kernel.MAX_GROUP
-                and use_compiled("ltpda_py.lpf.exchange._fold_kernel:_fold")):
+                and use_compiled(_FOLD_KERNEL)):  # False while ltpda run defers its compilation
             return is_eh, rpos, uq, _fold_kernel.fold_block(blk, order, starts, gsorted, char_chis)
         sub = blk[:, order]
         accs = [np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1) for c in chis]

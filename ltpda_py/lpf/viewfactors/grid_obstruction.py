@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...core.kernel_gate import use_compiled
 from .._split_kernel import split_shadow
 from .._vf_kernel import HAVE_NUMBA, classify_pairs
 from ..geometry import IN_PLANE_AXES as _IN_PLANE
@@ -169,9 +170,7 @@ def _obstructed_grid_view_factors(
 
 def _kernel_ready() -> bool:
     """False while ``ltpda run`` defers the split kernel (not compiled yet): the array code,
-    the same bits, runs meanwhile (:func:`ltpda_py.exec.precompile.use_compiled`)."""
-    from ...exec.precompile import use_compiled
-
+    the same bits, runs meanwhile (:func:`ltpda_py.core.kernel_gate.use_compiled`)."""
     return use_compiled("ltpda_py.lpf._split_kernel:_split_shadow")
 
 
