@@ -24,6 +24,9 @@ REPO = Path(__file__).resolve().parents[1]
 # the exchange-operator store (lpf/exchange/operator_cache.py) is off unless a test switches it
 # on: runs stay hermetic and write nothing to ~/.cache (subprocesses inherit this)
 os.environ.setdefault("LTPDA_OPERATOR_CACHE", "off")
+# deferred compilation (exec/deferred.py) is off too: an `ltpda run` in a test starts no
+# background compilation that would outlive it (tests/exec/test_deferred_compile.py switches it on)
+os.environ.setdefault("LTPDA_DEFER_COMPILE", "0")
 
 
 def _env() -> dict[str, str]:
