@@ -6,21 +6,28 @@ line, timed by wall clock:
 
 1. **cold**: numba's cache empty (``NUMBA_CACHE_DIR`` a new temporary directory, or with
    ``--fresh-clone`` a ``git clone`` of this repository, whose in-tree ``__pycache__`` is
-   empty: no Python bytecode, no numba cache).  The pipeline declares its kernels
-   (``KERNELS``); ``ltpda run`` compiles them in parallel worker processes when a CPU is idle
-   (``LTPDA_PRECOMPILE=auto``, the default), else lazily at their first call;
-2. **warm**: the same commands again, cache filled;
-3. **cold, peer** (same run; skip with ``--no-peer``): a first run in the other mode
-   (``LTPDA_PRECOMPILE=0``: lazy, or ``=1``: parallel workers).
+   empty: no Python bytecode, no numba cache) and the exchange-operator store empty
+   (``LTPDA_OPERATOR_CACHE`` a new temporary folder), the defaults otherwise: the kernels
+   with a same-bits fallback are deferred (``LTPDA_DEFER_COMPILE=auto``: compiled by one
+   background process while the run takes their fallbacks; the benchmark waits for it after
+   the job and reports its compile seconds), the others are compiled in parallel worker
+   processes when a CPU is idle (``LTPDA_PRECOMPILE=auto``), else lazily at their first call;
+2. **warm**: the same commands again, both caches filled (nothing may be deferred then);
+3. **cold peers** (same run, each with its own empty caches; ``--peers``, ``--no-peer``):
+   ``compiled in the run`` (``LTPDA_DEFER_COMPILE=0``), ``fallback, no background``
+   (``LTPDA_DEFER_COMPILE=fallback``) and ``other precompile mode`` (``LTPDA_PRECOMPILE=0``
+   or ``1``, whichever ``auto`` did not choose).
 
 Printed: the seconds of numba compilation in the main process (its ``numba:compile``
-events), the seconds it waited for the workers and their compile seconds, the wall time of
-both commands, and the ratios to the targets: ≤ 5 s of compilation on first use, the main job
+events), the seconds it waited for the workers and their compile seconds, the wall and CPU
+time of both commands (CPU of the command's process and of the children it reaped: the
+background compilation counts there only when it ended during the command; its own figures
+are printed from its ``.log``), and the ratios to the targets: ≤ 5 s of compilation on first use, the main job
 < 30 s on a fresh clone, the warm pipeline run ≤ 10 s.  Asserted: every replay bit-identical
 (exit status 0) and every saved object (node id and data bytes) and ``summary.json`` identical
 between the cold and the warm runs.
 
-Run: ``python benchmarks/bench_first_run.py [--fresh-clone] [--no-lazy]``.
+Run: ``python benchmarks/bench_first_run.py [--fresh-clone] [--peers NAMES | --no-peer]``.
 """
 
 from __future__ import annotations
@@ -69,18 +76,11 @@ _WORKERS = re.compile(r"(\d+) kernels ready in (\d+) worker processes, ([\d.]+) 
 
 
 _WAIT = r"""
-import fcntl, json, time
-from ltpda_py.exec import precompile as pc
-t, out = time.perf_counter(), []
-for name in pc.FALLBACKS:
-    for k in pc._kernels_of(name):
-        path = pc.lock_path(k)
-        with open(path, "a") as fh:
-            fcntl.flock(fh, fcntl.LOCK_EX)  # released when the background compilation of k ends
-        log = path.with_suffix(".log")
-        out.append({"kernel": k.name, "cached": pc.is_cached(k),
-                    **(json.loads(log.read_text()) if log.exists() else {})})
-print("BENCH " + json.dumps({"waited": time.perf_counter() - t, "kernels": out}))
+import json, time
+from ltpda_py.exec import deferred
+t = time.perf_counter()
+kernels = deferred.wait_background(timeout=1800)  # until no background compilation holds a kernel lock
+print("BENCH " + json.dumps({"waited": time.perf_counter() - t, "kernels": kernels}))
 """
 
 
@@ -188,6 +188,8 @@ def main(argv: list[str] | None = None) -> dict:
     # "fallback, no background" contains a comma: re-join the known names
     peers = [n for n in _PEERS if n in ", ".join(peers)]
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
+    print("every cold case: empty numba cache (NUMBA_CACHE_DIR or a fresh clone) and an empty exchange-operator "
+          "store (LTPDA_OPERATOR_CACHE = a new temporary folder); the warm run reuses the cold run's caches")
     res: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -198,8 +200,10 @@ def main(argv: list[str] | None = None) -> dict:
                 label, extra = ("cold, lazy workers off", {"LTPDA_PRECOMPILE": "0"}) if used else (
                     "cold, 2 compile workers", {"LTPDA_PRECOMPILE": "1"})
             env = {k: v for k, v in os.environ.items()
-                   if k not in ("NUMBA_CACHE_DIR", "LTPDA_PRECOMPILE", "LTPDA_DEFER_COMPILE")}
+                   if k not in ("NUMBA_CACHE_DIR", "LTPDA_PRECOMPILE", "LTPDA_DEFER_COMPILE", "LTPDA_OPERATOR_CACHE")}
             env.update(extra)
+            # a fresh environment has an empty exchange-operator store too (the warm run reuses it)
+            env["LTPDA_OPERATOR_CACHE"] = str(tmp / f"operators{i}")
             if args.fresh_clone:
                 src = tmp / f"clone{i}"
                 subprocess.run(["git", "clone", "-q", str(ROOT), str(src)], check=True)
