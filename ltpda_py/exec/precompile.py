@@ -8,13 +8,17 @@ the library calls, listed in :data:`GROUPS`) in worker processes, one per CPU: t
 import only the kernel modules (numpy + numba, not the whole package) and write numba's
 ordinary cache, from which the calling process then loads the kernels (≈ 0.1 s each).
 
-Two uses:
+Three uses:
 
 * ``ltpda compile [GROUP ...]`` compiles ahead of time (and reports the seconds per kernel);
 * a pipeline that declares ``KERNELS = ("lpf.gains", ...)`` gets its kernels compiled by
   :func:`start` when it is run (``ltpda run``): the workers compile while the pipeline
   starts; the calling process waits for a kernel only when it first calls it
-  (:meth:`Precompile.guard`).  With a filled cache nothing is started.
+  (:meth:`Precompile.guard`).  With a filled cache nothing is started;
+* *deferred compilation* (:mod:`ltpda_py.exec.deferred`, on in ``ltpda run`` and ``ltpda
+  replay``; ``LTPDA_DEFER_COMPILE``): a kernel with a declared same-bits fallback that is not
+  in numba's cache yet is not compiled in the run at all; one low-priority background process
+  compiles it into numba's cache while the run takes the fallback (the same bits).
 
 Which cache: numba's own, unchanged (``__pycache__`` beside the source, or ``NUMBA_CACHE_DIR``).
 What invalidates it (numba 0.68): the content of the kernel's source file (a hash), the
@@ -41,8 +45,8 @@ from pathlib import Path
 
 from ..core.progress import get_logger
 
-__all__ = ["GROUPS", "Kernel", "Precompile", "compile_groups", "format_signature", "parse_signature", "pending",
-           "parallel_pays_off", "precompiled", "resolve", "start"]
+__all__ = ["GROUPS", "Kernel", "Precompile", "compile_groups", "format_signature", "is_cached", "parse_signature",
+           "pending", "parallel_pays_off", "precompiled", "resolve", "start"]
 
 #: Kernel groups: (module, function, signature) of each specialisation that library code
 #: calls, and a relative compile cost (seconds measured on a quiet machine) used to balance the
@@ -74,6 +78,7 @@ GROUPS: dict[str, tuple[tuple[str, str, str, float], ...]] = {
          "uint64[:, ::1], float64[::1], float64, float64, float64, int64)", 4.0),
     ),
 }
+
 
 _WORKER = Path(__file__).with_name("_compile_worker.py")
 _TIMEOUT = 900.0  # s; a worker still compiling then is killed and the caller compiles lazily
@@ -166,7 +171,10 @@ def is_cached(k: Kernel) -> bool:
     try:
         cache = disp._cache
         key = cache._index_key(sig, disp.targetctx.codegen())
-        return key in cache._cache_file._load_index()
+        data = cache._cache_file._load_index().get(key)
+        # numba writes the index entry before the data file: an entry counts only with its data
+        # (written to a temporary file and renamed, so a present file is complete)
+        return data is not None and os.path.exists(os.path.join(cache.cache_path, data))
     except Exception:  # any change in numba's private cache layout
         return False
 
@@ -304,7 +312,10 @@ def start(groups: Iterable[str], workers: int | None = None) -> Precompile:
     off (:func:`parallel_pays_off`).  ``workers`` defaults to the number of CPUs.  Use
     :meth:`Precompile.guard` around the work that calls the kernels.
     """
-    kernels = resolve(groups)
+    from .deferred import substitute_deferred  # same layer; deferred imports this module
+
+    # inside deferring(): a deferred kernel compiles in the background, its fallback's kernels here
+    kernels = substitute_deferred(resolve(groups))
     if not parallel_pays_off():
         return Precompile([])
     return _launch(pending(kernels), workers or default_workers())

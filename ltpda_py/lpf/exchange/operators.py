@@ -18,6 +18,7 @@ from typing import Literal
 
 import numpy as np
 
+from ...core.kernel_gate import use_compiled
 from ..viewfactors import rect_to_cube_vector_view_factors
 from . import _fold_kernel, operator_cache
 from .face_pairs import _face_pair_blocks
@@ -30,6 +31,8 @@ __all__ = ["ExchangeOperators", "exchange_operators"]
 #: Fold the face-pair blocks with the compiled kernel (:mod:`._fold_kernel`, the same sums
 #: bit for bit) when numba is available; False keeps the numpy ``reduceat`` (tests compare).
 _USE_FOLD_KERNEL: bool = True
+#: the fold kernel's name at the gate (``core.kernel_gate``; its fallback is ``np.add.reduceat``)
+_FOLD_KERNEL = "ltpda_py.lpf.exchange._fold_kernel:_fold"
 
 
 # ------------------------------------------------------------------------ operators
@@ -180,7 +183,8 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
         uq = cp_sorted[starts]
         gsorted = g_of[cols][order]
         if (_USE_FOLD_KERNEL and _fold_kernel.HAVE_NUMBA
-                and np.max(np.diff(np.r_[starts, len(order)])) <= _fold_kernel.MAX_GROUP):
+                and np.max(np.diff(np.r_[starts, len(order)])) <= _fold_kernel.MAX_GROUP
+                and use_compiled(_FOLD_KERNEL)):  # False while ltpda run defers its compilation
             return is_eh, rpos, uq, _fold_kernel.fold_block(blk, order, starts, gsorted, char_chis)
         sub = blk[:, order]
         accs = [np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1) for c in chis]
