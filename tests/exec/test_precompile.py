@@ -18,22 +18,11 @@ import numpy as np
 import pytest
 from numba.core import types
 
-import ltpda_py as lp
 from ltpda_py.core.errors import PipelineError
 from ltpda_py.exec import precompile as pc
 from ltpda_py.pipeline import declared_kernels
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def _compiled_specialisations(module) -> set[tuple[str, str]]:
-    """(function, signature string) of every dispatcher defined in ``module`` (not imported into
-    it) compiled by a call."""
-    out = set()
-    for name, obj in vars(module).items():
-        if isinstance(obj, numba.core.registry.CPUDispatcher) and obj.py_func.__module__ == module.__name__:
-            out |= {(name, pc.format_signature(s)) for s in obj.signatures}
-    return out
 
 
 def _callees(group: str) -> set[tuple[str, str]]:
@@ -56,11 +45,35 @@ def _callees(group: str) -> set[tuple[str, str]]:
     return out
 
 
-def _check_group(group: str, module) -> None:
+_SPECIALISATIONS = """
+import json, numba
+from ltpda_py.exec import precompile as pc
+{call}
+out = {{}}
+for module in ({modules},):
+    out[module.__name__] = sorted(
+        [name, pc.format_signature(s)] for name, obj in vars(module).items()
+        if isinstance(obj, numba.core.registry.CPUDispatcher) and obj.py_func.__module__ == module.__name__
+        for s in obj.signatures)
+print(json.dumps(out))
+"""
+
+
+def _compiled_by(run_python, call: str, modules: str) -> dict[str, set[tuple[str, str]]]:
+    """The specialisations a fresh process compiles for ``call``, per kernel module.
+
+    A fresh process: in the test process, other tests may have compiled more (for instance the
+    array code of the split kernel, which calls ``_events`` and ``_shadowed`` from Python).
+    """
+    proc = run_python(_SPECIALISATIONS.format(call=call, modules=modules), timeout=600)
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    return {m: {tuple(x) for x in v} for m, v in out.items()}
+
+
+def _check_group(group: str, module, compiled: set[tuple[str, str]]) -> None:
     """Every listed specialisation was compiled by the real call; every other compiled one is
     a helper that a listed kernel calls (compiled with it, not called from Python)."""
     listed = {(k.function, k.signature) for k in pc.resolve([group]) if k.module == module.__name__}
-    compiled = _compiled_specialisations(module)
     assert listed <= compiled, (
         f"GROUPS[{group!r}] in ltpda_py/exec/precompile.py lists {sorted(listed - compiled)}, but the library "
         f"compiled {sorted(compiled)} (pc.format_signature(dispatcher.signatures[0]) writes a signature)")
@@ -69,31 +82,39 @@ def _check_group(group: str, module) -> None:
     assert not stray, f"kernels called from Python but missing in GROUPS[{group!r}]: {sorted(stray)}"
 
 
-def test_gains_group_is_what_the_gains_compile():
+def test_gains_group_is_what_the_gains_compile(run_python):
     from ltpda_py.lpf import _split_kernel, _vf_kernel
-    from ltpda_py.lpf.exchange import _fold_kernel, radiation_pressure_gains
-    from ltpda_py.lpf.geometry import Geometry
+    from ltpda_py.lpf.exchange import _fold_kernel
 
-    radiation_pressure_gains(Geometry(), extrapolate=False)
+    compiled = _compiled_by(run_python, (
+        "from ltpda_py.lpf import _split_kernel, _vf_kernel\n"
+        "from ltpda_py.lpf.exchange import _fold_kernel, radiation_pressure_gains\n"
+        "from ltpda_py.lpf.geometry import Geometry\n"
+        "radiation_pressure_gains(Geometry(), extrapolate=False)"), "_vf_kernel, _split_kernel, _fold_kernel")
     for module in (_vf_kernel, _split_kernel, _fold_kernel):
-        _check_group("lpf.gains", module)
+        _check_group("lpf.gains", module, compiled[module.__name__])
 
 
-def test_lpsd_group_is_what_lpsd_compiles():
+def test_lpsd_group_is_what_lpsd_compiles(run_python):
     from ltpda_py.dsp import _lpsd_numba
 
-    wn = lp.noise.white(fs=10.0, nsecs=500.0, sigma=1.0, units="m", seed=7, name="wn")
-    wn.lpsd()
-    _check_group("dsp.lpsd", _lpsd_numba)
+    compiled = _compiled_by(run_python, (
+        "import ltpda_py as lp\n"
+        "from ltpda_py.dsp import _lpsd_numba\n"
+        "lp.noise.white(fs=10.0, nsecs=500.0, sigma=1.0, units='m', seed=7, name='wn').lpsd()"), "_lpsd_numba")
+    _check_group("dsp.lpsd", _lpsd_numba, compiled[_lpsd_numba.__name__])
 
 
 @pytest.mark.slow
-def test_montecarlo_group_is_what_the_ray_tracer_compiles():
-    from ltpda_py.lpf import _mc_kernel, montecarlo
-    from ltpda_py.lpf.geometry import Geometry
+def test_montecarlo_group_is_what_the_ray_tracer_compiles(run_python):
+    from ltpda_py.lpf import _mc_kernel
 
-    montecarlo.trace_gains(Geometry(), (1.0, 1.0), (0.5, 0.5), 1.0, n_rays=100, facets=[0], engine="numba")
-    _check_group("lpf.montecarlo", _mc_kernel)
+    compiled = _compiled_by(run_python, (
+        "from ltpda_py.lpf import _mc_kernel, montecarlo\n"
+        "from ltpda_py.lpf.geometry import Geometry\n"
+        "montecarlo.trace_gains(Geometry(), (1.0, 1.0), (0.5, 0.5), 1.0, n_rays=100, facets=[0], engine='numba')"),
+        "_mc_kernel")
+    _check_group("lpf.montecarlo", _mc_kernel, compiled[_mc_kernel.__name__])
 
 
 @pytest.mark.parametrize("sig", [
