@@ -1,11 +1,13 @@
 """Deferred compilation: a kernel not in numba's cache yet runs its same-bits fallback meanwhile.
 
 On a first run (empty numba cache) the compilation of the numba kernels is the largest single
-cost of ``ltpda run`` (seconds per kernel, docs/performance.md).  Two of them replaced array
+cost of ``ltpda run`` (seconds per kernel, docs/performance.md).  Three of them replaced array
 code that computes the same bits, and that array code stays in the library (the tests compare
 the two): the compiled shadow split quadrature (``lpf/_split_kernel.py``, fallback: the array
-code ``_general_shadow_split``) and the block fold of the exchange operators
-(``lpf/exchange/_fold_kernel.py``, fallback: ``numpy.add.reduceat``).  They are declared in
+code ``_general_shadow_split``), the block fold of the exchange operators
+(``lpf/exchange/_fold_kernel.py``, fallback: ``numpy.add.reduceat``) and the classification of
+the EH–EH pairs (``lpf/_vf_kernel.py:_classify``, fallback: the numpy tests
+``_numpy_categories``, the same categories pair by pair).  They are declared in
 :data:`FALLBACKS`.
 
 Inside :func:`deferring` (on in ``ltpda run`` and ``ltpda replay``) the call site of such a
@@ -111,6 +113,9 @@ FALLBACKS: dict[str, Fallback] = {f.kernel: f for f in (
         "ltpda_py.lpf.viewfactors.grid_obstruction: the array code _general_shadow_split", _EXCHANGE_PROOF),
     Fallback("ltpda_py.lpf.exchange._fold_kernel:_fold", (),
              "ltpda_py.lpf.exchange.operators: numpy's add.reduceat", _EXCHANGE_PROOF),
+    Fallback("ltpda_py.lpf._vf_kernel:_classify", (),
+             "ltpda_py.lpf.viewfactors.grid_obstruction: the numpy tests _numpy_categories",
+             "tests/lpf/test_viewfactors.py::test_numpy_categories_equal_the_classification_kernel"),
 )}
 
 _RECHECK = 1.0  # s between two looks into the disk cache for a deferred kernel

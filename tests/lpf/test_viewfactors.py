@@ -252,3 +252,45 @@ def test_compiled_pair_kernels_equal_numpy(monkeypatch):
     for w, g in zip(want, got, strict=True):
         np.testing.assert_array_equal(g, w)
         assert np.isfinite(g).mean() > 0.1
+
+
+@pytest.mark.parametrize("refine", [2, 3, pytest.param(4, marks=pytest.mark.slow)])
+def test_numpy_categories_equal_the_classification_kernel(refine, monkeypatch):
+    """The numpy tests of ``grid_obstruction._numpy_categories`` (the fallback of the
+    classification kernel while ``ltpda run`` defers its compilation, exec/deferred.py) give
+    every EH–EH pair that the exchange operators of the default mesh levels (M = 2, 3, 4 of
+    12 mm) classify the category that ``_vf_kernel.classify_pairs`` gives it: visible,
+    blocked and partial pairs alike, so both paths integrate the same pairs (the same bits:
+    tests/exec/test_deferred_compile.py compares whole operators)."""
+    import threading
+
+    from ltpda_py.lpf import _vf_kernel
+    from ltpda_py.lpf import exchange as ex
+    from ltpda_py.lpf.viewfactors import grid_obstruction as go
+
+    if not _vf_kernel.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    mesh = build_mesh(Geometry(), 12e-3, refine=refine)
+    a = mesh.geometry.half
+    kernel, whole = go.classify_pairs, go._obstructed_grid_view_factors
+    seen = {"pairs": 0, "counts": np.zeros(3, dtype=int)}
+    lock, current = threading.Lock(), threading.local()  # the operators assemble on threads
+
+    def face_pair(g1, g2, *args, **kwargs):
+        current.grids = (g1, g2)
+        return whole(g1, g2, *args, **kwargs)
+
+    def both(rest, n2, lo1, hi1, lo2, hi2, *args):
+        cat = kernel(rest, n2, lo1, hi1, lo2, hi2, *args)
+        g1, g2 = current.grids
+        ref = go._numpy_categories(rest, n2, lo1, hi1, g1, lo2, hi2, g2, a)
+        np.testing.assert_array_equal(cat, ref, err_msg=f"faces {g1.axis}/{g2.axis}, M = {refine}")
+        with lock:
+            seen["pairs"] += rest.size
+            seen["counts"] += np.bincount(cat, minlength=3)
+        return cat
+
+    monkeypatch.setattr(go, "classify_pairs", both)
+    monkeypatch.setattr(go, "_obstructed_grid_view_factors", face_pair)
+    ex._symmetric_operators(mesh, 3, 2, 8)
+    assert seen["pairs"] > 100_000 and np.all(seen["counts"] > 1000), seen  # every category occurs

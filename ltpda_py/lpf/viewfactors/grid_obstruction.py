@@ -129,25 +129,52 @@ def _obstructed_grid_view_factors(
     lo2, hi2 = g2.boxes()
     flat = out.reshape(-1)
     rest = rest[flat[rest] > 0]
-    if shadows._USE_KERNEL and HAVE_NUMBA:
+    compiled = shadows._USE_KERNEL and HAVE_NUMBA
+    if compiled and _classify_ready():
         # the same three tests fused in one compiled pass (see ltpda_py/lpf/_vf_kernel.py)
         cat = classify_pairs(rest, n2u * n2v, lo1, hi1, lo2, hi2, half, g2.axis, g2.plane,
                              *g1.uv, *_IN_PLANE[g2.axis])
-        flat[rest[cat == 1]] = 0.0
-        rest = rest[cat == 2]
-        if rest.size == 0:
-            return np.clip(out, 0.0, None)
-        if split and _USE_SPLIT_KERNEL and _kernel_ready():
-            flat[rest] -= _split_shadow_kernel(rest, n2u * n2v, lo1, hi1, g1, lo2, hi2, g2, half,
-                                               n_general)
-            return np.clip(out, 0.0, None)
-        p1, p2 = np.divmod(rest, n2u * n2v)
-        L1, H1, L2, H2 = lo1[p1], hi1[p1], lo2[p2], hi2[p2]
-        flat[rest] -= _partial_shadow(L1, H1, g1, L2, H2, g2, half, split, n_general,
-                                      node_size, n_min, n_max)
+    else:  # the numpy tests: the same categories, pair by pair (tests/lpf/test_viewfactors.py)
+        cat = _numpy_categories(rest, n2u * n2v, lo1, hi1, g1, lo2, hi2, g2, half)
+    flat[rest[cat == 1]] = 0.0
+    rest = rest[cat == 2]
+    if rest.size == 0:
+        return np.clip(out, 0.0, None)
+    if compiled and split and _USE_SPLIT_KERNEL and _kernel_ready():
+        flat[rest] -= _split_shadow_kernel(rest, n2u * n2v, lo1, hi1, g1, lo2, hi2, g2, half,
+                                           n_general)
         return np.clip(out, 0.0, None)
     p1, p2 = np.divmod(rest, n2u * n2v)
+    flat[rest] -= _partial_shadow(lo1[p1], hi1[p1], g1, lo2[p2], hi2[p2], g2, half, split, n_general,
+                                  node_size, n_min, n_max)
+    return np.clip(out, 0.0, None)
+
+
+def _numpy_categories(rest: np.ndarray, n2: int, lo1: np.ndarray, hi1: np.ndarray, g1: FaceGrid,
+                      lo2: np.ndarray, hi2: np.ndarray, g2: FaceGrid, half: float) -> np.ndarray:
+    """Category of each flat pair index of ``rest`` by the numpy tests (0 certainly visible,
+    1 certainly blocked, 2 partial): what :func:`ltpda_py.lpf._vf_kernel.classify_pairs`
+    computes in one compiled pass, in the same floating-point operations.
+
+    Parameters
+    ----------
+    rest : ndarray of int64
+        Flat pair indices ``i * n2 + j`` (emitter patch ``i``, receiver patch ``j``).
+    n2 : int
+        Number of receiver patches.
+    lo1, hi1, lo2, hi2 : ndarray, shape (n, 3)
+        Patch boxes of the emitter grid ``g1`` and the receiver grid ``g2``, m.
+    half : float
+        Half side of the cube, m.
+
+    Returns
+    -------
+    ndarray of int8
+        The category of each pair.
+    """
+    p1, p2 = np.divmod(rest, n2)
     L1, H1, L2, H2 = lo1[p1], hi1[p1], lo2[p2], hi2[p2]
+    cat = np.zeros(rest.size, dtype=np.int8)
     # certainly visible: both in the closed outer half-space of one cube face, or the
     # bounding box of the shadow misses the receiver from every emitter point
     sure = np.zeros(rest.size, dtype=bool)
@@ -155,17 +182,16 @@ def _obstructed_grid_view_factors(
         sure |= (np.minimum(L1[:, c], L2[:, c]) >= half) | (np.maximum(H1[:, c], H2[:, c]) <= -half)
     cand = np.flatnonzero(~sure)
     cand = cand[~_shadow_box_misses(L1[cand], H1[cand], g1, L2[cand], H2[cand], g2, half)]
-    if cand.size == 0:
-        return np.clip(out, 0.0, None)
-    L1, H1, L2, H2, rest = L1[cand], H1[cand], L2[cand], H2[cand], rest[cand]
     # certainly blocked: the box swept by (1-τ) P + τ Q inside the cube for a fixed τ
-    blocked = _swept_box_inside(L1, H1, L2, H2, half)
-    flat[rest[blocked]] = 0.0
-    p = np.flatnonzero(~blocked)
-    if p.size:
-        flat[rest[p]] -= _partial_shadow(L1[p], H1[p], g1, L2[p], H2[p], g2, half, split,
-                                         n_general, node_size, n_min, n_max)
-    return np.clip(out, 0.0, None)
+    blocked = _swept_box_inside(L1[cand], H1[cand], L2[cand], H2[cand], half)
+    cat[cand] = np.where(blocked, 1, 2)
+    return cat
+
+
+def _classify_ready() -> bool:
+    """False while ``ltpda run`` defers the classification kernel (not compiled yet): the
+    numpy tests, the same categories, run meanwhile (:func:`ltpda_py.core.kernel_gate.use_compiled`)."""
+    return use_compiled("ltpda_py.lpf._vf_kernel:_classify")
 
 
 def _kernel_ready() -> bool:
