@@ -3,7 +3,10 @@
 1. History overhead: a recorded operation (``a * b``) on 1e6 samples vs the bare numpy call.
 1b. A 4-operation chain on 1e6 samples, ``((ts*2.0 + 1.0) * ts) - 3.0``, vs the same expression
    written the natural way in numpy (``((y*2.0 + 1.0) * y) - 3.0``; numpy reuses its
-   temporaries in place, and so does ltpda_py: core/elision.py); bit-identical result asserted.
+   temporaries in place); ltpda_py fuses chains on series larger than 3/8 of the last-level
+   cache into one pass (core/fusion.py; 8 MB is below that on a 32 MB L3), and the
+   same chain with fusion off (temporaries reused: core/elision.py) is reported beside it;
+   bit-identical results asserted. 1c: the same on 1e7 samples (beyond the CPU's caches).
 2. Fixed per-operation cost on a 10-sample series (µs), and astropy Quantity's cost for the
    same arithmetic (``a * b``), measured here too.
 3. Save + load of a 1e7-sample series vs raw h5py write + read of the same array.
@@ -59,15 +62,17 @@ def bench_overhead(lp, repeats: int) -> dict:
     return {"t_np": t_np, "t_lp": t_lp, "ratio": t_lp / t_np}
 
 
-def bench_chain(lp, repeats: int) -> dict:
+def bench_chain(lp, repeats: int, n: int = 1_000_000) -> dict:
     """``((ts*2.0 + 1.0) * ts) - 3.0`` (4 recorded operations) vs numpy's natural expression.
 
-    Rounds alternate between the two (10 calls each); the figure of each is its best round, in
+    ``n`` samples. Chains on series above ``fusion.MIN_BYTES`` (3/8 of the last-level cache) are
+    fused (core/fusion.py); the same chain with fusion off is timed beside it.
+    Rounds alternate between them (10 calls each); the figure of each is its best round, in
     wall-clock time (the target) and in CPU time (``time.process_time``, steadier when other
     processes share the machine). The results must be the same bits, and the recorded history
     must replay bit-exactly.
     """
-    y = np.random.default_rng(4).standard_normal(1_000_000)
+    y = np.random.default_rng(4).standard_normal(n)
     ts = lp.TimeSeries(y, fs=10.0, units="", name="ts")
 
     def with_numpy():
@@ -76,19 +81,32 @@ def bench_chain(lp, repeats: int) -> dict:
     def with_lp():
         return ((ts * 2.0 + 1.0) * ts) - 3.0
 
-    ref, out = with_numpy(), with_lp()
+    from ltpda_py.core import fusion
+
+    def unfused():
+        fusion._ON = False
+        try:
+            return with_lp()
+        finally:
+            fusion._ON = True
+
+    ref, out, off = with_numpy(), with_lp(), unfused()
     assert out.y.dtype == ref.dtype and out.y.tobytes() == ref.tobytes(), "chain: not bit-identical to numpy"
     assert len(out.history) == 5 and lp.replay(out).y.tobytes() == ref.tobytes()
-    del ref, out
-    t_np, t_lp, c_np, c_lp, ratios = [], [], [], [], []
+    assert off.y.tobytes() == ref.tobytes() and off.history.node.id == out.history.node.id
+    del ref, out, off
+    t_np, t_lp, t_off, c_np, c_lp, ratios = [], [], [], [], [], []
+    number = max(2, 10_000_000 // n)
     for _ in range(repeats):
-        t_np.append(best_of(with_numpy, 1, number=10))
-        t_lp.append(best_of(with_lp, 1, number=10))
-        c_np.append(best_of(with_numpy, 1, number=10, clock=time.process_time))
-        c_lp.append(best_of(with_lp, 1, number=10, clock=time.process_time))
+        t_np.append(best_of(with_numpy, 1, number=number))
+        t_lp.append(best_of(with_lp, 1, number=number))
+        t_off.append(best_of(unfused, 1, number=number))
+        c_np.append(best_of(with_numpy, 1, number=number, clock=time.process_time))
+        c_lp.append(best_of(with_lp, 1, number=number, clock=time.process_time))
         ratios.append(t_lp[-1] / t_np[-1])
     return {"t_np": min(t_np), "t_lp": min(t_lp), "ratio": min(t_lp) / min(t_np),
-            "ratio_median": float(np.median(ratios)), "cpu_ratio": min(c_lp) / min(c_np)}
+            "ratio_median": float(np.median(ratios)), "cpu_ratio": min(c_lp) / min(c_np),
+            "ratio_unfused": min(t_off) / min(t_np), "fused": ts.y.nbytes >= fusion.MIN_BYTES}
 
 
 def bench_fixed_cost(lp, repeats: int) -> dict:
@@ -222,6 +240,7 @@ def main() -> None:
         tmp = Path(tmpdir)
         o = bench_overhead(lp, 5 * r)
         c = bench_chain(lp, 5 * r)
+        c7 = bench_chain(lp, 2 * r, 10_000_000)
         f = bench_fixed_cost(lp, r)
         io = bench_io(lp, tmp, 2 if args.quick else 3, 1_000_000 if args.quick else 10_000_000)
         h = bench_big_history(lp, tmp, 3, 10_000)
@@ -236,6 +255,10 @@ def main() -> None:
     print(
         f"  1b. ((ts*2.0 + 1.0) * ts) - 3.0 on 1e6 samples: numpy {c['t_np'] * 1e3:.3f} ms, "
         f"ltpda_py {c['t_lp'] * 1e3:.3f} ms (4 recorded operations; same bits)"
+    )
+    print(
+        f"  1c. the same on 1e7 samples: numpy {c7['t_np'] * 1e3:.2f} ms, ltpda_py {c7['t_lp'] * 1e3:.2f} ms "
+        f"({'fused' if c7['fused'] else 'not fused'}; fusion off {c7['ratio_unfused']:.3f}x numpy)"
     )
     print(
         f"  2. a*b on 10 samples: ltpda_py {f['us']:.1f} µs, astropy Quantity {f['q_us']:.1f} µs, "
@@ -270,6 +293,10 @@ def main() -> None:
         ),
         ("  ... median of the alternating rounds", f"{c['ratio_median']:.3f}x", "(reported)", None),
         ("  ... in CPU time (best rounds)", f"{c['cpu_ratio']:.3f}x", "(reported)", None),
+        ("  ... with fusion off (LTPDA_NO_FUSION)", f"{c['ratio_unfused']:.3f}x", "(reported)", None),
+        (f"4-op chain, 1e7 samples, {'fused' if c7['fused'] else 'not fused'} (lp / numpy)", f"{c7['ratio']:.3f}x",
+         "(reported)", None),
+        ("  ... with fusion off (LTPDA_NO_FUSION)", f"{c7['ratio_unfused']:.3f}x", "(reported)", None),
         ("fixed per-op cost a*b, 10 samples", f"{f['us']:.1f} us", "<= 15 us", f["us"] <= 15.0),
         ("fixed per-op cost a+a, 10 samples", f"{f['add_us']:.1f} us", "<= 15 us", f["add_us"] <= 15.0),
         ("  ... vs astropy Quantity (lp / Quantity)", f"{f['ratio']:.2f}x", "(reported)", None),

@@ -337,7 +337,7 @@ def _into(fn: np.ufunc, ya: Any, yb: Any, buf: Arr) -> Arr:
 
 def _same_axis(first: Any, other: Any) -> bool:
     """True when two series of one class have the same axis (else the general path explains)."""
-    if first._y.shape != other._y.shape:
+    if first._yv.shape != other._yv.shape:  # the raw slot: pending data (core/fusion.py) keep pending
         return False
     _, _, TimeSeries, FrequencySeries, _, _ = _classes()
     if type(first) is TimeSeries:

@@ -36,6 +36,7 @@ import astropy.units as u
 import numpy as np
 
 from . import arithmetic as _ar
+from . import fusion as _fusion
 from . import registry as _registry
 from .arithmetic import (
     _EXACT_INT,
@@ -53,6 +54,7 @@ from .buffers import _lock_in_place
 from .canonical import _ENC_STR as _json_str
 from .elision import MIN_BYTES, donor, offer, produced
 from .elision import enabled as _elision_enabled
+from .fusion import Pending as _Pending
 from .history import History, Node, same_node
 from .units import DIMENSIONLESS, unit_div, unit_mul
 
@@ -127,10 +129,19 @@ def _short(name: str, reflected: bool) -> Callable[[Any, Any], Any]:
                     and (other is self or _same_axis(self, other)):
                 short = mode != 1 or other._units is self._units
         if short:
-            # step 2: a buffer nobody can observe (donor() sees self, other as the caller holds them)
             buf = None
-            large = self._y.nbytes >= MIN_BYTES
+            large = self._yv.nbytes >= MIN_BYTES
             if large and _ELIDE:
+                # step 2a: the data from a fused chain (core/fusion.py)
+                y = _fusion.next_data(self, other, fn, reflected, number, sys._getframe(1))
+                if y is not None:
+                    out = _record(fn, sym, mode, ufunc_json, self, other, number, reflected, None, y)
+                    if type(y) is _Pending:
+                        _fusion.advance(out)
+                    else:
+                        produced(out, sys._getframe(1))
+                    return out
+                # step 2b: a buffer nobody can observe (donor() sees self, other as the caller holds them)
                 buf = donor(self, reflected)
                 if buf is None and not number:
                     buf = donor(other, True)
@@ -152,17 +163,18 @@ def _short(name: str, reflected: bool) -> Callable[[Any, Any], Any]:
 
 
 def _record(fn: np.ufunc, sym: str, mode: int, ufunc_json: str, s: Any, other: Any, number: bool,
-            reflected: bool, buf: np.ndarray | None) -> Any:
-    """Steps 3 and 4: the recorded result of ``s op other`` (``other op s`` if ``reflected``)."""
+            reflected: bool, buf: np.ndarray | None, y: Any = None) -> Any:
+    """Steps 3 and 4: the recorded result of ``s op other`` (``other op s`` if ``reflected``),
+    with the data ``y`` if given (from a fused chain), else computed here."""
     cls = type(s)
     hs = s._history
     epoch = getattr(s, "_epoch", None)
     if number:
-        o_units, o_label, o_y = DIMENSIONLESS, repr(other), other
+        o_units, o_label = DIMENSIONLESS, repr(other)
         inputs = ((hs.node, hs.selector),)
         o_json = _number_json(other)
     else:
-        o_units, o_label, o_y = other._units, other._name or "?", other._y
+        o_units, o_label = other._units, other._name or "?"
         if epoch is None:
             epoch = getattr(other, "_epoch", None)
         ho = other._history
@@ -172,14 +184,17 @@ def _record(fn: np.ufunc, sym: str, mode: int, ufunc_json: str, s: Any, other: A
             inputs, o_json = ((hs.node, hs.selector), (ho.node, ho.selector)), _IN1
     s_label = s._name or "?"
     if reflected:
-        ua, ub, name, ya, yb = o_units, s._units, f"({o_label} {sym} {s_label})", o_y, s._y
+        ua, ub, name = o_units, s._units, f"({o_label} {sym} {s_label})"
         params = f'{{"a":{o_json},"b":{_IN0},"ufunc":{ufunc_json}}}'
     else:
-        ua, ub, name, ya, yb = s._units, o_units, f"({s_label} {sym} {o_label})", s._y, o_y
+        ua, ub, name = s._units, o_units, f"({s_label} {sym} {o_label})"
         params = f'{{"a":{_IN0},"b":{o_json},"ufunc":{ufunc_json}}}'
     units = unit_mul(ua, ub) if mode == 0 else ua if mode == 1 else unit_div(ua, ub)
-    # made by this call or written into a buffer nobody can observe: locked in place, no copy
-    y = _lock_in_place(fn(ya, yb) if buf is None else _ar._into(fn, ya, yb, buf))
+    if y is None:
+        o_y = other if number else other._y
+        ya, yb = (o_y, s._y) if reflected else (s._y, o_y)
+        # made by this call or written into a buffer nobody can observe: locked in place, no copy
+        y = _lock_in_place(fn(ya, yb) if buf is None else _ar._into(fn, ya, yb, buf))
     obj = object.__new__(cls)
     sset = object.__setattr__
     sset(obj, "_name", name)

@@ -10,6 +10,7 @@ import numpy as np
 from .ao import AnalysisObject, as_data, as_uncertainty
 from .epoch import epoch_arg
 from .errors import ShapeError
+from .fusion import Pending, materialize
 from .normalize import finite_float, name_arg, positive_float, units_arg
 from .registry import operation
 from .units import parse_unit, unit_str
@@ -25,7 +26,20 @@ class Series(AnalysisObject):
     @property
     def y(self) -> np.ndarray:
         """Data values (read-only array) in :attr:`units`."""
-        return self._y
+        v = self._yv
+        return v if type(v) is not Pending else materialize(self, v)
+
+    # The data live in the slot ``_yv`` of each class: an array, or, for an intermediate result
+    # of a fused arithmetic chain, a Pending recipe that the first read computes
+    # (core/fusion.py).  Every reader inside the library goes through ``_y``.
+    @property
+    def _y(self) -> np.ndarray:
+        v = self._yv
+        return v if type(v) is not Pending else materialize(self, v)
+
+    @_y.setter
+    def _y(self, value: np.ndarray) -> None:  # used by object.__setattr__ of the constructors
+        object.__setattr__(self, "_yv", value)
 
     @property
     def dy(self) -> np.ndarray | None:
@@ -38,7 +52,7 @@ class Series(AnalysisObject):
         return self._units
 
     def __len__(self) -> int:
-        return self._y.shape[0]
+        return self._yv.shape[0]
 
     def _summary(self) -> str:
         return f"n={len(self)}"
@@ -108,7 +122,7 @@ class TimeSeries(Series):
     Unit("K")
     """
 
-    __slots__ = ("_dy", "_epoch", "_fs", "_t0", "_units", "_y")
+    __slots__ = ("_dy", "_epoch", "_fs", "_t0", "_units", "_yv")
     _fields = ("y", "dy", "fs", "t0", "units", "epoch")
 
     @property
@@ -245,7 +259,7 @@ class FrequencySeries(Series):
         Sampling frequency in Hz of the data it was estimated from.
     """
 
-    __slots__ = ("_dy", "_enbw", "_f", "_fs", "_navs", "_units", "_y")
+    __slots__ = ("_dy", "_enbw", "_f", "_fs", "_navs", "_units", "_yv")
     _fields = ("f", "y", "dy", "units", "enbw", "navs", "fs")
 
     @property
@@ -381,7 +395,7 @@ FrequencySeries._constructor = _frequencyseries
 class XYData(Series):
     """Paired data ``y(x)`` with units on both axes (x need not be evenly spaced)."""
 
-    __slots__ = ("_dy", "_units", "_x", "_xunits", "_y")
+    __slots__ = ("_dy", "_units", "_x", "_xunits", "_yv")
     _fields = ("x", "y", "dy", "xunits", "units")
 
     @property

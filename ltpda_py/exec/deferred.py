@@ -1,14 +1,15 @@
 """Deferred compilation: a kernel not in numba's cache yet runs its same-bits fallback meanwhile.
 
 On a first run (empty numba cache) the compilation of the numba kernels is the largest single
-cost of ``ltpda run`` (seconds per kernel, docs/performance.md).  Three of them replaced array
-code that computes the same bits, and that array code stays in the library (the tests compare
+cost of ``ltpda run`` (seconds per kernel, docs/performance.md).  Four of them have a path
+that computes the same bits without them, and that path stays in the library (the tests compare
 the two): the compiled shadow split quadrature (``lpf/_split_kernel.py``, fallback: the array
 code ``_general_shadow_split``), the block fold of the exchange operators
-(``lpf/exchange/_fold_kernel.py``, fallback: ``numpy.add.reduceat``) and the classification of
+(``lpf/exchange/_fold_kernel.py``, fallback: ``numpy.add.reduceat``), the classification of
 the EH–EH pairs (``lpf/_vf_kernel.py:_classify``, fallback: the numpy tests
-``_numpy_categories``, the same categories pair by pair).  They are declared in
-:data:`FALLBACKS`.
+``_numpy_categories``, the same categories pair by pair) and the fused arithmetic chains
+(``core/_fuse_kernel.py``, fallback: the operators one by one with numpy; compiled in the
+background only when a run asked for it).  They are declared in :data:`FALLBACKS`.
 
 Inside :func:`deferring` (on in ``ltpda run`` and ``ltpda replay``) the call site of such a
 kernel asks the gate :func:`ltpda_py.core.kernel_gate.use_compiled`, answered here by
@@ -18,7 +19,8 @@ kernel asks the gate :func:`ltpda_py.core.kernel_gate.use_compiled`, answered he
 * otherwise False: the call site takes its fallback (the same bits, more run time) and, the
   first time, **one background process** (``_compile_worker.py --background``, ``nice`` 19,
   its own process group so that a Ctrl-C of the run does not stop it; it outlives the run)
-  is started that compiles every deferrable kernel not yet cached into numba's ordinary
+  is started that compiles every deferrable kernel not yet cached (those with
+  ``together``, and the one asked for) into numba's ordinary
   cache.  Not a new session: with the kernel's autogroup scheduling
   (``/proc/sys/kernel/sched_autogroup_enabled``) a new session is a new scheduling group
   that gets as much CPU as the run's whole group whatever its ``nice`` (measured: the
@@ -89,12 +91,17 @@ class Fallback:
         Where the choice is made (the call site asks ``core.kernel_gate.use_compiled``).
     proof : str
         The test that asserts that the kernel and the fallback give the same bits.
+    together : bool
+        Compiled by the background process whenever it starts (True), or only when this kernel
+        itself was deferred (False: a kernel that most runs never call, so that it does not take
+        CPU time from a first run that does not need it).
     """
 
     kernel: str
     uses: tuple[tuple[str, str, str], ...]
     site: str
     proof: str
+    together: bool = True
 
 
 _EXCHANGE_PROOF = "tests/lpf/test_exchange.py::test_compiled_split_and_fold_equal_the_array_code"
@@ -116,6 +123,9 @@ FALLBACKS: dict[str, Fallback] = {f.kernel: f for f in (
     Fallback("ltpda_py.lpf._vf_kernel:_classify", (),
              "ltpda_py.lpf.viewfactors.grid_obstruction: the numpy tests _numpy_categories",
              "tests/lpf/test_viewfactors.py::test_numpy_categories_equal_the_classification_kernel"),
+    Fallback("ltpda_py.core._fuse_kernel:_fused", (),
+             "ltpda_py.core.fusion: the operators one by one with numpy (no fused chain)",
+             "tests/core/test_fusion.py::test_fused_chains_equal_numpy_bit_for_bit", together=False),
 )}
 
 _RECHECK = 1.0  # s between two looks into the disk cache for a deferred kernel
@@ -200,7 +210,7 @@ def use_compiled(name: str) -> bool:
     or in numba's disk cache, or when its background compilation failed before (``.err``:
     then numba compiles it in this process, as without deferral).  Otherwise False (the
     caller takes the fallback of :data:`FALLBACKS`, the same bits) and, the first time, one
-    background process is started that compiles every deferrable kernel not yet cached; the
+    background process is started that compiles it and every ``together`` kernel not yet cached; the
     disk cache is looked at again at most once per second.  Thread-safe.
 
     Raises
@@ -232,7 +242,8 @@ def use_compiled(name: str) -> bool:
             return True
         _state[name] = time.monotonic() + _RECHECK
         if _defer["background"] and name not in _handed:
-            todo = [k for n in dict.fromkeys([name, *FALLBACKS]) if n not in _handed
+            others = [n for n, fb in FALLBACKS.items() if fb.together]
+            todo = [k for n in dict.fromkeys([name, *others]) if n not in _handed
                     for k in _kernels_of(n) if not is_cached(k) and not _failure(k)]
             _start_background(todo)
         return False

@@ -72,6 +72,11 @@ GROUPS: dict[str, tuple[tuple[str, str, str, float], ...]] = {
         ("ltpda_py.dsp._lpsd_numba", "_relvar", "(ro(float64[::1]), ro(float64[::1]), ro(int64[::1]))", 0.8),
         ("ltpda_py.dsp._lpsd_numba", "_rows", "(ro(float64[::1]), float64, int64, boolean, float64[:, ::1])", 0.8),
     ),
+    "core.fusion": (
+        ("ltpda_py.core._fuse_kernel", "_fused",
+         "(ro(float64[::1]), int64[::1], int64[::1], float64[::1], int64[::1], ro(float64[::1]), ro(float64[::1]), "
+         "ro(float64[::1]), ro(float64[::1]), float64[::1])", 3.5),
+    ),
     "lpf.montecarlo": (
         ("ltpda_py.lpf._mc_kernel", "trace_facets",
          "(float64[:, ::1], float64[:, ::1], int64[::1], float64[::1], bool[::1], int64, int64[::1], int64[::1], "

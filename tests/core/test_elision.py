@@ -18,11 +18,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import ltpda_py as lp
-from ltpda_py.core import arithmetic, elision, operators
+from ltpda_py.core import arithmetic, elision, fusion, operators
 from ltpda_py.core.buffers import is_locked
 
 N = 40_000  # 320 kB of float64: above elision.MIN_BYTES
 pytestmark = pytest.mark.skipif(not elision.enabled(), reason="no temporary elision on this interpreter")
+
+
+@pytest.fixture(autouse=True)
+def _no_fusion(monkeypatch):
+    """These tests are about the buffers of the operator-by-operator path: fused chains
+    (core/fusion.py, tests/core/test_fusion.py) would leave no temporary to reuse."""
+    monkeypatch.setattr(fusion, "_ON", False)
 
 
 @pytest.fixture

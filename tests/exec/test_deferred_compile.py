@@ -30,7 +30,8 @@ REPO = Path(__file__).resolve().parents[2]
 SPLIT = "ltpda_py.lpf._split_kernel:_split_shadow"
 FOLD = "ltpda_py.lpf.exchange._fold_kernel:_fold"
 CLASSIFY = "ltpda_py.lpf._vf_kernel:_classify"
-DEFERRED = {SPLIT, FOLD, CLASSIFY}
+DEFERRED = {SPLIT, FOLD, CLASSIFY}  # the kernels of the main job (compiled together)
+FUSED = "ltpda_py.core._fuse_kernel:_fused"  # deferrable, compiled only when asked for
 # a short, coarse main job (the README pipeline): seconds, not minutes
 SMALL = ["--set", "mesh=0.046", "--set", "total=4000.0", "--set", "duration=1000.0", "--set", "period=500.0"]
 
@@ -275,7 +276,10 @@ def test_deferred_first_run_same_bits_and_fills_the_cache(tmp_path):
     r1, e1 = _run(a, "auto", tmp_path / "o1")
     assert _started_background(e1) and set(r1["handed"]) == DEFERRED
     waited, _ = _child(_WAIT, _env(a, "auto"), timeout=900)
-    assert {w["kernel"] for w in waited} == DEFERRED
+    # the fusion kernel (together=False) is listed but was not compiled: the run did not ask for it
+    assert {w["kernel"] for w in waited} == DEFERRED | {FUSED}
+    assert [w["cached"] for w in waited if w["kernel"] == FUSED] == [False]
+    waited = [w for w in waited if w["kernel"] != FUSED]
     assert all(w["cached"] and not w["error"] for w in waited), waited
     assert {w["kernel"] for w in waited if "seconds" in w} == DEFERRED  # the background compiled them
     if Path("/proc").is_dir():  # and it has ended: nothing is left running after the test

@@ -105,6 +105,19 @@ def test_lpsd_group_is_what_lpsd_compiles(run_python):
     _check_group("dsp.lpsd", _lpsd_numba, compiled[_lpsd_numba.__name__])
 
 
+def test_fusion_group_is_what_a_fused_chain_compiles(run_python):
+    from ltpda_py.core import _fuse_kernel
+
+    compiled = _compiled_by(run_python, (
+        "import numpy as np, ltpda_py as lp\n"
+        "from ltpda_py.core import _fuse_kernel\n"
+        "from ltpda_py.core import fusion\n"
+        "fusion.MIN_BYTES = 1 << 18\n"
+        "ts = lp.TimeSeries(np.linspace(0.0, 1.0, 40000), fs=1.0, name='ts')\n"
+        "out = ((ts * 2.0 + 1.0) * ts) - 3.0"), "_fuse_kernel")
+    _check_group("core.fusion", _fuse_kernel, compiled[_fuse_kernel.__name__])
+
+
 @pytest.mark.slow
 def test_montecarlo_group_is_what_the_ray_tracer_compiles(run_python):
     from ltpda_py.lpf import _mc_kernel
