@@ -21,6 +21,7 @@ from ltpda_py.lpf.exchange import (
     radiation_pressure_gains,
     radiometer_gains,
 )
+from ltpda_py.lpf.exchange.mesh import BLEND
 from ltpda_py.lpf.geometry import Geometry, SurfaceOptics
 
 G0 = Geometry()
@@ -211,6 +212,46 @@ def test_mesh_conforms_and_grades_towards_the_tm_edges():
     assert m3.size == 9 * m.size  # the same graded map, every parameter cell split in 3
     for g1, g3 in zip(m.grids, m3.grids, strict=True):
         np.testing.assert_allclose(g3.bu[::3], g1.bu, rtol=0, atol=1e-15)
+
+
+def test_blended_mesh_conforms_and_grades_towards_both_ends_of_the_interval():
+    graded, m = build_mesh(G0), build_mesh(G0, grading="blended")
+    a = G0.half
+    assert m.size == graded.size and m.grading == "blended"
+    for grid, ref in zip(m.grids, graded.grids, strict=True):
+        for b, rb in ((grid.bu, ref.bu), (grid.bv, ref.bv)):
+            np.testing.assert_allclose(b, -b[::-1], rtol=0, atol=1e-15)  # mirror-symmetric
+            assert len(b) == len(rb) and np.any(np.abs(b) < 1e-15) and np.min(np.abs(np.abs(b) - a)) < 1e-15
+            cells, ref_cells = np.diff(b[b >= 0]), np.diff(rb[rb >= 0])
+            inside = cells[: np.searchsorted(b[b >= 0], a * (1 - 1e-12))]
+            # x = a (β s²(3 − 2s) + (1 − β)(1 − (1 − s)²)) on the graded interval [0, a]
+            k = len(inside)
+            s = np.arange(k + 1) / k
+            x = a * (BLEND * s * s * (3 - 2 * s) + (1 - BLEND) * (1 - (1 - s) ** 2))
+            np.testing.assert_allclose(inside, np.diff(x), rtol=1e-12)
+            # next to the facet edge 0 smaller than the graded map's cell (slope 2 (1 − β)
+            # instead of 2); next to the TM edge about 1 + 2β times it (both ~ 1/k² there)
+            assert inside[0] < ref_cells[0] and inside[-1] / ref_cells[k - 1] == pytest.approx(
+                1 + 2 * BLEND, rel=0.2)
+    np.testing.assert_allclose(np.bincount(m.facet, m.area), G0.facets().area, rtol=1e-12)
+    m3 = build_mesh(G0, grading="blended", refine=3)
+    for g1, g3 in zip(m.grids, m3.grids, strict=True):
+        np.testing.assert_allclose(g3.bu[::3], g1.bu, rtol=0, atol=1e-15)
+
+
+def test_blended_grading_extrapolates_the_torques_better():
+    """On the 24 mm base mesh (cheap), the (2, 3, 4) extrapolation with the blended grading
+    is several times closer to both gradings' (4, 5, 6) extrapolations in the torque rows than
+    the graded one is; forces no worse (docs/performance.md: the same at 12 mm, 0.8e-4 vs 1.3e-4)."""
+    from ltpda_py.lpf.exchange.effects import _rp_params
+    from ltpda_py.lpf.exchange.richardson import _extrapolate_levels, _level_gains, _rel
+
+    G = {gr: _level_gains(G0, 0.024, gr, (2, 3, 4, 5, 6), "symmetric", _rp_params())[0]
+         for gr in ("graded", "blended")}
+    refs = [_extrapolate_levels(g[2:], (4, 5, 6)) for g in G.values()]
+    err = {gr: [_rel(_extrapolate_levels(g[:3], (2, 3, 4)) - r, r) for r in refs] for gr, g in G.items()}
+    for (f_b, t_b), (f_g, t_g) in zip(err["blended"], err["graded"], strict=True):
+        assert t_b < t_g / 2.5 and f_b < 1.2 * f_g, err
 
 
 def test_uniform_facets_textbook_method_is_tens_of_percent_off(default_gains):

@@ -56,7 +56,10 @@ the Richardson extrapolation over ``M = (2, 3, 4)`` of the base mesh ``h = 12 mm
 It agrees with the independent Monte-Carlo tracer (:mod:`.montecarlo`) within its
 statistical error (4e-4 with 1e7 rays per facet).  ``grading="uniform"`` (``ceil(L/h)``
 equal cells between break points, the straightforward mesh) and ``"cosine"`` are kept for
-comparison.
+comparison. ``grading="blended"`` (opt-in) mixes 30 % of a smoothstep into the graded
+interval's map, so that the cells next to the facet edges at the face centres are 0.7× as
+large: with the same levels its worst torque entry extrapolates to 0.7–0.8e-4 of the largest
+torque instead of 1.3e-4 (docs/performance.md, "Force gains").
 
 Operators and solution (numerical choices)
 ------------------------------------------

@@ -64,7 +64,7 @@ def radiation_pressure_gains(
     uniform_facets : bool
         Radiosity assumed uniform per temperature facet (coarse method, for comparison;
         dense, on the single mesh ``h``).
-    grading : {"graded", "uniform", "cosine"}
+    grading : {"graded", "blended", "uniform", "cosine"}
         Radiosity-mesh spacing (see :func:`build_mesh`).
     extrapolate : bool
         Richardson extrapolation over the refinement ``levels`` of the base mesh ``h``

@@ -26,6 +26,11 @@ __all__ = ["DEFAULT_GRADING", "DEFAULT_H", "RadiosityMesh", "build_mesh"]
 DEFAULT_H: float = 1.2e-2
 #: Default spacing of the radiosity mesh.
 DEFAULT_GRADING: str = "graded"
+#: Weight of the smoothstep map ``s²(3 − 2s)`` in the ``"blended"`` grading (the rest is the
+#: ``"graded"`` map ``1 − (1 − s)²``): the cells next to the facet edge at the start of the
+#: graded interval are ``1 − β`` times the graded map's, those in the middle larger
+#: (docs/performance.md, "Force gains": the torque entries extrapolate better).
+BLEND: float = 0.3
 
 
 # --------------------------------------------------------------------------------- mesh
@@ -39,7 +44,7 @@ class RadiosityMesh:
     h : float
         Mesh size parameter, m (see :func:`build_mesh`).
     grading : str
-        ``"graded"``, ``"uniform"`` or ``"cosine"``.
+        ``"graded"``, ``"blended"``, ``"uniform"`` or ``"cosine"``.
     level, refine : int
         All cell counts are ``refine · 2**level`` times those of ``level=0, refine=1``.
     lo, hi : ndarray, shape (ns, 3)
@@ -120,8 +125,8 @@ def _half_axis(edges: np.ndarray, a: float, length: float, eh: bool, h: float, g
         for lo, hi in itertools.pairwise(pts):
             out.append(_split(lo, hi, _cells(hi - lo, h) * fac, grading))
         return np.concatenate(out)
-    if grading != "graded":
-        raise ValueError(f"grading must be 'graded', 'uniform' or 'cosine', got {grading!r}")
+    if grading not in ("graded", "blended"):
+        raise ValueError(f"grading must be 'graded', 'blended', 'uniform' or 'cosine', got {grading!r}")
     out = [np.zeros(1)]
     main = np.concatenate([[0.0], fixed[(fixed > tiny) & (fixed < a - tiny)], [a]])
     for lo, hi in itertools.pairwise(main):
@@ -130,7 +135,11 @@ def _half_axis(edges: np.ndarray, a: float, length: float, eh: bool, h: float, g
             continue
         # last interval before the (projected) TM edge: x = a - (a - lo) (1 - s)^2
         k = max(2, _cells(hi - lo, h, 2.0)) * fac
-        out.append(hi - (hi - lo) * (1.0 - np.arange(1, k + 1) / k) ** 2)
+        if grading == "graded":
+            out.append(hi - (hi - lo) * (1.0 - np.arange(1, k + 1) / k) ** 2)
+        else:  # blended: a part of the smoothstep map, smaller cells next to the facet edge lo
+            s = np.arange(1, k + 1) / k
+            out.append(lo + (hi - lo) * (BLEND * s * s * (3.0 - 2.0 * s) + (1.0 - BLEND) * (1.0 - (1.0 - s) ** 2)))
     if eh:  # the strip beyond the projection: x = a + g s^2
         band = np.concatenate([[a], fixed[fixed > a + tiny]])
         for lo, hi in itertools.pairwise(band):
@@ -175,8 +184,13 @@ def build_mesh(
         ``(a − b)/k²`` next to the edge), other facet intervals ``ceil(L/h)`` uniform cells,
         and the strips of the EH walls beyond the projection (one gap ``g`` wide)
         ``ceil(4 g/h)`` cells at ``a + g (i/k)²``.
-    grading : {"graded", "uniform", "cosine"}
+    grading : {"graded", "blended", "uniform", "cosine"}
         See ``h``; ``"cosine"`` is uniform with cosine (Chebyshev–Lobatto) spacing.
+        ``"blended"``: as ``"graded"`` with the graded interval's map
+        ``x = b + (a − b) (β s²(3 − 2s) + (1 − β)(1 − (1 − s)²))``, β = :data:`BLEND`: the
+        cells next to the facet edge ``b`` are ``1 − β`` times as large (the same cell counts;
+        opt-in: with levels (2, 3, 4) its torques are within 0.7–0.8e-4 of two references
+        where ``"graded"`` is at 1.3–1.4e-4, docs/performance.md).
     level : int
         Refinement level (>= 0): all cell counts times ``2**level`` (nested meshes).
     refine : int
@@ -186,8 +200,8 @@ def build_mesh(
     """
     if not (isinstance(h, (int, float)) and np.isfinite(h) and h > 0):
         raise ValueError(f"h (radiosity mesh size, m) must be a finite number > 0, got {h!r}")
-    if grading not in ("graded", "uniform", "cosine"):
-        raise ValueError(f"grading must be 'graded', 'uniform' or 'cosine', got {grading!r}")
+    if grading not in ("graded", "blended", "uniform", "cosine"):
+        raise ValueError(f"grading must be 'graded', 'blended', 'uniform' or 'cosine', got {grading!r}")
     if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or level < 0:
         raise ValueError(f"level must be an int >= 0, got {level!r}")
     if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 1:

@@ -1,0 +1,82 @@
+"""Accuracy of Richardson schemes for the force gains: gradings, level sets, error models.
+
+Computes the level gains of both effects on the refinements M = 1 … 6 of the 12 mm base mesh
+with the ``"graded"`` (default) and the ``"blended"`` grading (operators from the on-disk
+store where it has them), then, for each scheme
+(levels, powers of 1/M in the error model), the extrapolated gains, their cost (Σ N² of the
+levels against the default's: the operators scale as the square of the sub-patch count N) and
+their error
+``max|G − G_ref| / max|G_ref|`` over the force rows and the torque rows against the 4-level
+reference (3, 4, 5, 6) with powers (2, 4, 6) of each grading (both converge to the same
+limit; their difference is printed as the uncertainty of the references).  The default scheme (2, 3, 4) with (2, 4) must
+reproduce ``radiation_pressure_gains`` bit for bit (correctness assertion).  The agreement
+of the reference with the 3-level (4, 5, 6) is printed as its own uncertainty.
+
+Run: ``PYTHONPATH=. python benchmarks/study_extrapolation.py [--gradings graded blended]``
+(about a minute per grading with the operator store filled; a few without it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from ltpda_py.lpf import exchange
+from ltpda_py.lpf.exchange.effects import _rm_params, _rp_params
+from ltpda_py.lpf.exchange.mesh import DEFAULT_GRADING, DEFAULT_H
+from ltpda_py.lpf.exchange.richardson import _level_gains
+from ltpda_py.lpf.geometry import Geometry
+
+SCHEMES = [((2, 3, 4), (2, 4)), ((2, 3, 4), (2, 3)), ((2, 3, 4), (2, 6)), ((1, 2, 3), (2, 4)),
+           ((1, 2, 3, 4), (2, 4, 6)), ((3, 4), (2,)), ((3, 4, 5), (2, 4)), ((2, 3, 4, 5), (2, 4, 6))]
+
+
+def extrapolate(levels_gains: np.ndarray, levels: tuple[int, ...], powers: tuple[float, ...]) -> np.ndarray:
+    """``G∞`` of ``G(M) = G∞ + Σ c_j M^(−p_j)`` through the given levels (1-based M)."""
+    k = np.asarray(levels, dtype=float)
+    V = np.stack([k**0] + [k ** (-p) for p in powers], axis=1)
+    w = np.linalg.solve(V.T, np.eye(len(levels))[0])
+    return np.tensordot(w, levels_gains[[m - 1 for m in levels]], axes=1)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--gradings", nargs="+", default=["graded", "blended"], choices=["graded", "blended"])
+    args = ap.parse_args()
+    g = Geometry()
+    for name, params, public in (("radiation pressure", _rp_params(), exchange.radiation_pressure_gains),
+                                 ("radiometer", _rm_params(), exchange.radiometer_gains)):
+        levels, refs = {}, {}
+        for grading in args.gradings:
+            t = time.perf_counter()
+            G, sizes = _level_gains(g, DEFAULT_H, grading, (1, 2, 3, 4, 5, 6), "symmetric", params)
+            print(f"{name}, {grading}: level gains M = 1 … 6 ({[int(n) for n in sizes]} sub-patches) in "
+                  f"{time.perf_counter() - t:.0f} s")
+            if grading == DEFAULT_GRADING:
+                assert np.array_equal(extrapolate(G, (2, 3, 4), (2, 4)), public(g)), \
+                    "the default scheme does not reproduce the public gains"
+            levels[grading], refs[grading] = G, extrapolate(G, (3, 4, 5, 6), (2, 4, 6))
+            own = exchange._rel(refs[grading] - extrapolate(G, (4, 5, 6), (2, 4)), refs[grading])
+            print(f"  its reference (3, 4, 5, 6) vs (4, 5, 6): forces {own[0]:.1e}, torques {own[1]:.1e}")
+        if len(refs) == 2:
+            a, b = refs.values()
+            cross = exchange._rel(a - b, a)
+            print(f"  the two gradings' references differ by: forces {cross[0]:.1e}, torques {cross[1]:.1e}")
+        for grading, G in levels.items():
+            for lv, powers in SCHEMES:
+                cost = _cost(lv)
+                errs = ", ".join(f"vs {r}: forces {e[0]:.1e}, torques {e[1]:.1e}" for r, e in
+                                 ((r, exchange._rel(extrapolate(G, lv, powers) - ref, ref)) for r, ref in refs.items()))
+                print(f"  {grading:<8} levels {lv!s:<13} powers {powers!s:<10} cost {cost:4.2f}x: {errs}")
+
+
+def _cost(levels: tuple[int, ...]) -> float:
+    """Σ N² of the levels against the default's (the operators scale as N², N sub-patches)."""
+    n = {m: (1248 * m * m) for m in range(1, 7)}  # N = 1248 M² on the default base mesh
+    return sum(n[m] ** 2 for m in levels) / sum(n[m] ** 2 for m in (2, 3, 4))
+
+
+if __name__ == "__main__":
+    main()
