@@ -344,15 +344,16 @@ def test_step_codes_are_the_kernels():
         name: code for name, code in k.OPS.items() if name != "true_divide"}
 
 
-def test_switch_off_and_threshold_by_environment():
-    code = "from ltpda_py.core import fusion; print(fusion._ON, fusion.MIN_BYTES)"
-
-    def run(**env):
-        return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                              env={"PATH": "/usr/bin:/bin", **env})
-
-    assert run().stdout.split() == ["True", str(1 << 20)]
-    assert run(LTPDA_NO_FUSION="1").stdout.split()[0] == "False"
-    assert run(LTPDA_FUSION_MIN_BYTES="4096").stdout.split() == ["True", "4096"]
-    bad = run(LTPDA_FUSION_MIN_BYTES="1e6")
-    assert bad.returncode != 0 and "LTPDA_FUSION_MIN_BYTES must be a number of bytes" in bad.stderr
+def test_switch_off_and_threshold_by_environment(monkeypatch):
+    monkeypatch.delenv("LTPDA_FUSION_MIN_BYTES", raising=False)
+    assert fusion._min_bytes() == 1 << 20
+    monkeypatch.setenv("LTPDA_FUSION_MIN_BYTES", "4096")
+    assert fusion._min_bytes() == 4096
+    for bad in ("1e6", "-1", "big"):
+        monkeypatch.setenv("LTPDA_FUSION_MIN_BYTES", bad)
+        with pytest.raises(ValueError, match="LTPDA_FUSION_MIN_BYTES must be a number of bytes"):
+            fusion._min_bytes()
+    code = "from ltpda_py.core import fusion; print(fusion._ON)"  # read at import: a new process
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={"PATH": "/usr/bin:/bin", "LTPDA_NO_FUSION": "1"})
+    assert out.stdout.strip() == "False"
