@@ -158,7 +158,9 @@ def _row(label: str, job: dict) -> str:
         deferred = (f"\n  {'':<22} deferred to a background process: {names} "
                     f"compiled in {sum(k['seconds'] for k in ks):.2f} s wall, {sum(k['cpu'] for k in ks):.2f} s CPU "
                     f"(process CPU {max([k['process_cpu'] for k in ks] or [0.0]):.2f} s); finished "
-                    f"{bg['waited']:.2f} s after the job; all cached: {all(k['cached'] for k in bg['kernels'])}")
+                    f"{bg['waited']:.2f} s after the job; all cached: {all(k['cached'] for k in ks)}"
+                    + "".join(f"; not asked for by the job: {k['kernel'].split(':')[1]}" for k in bg["kernels"]
+                              if "seconds" not in k and not k["cached"]))
     return (f"  {label:<22} run {r['wall']:6.2f} s + replay {p['wall']:6.2f} s = {r['wall'] + p['wall']:6.2f} s "
             f"(CPU {r['cpu']:.2f} + {p['cpu']:.2f} s); "
             f"compilation on first use {first_use:5.2f} s (in-process {r['compile']:.2f} + {p['compile']:.2f}"
