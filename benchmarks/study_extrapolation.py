@@ -12,8 +12,9 @@ limit; their difference is printed as the uncertainty of the references).  The d
 reproduce ``radiation_pressure_gains`` bit for bit (correctness assertion).  The agreement
 of the reference with the 3-level (4, 5, 6) is printed as its own uncertainty.
 
-Run: ``PYTHONPATH=. python benchmarks/study_extrapolation.py [--gradings graded blended]``
-(about a minute per grading with the operator store filled; a few without it).
+Run: ``PYTHONPATH=. python benchmarks/study_extrapolation.py [--gradings graded blended] [--fine]``
+(about a minute per grading with the operator store filled; a few without it).  ``--fine``
+adds M = 7, 8 (61 152 and 79 872 sub-patches) and takes the references from (5, 6, 7, 8).
 """
 
 from __future__ import annotations
@@ -44,6 +45,8 @@ def extrapolate(levels_gains: np.ndarray, levels: tuple[int, ...], powers: tuple
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gradings", nargs="+", default=["graded", "blended"], choices=["graded", "blended"])
+    ap.add_argument("--fine", action="store_true",
+                    help="also M = 7, 8 and the references (5, 6, 7, 8) (2-3 min per grading, ~9 GB)")
     args = ap.parse_args()
     g = Geometry()
     for name, params, public in (("radiation pressure", _rp_params(), exchange.radiation_pressure_gains),
@@ -51,15 +54,17 @@ def main() -> None:
         levels, refs = {}, {}
         for grading in args.gradings:
             t = time.perf_counter()
-            G, sizes = _level_gains(g, DEFAULT_H, grading, (1, 2, 3, 4, 5, 6), "symmetric", params)
-            print(f"{name}, {grading}: level gains M = 1 … 6 ({[int(n) for n in sizes]} sub-patches) in "
+            top = 8 if args.fine else 6
+            G, sizes = _level_gains(g, DEFAULT_H, grading, tuple(range(1, top + 1)), "symmetric", params)
+            print(f"{name}, {grading}: level gains M = 1 … {top} ({[int(n) for n in sizes]} sub-patches) in "
                   f"{time.perf_counter() - t:.0f} s")
             if grading == DEFAULT_GRADING:
                 assert np.array_equal(extrapolate(G, (2, 3, 4), (2, 4)), public(g)), \
                     "the default scheme does not reproduce the public gains"
-            levels[grading], refs[grading] = G, extrapolate(G, (3, 4, 5, 6), (2, 4, 6))
-            own = exchange._rel(refs[grading] - extrapolate(G, (4, 5, 6), (2, 4)), refs[grading])
-            print(f"  its reference (3, 4, 5, 6) vs (4, 5, 6): forces {own[0]:.1e}, torques {own[1]:.1e}")
+            ref_levels = (5, 6, 7, 8) if args.fine else (3, 4, 5, 6)
+            levels[grading], refs[grading] = G, extrapolate(G, ref_levels, (2, 4, 6))
+            own = exchange._rel(refs[grading] - extrapolate(G, ref_levels[1:], (2, 4)), refs[grading])
+            print(f"  its reference {ref_levels} vs {ref_levels[1:]}: forces {own[0]:.1e}, torques {own[1]:.1e}")
         if len(refs) == 2:
             a, b = refs.values()
             cross = exchange._rel(a - b, a)
@@ -74,7 +79,7 @@ def main() -> None:
 
 def _cost(levels: tuple[int, ...]) -> float:
     """Σ N² of the levels against the default's (the operators scale as N², N sub-patches)."""
-    n = {m: (1248 * m * m) for m in range(1, 7)}  # N = 1248 M² on the default base mesh
+    n = {m: (1248 * m * m) for m in range(1, 9)}  # N = 1248 M² on the default base mesh
     return sum(n[m] ** 2 for m in levels) / sum(n[m] ** 2 for m in (2, 3, 4))
 
 

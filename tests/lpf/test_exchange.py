@@ -242,7 +242,7 @@ def test_blended_mesh_conforms_and_grades_towards_both_ends_of_the_interval():
 def test_blended_grading_extrapolates_the_torques_better():
     """On the 24 mm base mesh (cheap), the (2, 3, 4) extrapolation with the blended grading
     is several times closer to both gradings' (4, 5, 6) extrapolations in the torque rows than
-    the graded one is; forces no worse (docs/performance.md: the same at 12 mm, 0.8e-4 vs 1.3e-4)."""
+    the graded one is; forces no worse (docs/performance.md: at 12 mm 1.2-1.7x, 0.86-1.0e-4 vs 1.2-1.5e-4)."""
     from ltpda_py.lpf.exchange.effects import _rp_params
     from ltpda_py.lpf.exchange.richardson import _extrapolate_levels, _level_gains, _rel
 

@@ -189,8 +189,9 @@ def build_mesh(
         ``"blended"``: as ``"graded"`` with the graded interval's map
         ``x = b + (a − b) (β s²(3 − 2s) + (1 − β)(1 − (1 − s)²))``, β = :data:`BLEND`: the
         cells next to the facet edge ``b`` are ``1 − β`` times as large (the same cell counts;
-        opt-in: with levels (2, 3, 4) its torques are within 0.7–0.8e-4 of two references
-        where ``"graded"`` is at 1.3–1.4e-4, docs/performance.md).
+        opt-in: with levels (2, 3, 4) its worst torque is 0.86–1.0e-4 of the largest from
+        fine references of both gradings where ``"graded"`` is at 1.2–1.5e-4,
+        docs/performance.md).
     level : int
         Refinement level (>= 0): all cell counts times ``2**level`` (nested meshes).
     refine : int
