@@ -2,10 +2,12 @@
 
 ``((ts*2.0 + 1.0) * ts) - 3.0`` on ``n`` samples, for each ``n`` of ``--sizes``: the library
 with fused chains forced on (``fusion.MIN_BYTES`` lowered for the run, so that every size is
-fused), the library with fusion off (temporaries reused, core/elision.py) and numpy's natural
-expression, in alternating rounds; ratios of the best rounds (and of the medians) to numpy.
-Every result is asserted to be numpy's bits with the same history id both ways.  The default
-threshold of fusion (3/8 of the last-level cache) is printed with the sizes it fuses.
+fused) with the kernel written for the chain's shape (core/_fuse_codegen.py, built before the
+timing) and with the general block kernel (core/_fuse_kernel.py), the library with fusion off
+(temporaries reused, core/elision.py) and numpy's natural expression, in alternating rounds;
+ratios of the best rounds (and of the medians) to numpy.  Every result is asserted to be
+numpy's bits with the same history id every way.  The default threshold of fusion (1 MiB) is
+printed with the sizes it fuses.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_chain.py [--sizes 1e6 4e6 1e7] [--rounds 15]``
 """
@@ -43,6 +45,13 @@ def bench(lp, fusion, n: int, rounds: int) -> dict:
         finally:
             fusion.MIN_BYTES = old
 
+    def general():
+        fusion._SPECIALISE = False
+        try:
+            return fused()
+        finally:
+            fusion._SPECIALISE = True
+
     def unfused():
         fusion._ON = False
         try:
@@ -50,14 +59,21 @@ def bench(lp, fusion, n: int, rounds: int) -> dict:
         finally:
             fusion._ON = True
 
-    ref, a, b = numpy_chain(), fused(), unfused()
-    assert a.y.tobytes() == ref.tobytes() and b.y.tobytes() == ref.tobytes(), "not numpy's bits"
-    assert a.history.node.id == b.history.node.id, "fused and unfused histories differ"
-    del ref, a, b
+    from ltpda_py.core import _fuse_codegen
+
+    fused()
+    fused()
+    assert _fuse_codegen.wait(), "the shape's kernel was not built"
+    ref, a, b, c = numpy_chain(), fused(), unfused(), general()
+    for r in (a, b, c):
+        assert r.y.tobytes() == ref.tobytes(), "not numpy's bits"
+        assert r.history.node.id == a.history.node.id, "the histories differ"
+    del ref, a, b, c
     number = max(2, 10_000_000 // n)
-    times: dict[str, list[float]] = {"numpy": [], "fused": [], "fusion off": []}
+    times: dict[str, list[float]] = {"numpy": [], "fused": [], "general kernel": [], "fusion off": []}
     for _ in range(rounds):
-        for key, fn in (("numpy", numpy_chain), ("fused", fused), ("fusion off", unfused)):
+        for key, fn in (("numpy", numpy_chain), ("fused", fused), ("general kernel", general),
+                        ("fusion off", unfused)):
             times[key].append(_time(fn, number))
     best, med = min(times["numpy"]), float(np.median(times["numpy"]))
     return {"n": n, "numpy_ms": best * 1e3,
@@ -79,7 +95,8 @@ def main() -> None:
         r = bench(lp, fusion, int(size), args.rounds)
         default = "fused" if r["n"] * 8 >= fusion.MIN_BYTES else "not fused"
         print(f"  n = {r['n']:.2g} ({r['n'] * 8 / 2**20:.0f} MiB, {default} by default): numpy "
-              f"{r['numpy_ms']:.2f} ms; fused {r['fused'][0]:.3f}x / {r['fused'][1]:.3f}x; "
+              f"{r['numpy_ms']:.2f} ms; fused {r['fused'][0]:.3f}x / {r['fused'][1]:.3f}x "
+              f"(general kernel {r['general kernel'][0]:.3f}x / {r['general kernel'][1]:.3f}x); "
               f"fusion off {r['fusion off'][0]:.3f}x / {r['fusion off'][1]:.3f}x")
 
 

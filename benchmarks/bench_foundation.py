@@ -3,9 +3,10 @@
 1. History overhead: a recorded operation (``a * b``) on 1e6 samples vs the bare numpy call.
 1b. A 4-operation chain on 1e6 samples, ``((ts*2.0 + 1.0) * ts) - 3.0``, vs the same expression
    written the natural way in numpy (``((y*2.0 + 1.0) * y) - 3.0``; numpy reuses its
-   temporaries in place); ltpda_py fuses chains on series larger than 3/8 of the last-level
-   cache into one pass (core/fusion.py; 8 MB is below that on a 32 MB L3), and the
-   same chain with fusion off (temporaries reused: core/elision.py) is reported beside it;
+   temporaries in place); ltpda_py fuses chains on series of at least 1 MiB into one pass
+   (core/fusion.py, with the kernel written for the chain's shape, core/_fuse_codegen.py,
+   built before the timing), and the same chain with fusion off (temporaries reused:
+   core/elision.py) is reported beside it;
    bit-identical results asserted. 1c: the same on 1e7 samples (beyond the CPU's caches).
 2. Fixed per-operation cost on a 10-sample series (µs), and astropy Quantity's cost for the
    same arithmetic (``a * b``), measured here too.
@@ -65,8 +66,9 @@ def bench_overhead(lp, repeats: int) -> dict:
 def bench_chain(lp, repeats: int, n: int = 1_000_000) -> dict:
     """``((ts*2.0 + 1.0) * ts) - 3.0`` (4 recorded operations) vs numpy's natural expression.
 
-    ``n`` samples. Chains on series above ``fusion.MIN_BYTES`` (3/8 of the last-level cache) are
-    fused (core/fusion.py); the same chain with fusion off is timed beside it.
+    ``n`` samples. Chains on series of at least ``fusion.MIN_BYTES`` (1 MiB) are fused
+    (core/fusion.py; the chain's own kernel is built before the timing: it is after the second
+    chain of a shape); the same chain with fusion off is timed beside it.
     Rounds alternate between them (10 calls each); the figure of each is its best round, in
     wall-clock time (the target) and in CPU time (``time.process_time``, steadier when other
     processes share the machine). The results must be the same bits, and the recorded history
@@ -90,6 +92,10 @@ def bench_chain(lp, repeats: int, n: int = 1_000_000) -> dict:
         finally:
             fusion._ON = True
 
+    from ltpda_py.core import _fuse_codegen
+
+    with_lp()
+    _fuse_codegen.wait()  # the shape's kernel, compiled by a child process after two chains
     ref, out, off = with_numpy(), with_lp(), unfused()
     assert out.y.dtype == ref.dtype and out.y.tobytes() == ref.tobytes(), "chain: not bit-identical to numpy"
     assert len(out.history) == 5 and lp.replay(out).y.tobytes() == ref.tobytes()

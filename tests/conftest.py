@@ -27,6 +27,8 @@ os.environ.setdefault("LTPDA_OPERATOR_CACHE", "off")
 # deferred compilation (exec/deferred.py) is off too: an `ltpda run` in a test starts no
 # background compilation that would outlive it (tests/exec/test_deferred_compile.py switches it on)
 os.environ.setdefault("LTPDA_DEFER_COMPILE", "0")
+# fused-chain kernels compiled in the thread that runs the chain, not in a child process
+os.environ.setdefault("LTPDA_FUSION_BUILD", "here")
 
 
 def _env() -> dict[str, str]:

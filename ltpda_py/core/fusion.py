@@ -2,7 +2,7 @@
 
 numpy evaluates such an expression one operator at a time, each a pass over the whole array
 (8 MB per operand at 1e6 samples).  When the first operator of a chain on a series of at
-least :data:`MIN_BYTES` (1 MiB) runs,
+least :data:`MIN_BYTES` (256 KiB) runs,
 this module reads the rest of the chain from the caller's bytecode (the binary operators that
 follow directly, each with a constant or a plain name as its right operand: ``(prev) op x``)
 and hands the operators of the chain their data in turn:
@@ -12,9 +12,11 @@ and hands the operators of the chain their data in turn:
   data are a :class:`Pending` recipe (the source array and the operations so far), which the
   first read of ``y`` (or of anything else that needs the values) computes with numpy, the
   way the operators would have;
-* the last operator of the chain computes the final values in one compiled pass
-  (:mod:`ltpda_py.core._fuse_kernel`, in blocks that stay in the first-level cache), after
-  all the bookkeeping of the chain, which so runs with warm caches.
+* the last operator of the chain computes the final values in one compiled pass, after all
+  the bookkeeping of the chain, which so runs with warm caches: with the loop written for the
+  chain's shape once it is built (:mod:`ltpda_py.core._fuse_codegen`, from the second chain of
+  a shape on, compiled by a child process), until then with the general kernel
+  (:mod:`ltpda_py.core._fuse_kernel`, in blocks that stay in the first-level cache).
 
 The values are the same bits either way: IEEE ``+ − × ÷`` of float64, elementwise, in the same
 order (``tests/core/test_fusion.py``).  Nothing depends on the prediction being right: an
@@ -47,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _fuse_codegen
 from .buffers import _lock_in_place
 from .kernel_gate import use_compiled
 from .units import DIMENSIONLESS, unit_div, unit_mul
@@ -62,19 +65,22 @@ MAX_ARRAYS = 4
 def _min_bytes() -> int:
     text = os.environ.get("LTPDA_FUSION_MIN_BYTES", "").strip()
     if not text:
-        return 1 << 20
+        return 256 * 1024
     if not text.isdigit():
         raise ValueError(f"LTPDA_FUSION_MIN_BYTES must be a number of bytes (a non-negative integer), got {text!r}")
     return int(text)
 
 
-#: Smallest series (bytes) whose chains are fused (``LTPDA_FUSION_MIN_BYTES`` overrides it).
-#: Below about 1 MiB the interpreter's work decides and fused and unfused chains cost the same;
-#: from 2 MiB on the fused chain is faster (measured on Zen 5: 0.93x numpy at 2 MiB, 0.86-0.89x
-#: at 4 MiB, about numpy's time at 8 MiB, where numpy's passes run from the 32 MiB L3, 0.62x at
-#: 80 MiB; with fusion off 1.06-1.21x; docs/performance.md).
+#: Smallest series (bytes) whose chains are fused (``LTPDA_FUSION_MIN_BYTES`` overrides it):
+#: 256 KiB, where numpy starts reusing temporaries (:data:`ltpda_py.core.elision.MIN_BYTES`).
+#: With the chain's own kernel (:mod:`._fuse_codegen`) the fused chain is the faster from there
+#: on (measured on Zen 5, ``benchmarks/bench_chain.py``: 0.54x numpy at 1e6 samples, 1.28x at
+#: 6e4 where the unfused chain is 1.65x; docs/performance.md).
 MIN_BYTES = _min_bytes()
 _ON = not os.environ.get("LTPDA_NO_FUSION")
+#: Use the kernels written for each chain shape once built (:mod:`._fuse_codegen`); False
+#: keeps the general kernel (tests compare the two).
+_SPECIALISE = _fuse_codegen.BUILD != "off"
 _RIGHT, _LEFT, _ARRAY = 0, 1, 2  # step kinds, as in _fuse_kernel (imported lazily: numba)
 _CODES = {np.add: 0, np.subtract: 1, np.multiply: 2, np.divide: 3}
 _NB_OPS = {0: np.add, 10: np.subtract, 5: np.multiply, 11: np.divide}  # BINARY_OP arguments
@@ -316,4 +322,10 @@ def _run(src: np.ndarray, steps: tuple, arrays: list) -> np.ndarray | None:
     consts = np.array([0.0 if kind == _ARRAY else b for _, kind, b in steps], dtype=np.float64)
     pad = arrays + [src] * (MAX_ARRAYS - len(arrays))
     out = np.empty(src.shape)
-    return out if _fused(src, codes, kinds, consts, aidx, pad[0], pad[1], pad[2], pad[3], out) else None
+    special = _fuse_codegen.kernel_for(key) if _SPECIALISE else None
+    if special is not None:  # the loop written for this shape (one pass, the same bits)
+        flat = [a.reshape(-1) for a in pad]
+        ok = special(src.reshape(-1), flat[0], flat[1], flat[2], flat[3], consts, out.reshape(-1))
+    else:
+        ok = _fused(src, codes, kinds, consts, aidx, pad[0], pad[1], pad[2], pad[3], out)
+    return out if ok else None

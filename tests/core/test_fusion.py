@@ -102,9 +102,11 @@ def _chains(draw):
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(chain=_chains(), seed=st.integers(0, 2**32 - 1))
-def test_fused_chains_equal_numpy_bit_for_bit(chain, seed, runs):
+def test_fused_chains_equal_numpy_bit_for_bit(chain, seed, runs, monkeypatch):
     """Random chains: the values are numpy's bits, the history that of the unfused operators,
-    and every chain whose values are finite took the fused pass (the gate's fallback proof)."""
+    and every chain whose values are finite took the fused pass (the gate's fallback proof).
+    The general kernel (the shapes' own kernels: test_shape_kernels_equal_numpy_bit_for_bit)."""
+    monkeypatch.setattr(fusion, "_SPECIALISE", False)
     expr, numbers = chain
     rng = np.random.default_rng(seed)
     a, b = _series(y=rng.standard_normal(N) * 10.0), _series(y=rng.uniform(0.5, 2.0, N), name="b")
@@ -346,7 +348,7 @@ def test_step_codes_are_the_kernels():
 
 def test_switch_off_and_threshold_by_environment(monkeypatch):
     monkeypatch.delenv("LTPDA_FUSION_MIN_BYTES", raising=False)
-    assert fusion._min_bytes() == 1 << 20
+    assert fusion._min_bytes() == 256 * 1024 == elision.MIN_BYTES
     monkeypatch.setenv("LTPDA_FUSION_MIN_BYTES", "4096")
     assert fusion._min_bytes() == 4096
     for bad in ("1e6", "-1", "big"):
@@ -357,3 +359,153 @@ def test_switch_off_and_threshold_by_environment(monkeypatch):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={"PATH": "/usr/bin:/bin", "LTPDA_NO_FUSION": "1"})
     assert out.stdout.strip() == "False"
+
+
+# ------------------------------------------------------------ kernels written for one shape
+@pytest.fixture
+def specialised(monkeypatch, tmp_path):
+    """Shape kernels built at the first fusion, in the calling thread, into a fresh folder; the
+    general kernel raises, so a chain that did not take the shape's kernel fails the test."""
+    from ltpda_py.core import _fuse_codegen as cg
+    from ltpda_py.core import _fuse_kernel
+
+    assert cg.wait(120)  # no build left from an earlier test
+    monkeypatch.setenv("LTPDA_FUSION_CACHE", str(tmp_path))
+    monkeypatch.setattr(cg, "SYNC", True)
+    monkeypatch.setattr(cg, "AFTER", 1)
+    for name in ("_ready", "_seen"):
+        monkeypatch.setattr(cg, name, {})
+    monkeypatch.setattr(cg, "_failed", set())
+
+    def general(*args):
+        raise AssertionError("the general kernel ran")
+
+    monkeypatch.setattr(_fuse_kernel, "_fused", general)
+    return cg
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(chain=_chains(), seed=st.integers(0, 2**32 - 1))
+def test_shape_kernels_equal_numpy_bit_for_bit(chain, seed, runs, specialised):
+    """Random chains through the kernel generated for their shape: numpy's bits, and numpy's
+    path (no pass) exactly when a value is not finite."""
+    expr, numbers = chain
+    rng = np.random.default_rng(seed)
+    a, b = _series(y=rng.standard_normal(N) * 10.0), _series(y=rng.uniform(0.5, 2.0, N), name="b")
+    with np.errstate(all="ignore"):
+        ref = eval(compile(expr, "<numpy>", "eval"), {"a": np.array(a.y), "b": np.array(b.y), **numbers})
+        runs.clear()
+        out = _eval(expr, {"a": a, "b": b, **numbers})
+    assert out.y.tobytes() == ref.tobytes(), expr
+    assert runs == [bool(np.all(np.isfinite(ref)))], (expr, runs)
+
+
+def test_shape_kernel_is_compiled_by_a_child_after_two_fusions(monkeypatch, tmp_path, runs):
+    from ltpda_py.core import _fuse_codegen as cg
+    from ltpda_py.core import _fuse_kernel
+
+    assert cg.wait(120)  # no build left from an earlier test
+    monkeypatch.setenv("LTPDA_FUSION_CACHE", str(tmp_path))
+    monkeypatch.setattr(cg, "SYNC", False)
+    monkeypatch.setattr(cg, "_ready", {})
+    monkeypatch.setattr(cg, "_seen", {})
+    started = []
+    real_start = cg._start
+    monkeypatch.setattr(cg, "_start", lambda key: started.append(key) or real_start(key))
+    ts = _series(3)
+    y = np.array(ts.y)
+    ref = (((y * 2.0 + 1.0) * y) - 3.0).tobytes()
+    expr = "((ts * 2.0 + 1.0) * ts) - 3.0"
+    assert _eval(expr, {"ts": ts}).y.tobytes() == ref and not started  # first: general kernel
+    assert _eval(expr, {"ts": ts}).y.tobytes() == ref  # second: general kernel, child started
+    key = ((2, 0, 0), (0, 0, 0), (2, 2, 0), (1, 0, 0))
+    assert started == [key] and list(cg._running) == [key]
+    assert cg.wait(120) and list(cg._ready) == [key]
+    assert len(list(tmp_path.glob("chain_*.py"))) == 1
+    assert cg._ready[key].stats.cache_hits  # compiled by the child, loaded here
+
+    def general(*args):
+        raise AssertionError("the general kernel ran")
+
+    monkeypatch.setattr(_fuse_kernel, "_fused", general)
+    assert _eval(expr, {"ts": ts}).y.tobytes() == ref  # third: the shape's kernel
+    assert runs == [True, True, True]
+
+
+def test_failing_child_leaves_the_general_kernel(monkeypatch, tmp_path, caplog, runs):
+    from ltpda_py.core import _fuse_codegen as cg
+
+    assert cg.wait(120)
+    monkeypatch.setenv("LTPDA_FUSION_CACHE", str(tmp_path))
+    monkeypatch.setattr(cg, "SYNC", False)
+    monkeypatch.setattr(cg, "AFTER", 1)
+    monkeypatch.setattr(cg, "_ready", {})
+    monkeypatch.setattr(cg, "_seen", {})
+    monkeypatch.setattr(cg, "_failed", set())
+    monkeypatch.setattr(cg, "_CHILD", "import sys; sys.exit('compiler crashed')")
+    ts = _series(4)
+    y = np.array(ts.y)
+    with caplog.at_level("WARNING"):
+        for _ in range(3):
+            assert _eval("(ts - 1.0) * 2.0", {"ts": ts}).y.tobytes() == ((y - 1.0) * 2.0).tobytes()
+            cg.wait(120)
+    assert not cg._ready and len(cg._failed) == 1 and runs == [True, True, True]
+    assert "exited with 1" in caplog.text and "compiler crashed" in caplog.text
+    for bad in ("thread", "1"):
+        monkeypatch.setenv("LTPDA_FUSION_BUILD", bad)
+        with pytest.raises(ValueError, match="LTPDA_FUSION_BUILD must be one of child, here, off"):
+            cg._build_mode()
+
+
+def test_shape_kernel_is_loaded_from_the_cache_and_works_without_one(monkeypatch, tmp_path, specialised):
+    key = ((0, 1, 0), (3, 2, 1), (1, 0, 0))  # c0 + src, / a1, - c2
+    src, a1 = np.linspace(1.0, 2.0, 1000), np.linspace(3.0, 4.0, 1000)
+    for a in (src, a1):
+        a.flags.writeable = False
+    ref = ((7.0 + src) / a1) - 0.5
+    consts = np.array([7.0, 0.0, 0.5])
+
+    def run(fn):
+        out = np.empty(1000)
+        assert fn(src, src, a1, src, src, consts, out) is True
+        return out.tobytes()
+
+    first = specialised._compile(key)
+    assert run(first) == ref.tobytes()
+    assert "v = c0 + src[i]" in specialised.source(key) and "v = v / a1[i]" in specialised.source(key)
+    again = specialised._compile(key)  # a new module object, as in a new process
+    assert again is not first and again.stats.cache_hits and run(again) == ref.tobytes()
+    monkeypatch.setenv("LTPDA_FUSION_CACHE", "off")  # in memory, for the process only
+    assert run(specialised._compile(key)) == ref.tobytes()
+    bad = np.array(src)
+    bad[500] = np.inf
+    bad.flags.writeable = False
+    assert first(bad, bad, a1, bad, bad, consts, np.empty(1000)) is False
+    for wrong in ((), ((4, 0, 0),), ((0, 3, 0),), ((0, 2, 4),), ((0.0, 0, 0),), ("x",)):
+        with pytest.raises(ValueError, match="key must be a tuple of"):
+            specialised.source(wrong)
+
+
+def test_failing_shape_kernel_leaves_the_general_kernel(monkeypatch, caplog, runs):
+    from ltpda_py.core import _fuse_codegen as cg
+
+    assert cg.wait(120)
+    monkeypatch.setattr(cg, "SYNC", True)
+    monkeypatch.setattr(cg, "AFTER", 1)
+    monkeypatch.setattr(cg, "_ready", {})
+    monkeypatch.setattr(cg, "_seen", {})
+    monkeypatch.setattr(cg, "_failed", set())
+    tried = []
+
+    def broken(key):
+        tried.append(key)
+        raise RuntimeError("no compiler today")
+
+    monkeypatch.setattr(cg, "_compile", broken)
+    ts = _series(5)
+    y = np.array(ts.y)
+    with caplog.at_level("WARNING"):
+        for _ in range(3):
+            assert _eval("(ts * 2.0 + 1.0) - 3.0", {"ts": ts}).y.tobytes() == ((y * 2.0 + 1.0) - 3.0).tobytes()
+    assert len(tried) == 1 and runs == [True, True, True] and fusion._ON
+    assert "no specialised kernel" in caplog.text and "no compiler today" in caplog.text
