@@ -13,7 +13,8 @@ kernel once it is ready.
   run once does not pay a compilation): by default in a child process (``python -c``, about
   0.5 s on the other core) that compiles the generated module into numba's cache, while the
   general kernel computes the chains; the first chain of that shape after the child is done
-  loads the kernel (milliseconds) and uses it.  Not in a thread of the process: numba's
+  loads the kernel (milliseconds) and uses it.  One child at a time (:data:`MAX_CHILDREN`):
+  a shape due while another compiles is started by a later chain of it.  Not in a thread of the process: numba's
   compiler replaces the process's warning filters while it runs (``warnings.catch_warnings``
   is not thread-safe), so a compilation beside the user's code could swallow the user's
   warnings.  ``LTPDA_FUSION_BUILD`` (read at import): ``child`` (default), ``here`` (compile
@@ -79,6 +80,9 @@ _ready: dict[tuple, Callable[..., bool]] = {}
 _seen: dict[tuple, int] = {}
 _failed: set[tuple] = set()
 _running: dict[tuple, tuple[subprocess.Popen, Any]] = {}
+_waiting: set[tuple] = set()  # shapes due for a child while MAX_CHILDREN were running
+#: Child processes compiling at the same time (each is a Python with numba, about 150 MB).
+MAX_CHILDREN = 1
 
 
 def cache_dir() -> Path | None:
@@ -215,7 +219,13 @@ _CHILD = ("import importlib.util, sys; p = sys.argv[1]; n = sys.argv[2]; "
 
 def _start(key: tuple) -> bool:
     """Start the compilation of the kernel's cached module in a child process (numba's
-    compiler is not thread-safe for the caller: it swaps the process's warning filters)."""
+    compiler is not thread-safe for the caller: it swaps the process's warning filters).
+    At most :data:`MAX_CHILDREN` at a time: a shape that finds them busy is started by a later
+    chain of it."""
+    if len(_running) >= MAX_CHILDREN:
+        _waiting.add(key)
+        return True
+    _waiting.discard(key)
     path = _write(source(key))
     if path is None:
         return False
@@ -262,18 +272,28 @@ def kernel_for(key: tuple[tuple[int, int, int], ...]) -> Callable[..., bool] | N
         if key in _running:
             _poll(key)
             return _ready.get(key)
-        n = _seen[key] = _seen.get(key, 0) + 1
-        if n != AFTER:
-            return None
-        if not SYNC and _start(key):
-            return None
-    _build(key)  # in this thread: SYNC, or no folder to compile into
-    return _ready.get(key)
+        if key in _waiting:
+            for other in list(_running):  # make room: collect the children that are done
+                _poll(other)
+            if _start(key):
+                return None
+        else:
+            n = _seen[key] = _seen.get(key, 0) + 1
+            if n != AFTER or (not SYNC and _start(key)):
+                return None
+        _build(key)  # in this thread: SYNC, or no folder to compile into
+        return _ready.get(key)
 
 
 def wait(timeout: float | None = None) -> bool:
-    """Wait for the kernels being compiled and load them; True if none is left."""
+    """Wait for the kernels being compiled (and those waiting for a child) and load them;
+    True if none is left.  ``timeout`` (s) is per child."""
     with _lock:
-        for key in list(_running):
-            _poll(key, block=True, timeout=timeout)
-        return not _running
+        while _running or _waiting:
+            for key in list(_running):
+                _poll(key, block=True, timeout=timeout)
+                if key in _running:
+                    return False
+            for key in list(_waiting):
+                _start(key)
+        return True

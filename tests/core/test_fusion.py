@@ -509,3 +509,27 @@ def test_failing_shape_kernel_leaves_the_general_kernel(monkeypatch, caplog, run
             assert _eval("(ts * 2.0 + 1.0) - 3.0", {"ts": ts}).y.tobytes() == ((y * 2.0 + 1.0) - 3.0).tobytes()
     assert len(tried) == 1 and runs == [True, True, True] and fusion._ON
     assert "no specialised kernel" in caplog.text and "no compiler today" in caplog.text
+
+
+def test_one_child_at_a_time_and_the_others_follow(monkeypatch, tmp_path):
+    from ltpda_py.core import _fuse_codegen as cg
+
+    assert cg.wait(120)
+    monkeypatch.setenv("LTPDA_FUSION_CACHE", str(tmp_path))
+    monkeypatch.setattr(cg, "SYNC", False)
+    monkeypatch.setattr(cg, "AFTER", 1)
+    for name in ("_ready", "_seen"):
+        monkeypatch.setattr(cg, name, {})
+    monkeypatch.setattr(cg, "_waiting", set())
+    keys = [((2, 0, 0), (k, 0, 0)) for k in range(4)]
+    assert [cg.kernel_for(k) for k in keys] == [None] * 4
+    assert list(cg._running) == keys[:1] and cg._waiting == set(keys[1:])
+    assert cg.wait(120) and not cg._running and not cg._waiting
+    assert set(cg._ready) == set(keys)
+    src = np.linspace(-1.0, 1.0, 64)
+    src.flags.writeable = False
+    for k in keys:  # src * 3.0, then + - * / 0.25
+        out = np.empty(64)
+        assert cg._ready[k](src, src, src, src, src, np.array([3.0, 0.25]), out)
+        ref = [src * 3.0 + 0.25, src * 3.0 - 0.25, src * 3.0 * 0.25, src * 3.0 / 0.25][k[1][0]]
+        assert out.tobytes() == ref.tobytes()
