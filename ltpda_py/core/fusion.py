@@ -35,8 +35,8 @@ the chain with numpy, operator by operator, with numpy's warnings or errors.
 Off with ``LTPDA_NO_FUSION=1`` (read at import), with ``LTPDA_NO_ELISION=1`` or on interpreters
 without the reference-count layout of :mod:`ltpda_py.core.elision`, and while the kernel is
 deferred (``ltpda run`` on an empty numba cache, :mod:`ltpda_py.exec.deferred`: the fallback
-is the operator-by-operator path).  An abandoned chain (an error in the middle) keeps its
-references to the source arrays until the next chain of the thread starts.
+is the operator-by-operator path).  An abandoned chain (an error in the middle) is freed
+with its intermediate results.
 """
 
 from __future__ import annotations
@@ -100,10 +100,11 @@ class Pending:
         Those of the array the recipe computes (read without computing it).
     """
 
-    __slots__ = ("_src", "_steps", "dtype", "nbytes", "shape")
+    __slots__ = ("_chain", "_src", "_steps", "dtype", "nbytes", "shape")
 
-    def __init__(self, src: np.ndarray, steps: tuple[tuple[np.ufunc, int, Any], ...]) -> None:
-        self._src, self._steps = src, steps
+    def __init__(self, src: np.ndarray, steps: tuple[tuple[np.ufunc, int, Any], ...],
+                 chain: _Chain | None = None) -> None:
+        self._src, self._steps, self._chain = src, steps, chain
         self.shape, self.nbytes, self.dtype = src.shape, src.nbytes, src.dtype
 
     def compute(self) -> np.ndarray:
@@ -126,9 +127,11 @@ def materialize(obj: Any, pending: Pending) -> np.ndarray:
 
 
 class _Chain:
-    """The fused chain this thread is handing out (one at a time)."""
+    """The fused chain this thread is handing out (one at a time).  The thread holds it by a
+    weak reference; the pending data of its intermediate results hold it, so an abandoned
+    chain (an error in the middle) goes, with its arrays, when they go."""
 
-    __slots__ = ("arrays", "current", "expected", "k", "src", "steps")
+    __slots__ = ("__weakref__", "arrays", "current", "expected", "k", "src", "steps")
 
 
 # ---------------------------------------------------------------- the chain in the bytecode
@@ -187,7 +190,7 @@ def next_data(s: Any, other: Any, fn: np.ufunc, reflected: bool, number: bool,
     result object and passes it to :func:`advance`.
     """
     yv = s._yv
-    ch = getattr(_tl, "chain", None)
+    ch = _chain()
     if type(yv) is Pending:
         if ch is None or reflected or ch.current is None or ch.current() is not s:
             return None
@@ -197,7 +200,7 @@ def next_data(s: Any, other: Any, fn: np.ufunc, reflected: bool, number: bool,
             return None
         ch.k += 1
         if ch.k < len(ch.expected):
-            return Pending(ch.src, ch.steps[:ch.k + 1])
+            return Pending(ch.src, ch.steps[:ch.k + 1], ch)
         # the last operator: the one pass (after all the bookkeeping of the chain, which so
         # runs with warm caches), or numpy's operator-by-operator evaluation
         _tl.chain = None
@@ -225,9 +228,14 @@ def _run_guarded(ch: _Chain) -> np.ndarray | None:
         return None
 
 
+def _chain() -> _Chain | None:
+    ref = getattr(_tl, "chain", None)
+    return ref() if ref is not None else None
+
+
 def advance(out: Any) -> None:
     """Record ``out`` (a result with pending data) as the chain's latest intermediate object."""
-    ch = getattr(_tl, "chain", None)
+    ch = _chain()
     if ch is not None:
         ch.current = weakref.ref(out)
 
@@ -299,8 +307,8 @@ def _start(s: Any, other: Any, fn: np.ufunc, reflected: bool, number: bool, fram
         return None
     ch = _Chain()
     ch.current, ch.expected, ch.arrays, ch.k, ch.src, ch.steps = None, expected, arrays, 0, src, tuple(steps)
-    _tl.chain = ch
-    return Pending(src, ch.steps[:1])
+    _tl.chain = weakref.ref(ch)
+    return Pending(src, ch.steps[:1], ch)
 
 
 _LAYOUTS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}

@@ -219,6 +219,28 @@ def test_pending_intermediate_seen_in_a_traceback_has_its_values():
     assert seen[0].y.tobytes() == (y * 2.0 + 1.0).tobytes() and not seen[0].y.flags.writeable
 
 
+def test_abandoned_chain_is_freed_with_its_intermediate_results():
+    """An error in the middle of a chain: once the intermediate results are gone, the chain
+    holds nothing (the source array goes with its series)."""
+    import gc
+    import weakref
+
+    ts, metres = _series(11), _series(2, units="m", name="metres")
+    source = weakref.ref(ts._yv)
+    code = compile("((ts * 2.0 + 1.0) + u) - 3.0", "<chain>", "eval")
+    ns = {"ts": ts, "u": ts}
+    sys.settrace(_tracer_rebinding(code, "u", metres, ns))
+    try:
+        with pytest.raises(UnitError):
+            eval(code, ns)
+    finally:
+        sys.settrace(None)
+    del ts
+    ns.clear()
+    gc.collect()
+    assert source() is None and fusion._chain() is None
+
+
 def test_pending_intermediate_read_by_an_observer_has_its_values():
     """A tracer finds the chain's first intermediate result (pending) through the garbage
     collector between two operators and reads it: the values are those of ``ts * 2.0``, and
