@@ -100,6 +100,17 @@ def _chains(draw):
     return expr, names
 
 
+def _operands(chain, seed):
+    """The chain's expression, its names (series ``a``, ``b`` and the numbers) and numpy's
+    values of it."""
+    expr, numbers = chain
+    rng = np.random.default_rng(seed)
+    a, b = _series(y=rng.standard_normal(N) * 10.0), _series(y=rng.uniform(0.5, 2.0, N), name="b")
+    with np.errstate(all="ignore"):
+        ref = eval(compile(expr, "<numpy>", "eval"), {"a": np.array(a.y), "b": np.array(b.y), **numbers})
+    return expr, {"a": a, "b": b, **numbers}, ref
+
+
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(chain=_chains(), seed=st.integers(0, 2**32 - 1))
 def test_fused_chains_equal_numpy_bit_for_bit(chain, seed, runs, monkeypatch):
@@ -107,21 +118,18 @@ def test_fused_chains_equal_numpy_bit_for_bit(chain, seed, runs, monkeypatch):
     and every chain whose values are finite took the fused pass (the gate's fallback proof).
     The general kernel (the shapes' own kernels: test_shape_kernels_equal_numpy_bit_for_bit)."""
     monkeypatch.setattr(fusion, "_SPECIALISE", False)
-    expr, numbers = chain
-    rng = np.random.default_rng(seed)
-    a, b = _series(y=rng.standard_normal(N) * 10.0), _series(y=rng.uniform(0.5, 2.0, N), name="b")
+    expr, names, ref = _operands(chain, seed)
     with np.errstate(all="ignore"):
-        ref = eval(compile(expr, "<numpy>", "eval"), {"a": np.array(a.y), "b": np.array(b.y), **numbers})
         runs.clear()
-        out = _eval(expr, {"a": a, "b": b, **numbers})
-        unfused = _unfused(expr, {"a": a, "b": b, **numbers})
+        out = _eval(expr, names)
+        unfused = _unfused(expr, names)
     assert out.y.dtype == ref.dtype and out.y.tobytes() == ref.tobytes(), expr
     assert out.history.node.id == unfused.history.node.id and out.units == unfused.units, expr
     assert runs == [bool(np.all(np.isfinite(ref)))], (expr, runs)
     with kernel_gate.gated(lambda name: False):  # the deferred kernel's fallback: no pass, same bits
         runs.clear()
         with np.errstate(all="ignore"):
-            refused = _eval(expr, {"a": a, "b": b, **numbers})
+            refused = _eval(expr, names)
         assert runs == [] and refused.y.tobytes() == ref.tobytes()
 
 
@@ -384,20 +392,31 @@ def test_switch_off_and_threshold_by_environment(monkeypatch):
 
 
 # ------------------------------------------------------------ kernels written for one shape
+def _fresh_codegen(monkeypatch, folder, *, sync: bool, after: int | None = None):
+    """The shape-kernel builder with no kernels, counts or failures, compiling into ``folder``
+    (None: unchanged) in this thread (``sync``) or in a child process, after ``after`` fusions."""
+    from ltpda_py.core import _fuse_codegen as cg
+
+    assert cg.wait(120)  # no build left from an earlier test
+    if folder is not None:
+        monkeypatch.setenv("LTPDA_FUSION_CACHE", str(folder))
+    monkeypatch.setattr(cg, "SYNC", sync)
+    if after is not None:
+        monkeypatch.setattr(cg, "AFTER", after)
+    for name in ("_ready", "_seen"):
+        monkeypatch.setattr(cg, name, {})
+    for name in ("_failed", "_waiting"):
+        monkeypatch.setattr(cg, name, set())
+    return cg
+
+
 @pytest.fixture
 def specialised(monkeypatch, tmp_path):
     """Shape kernels built at the first fusion, in the calling thread, into a fresh folder; the
     general kernel raises, so a chain that did not take the shape's kernel fails the test."""
-    from ltpda_py.core import _fuse_codegen as cg
     from ltpda_py.core import _fuse_kernel
 
-    assert cg.wait(120)  # no build left from an earlier test
-    monkeypatch.setenv("LTPDA_FUSION_CACHE", str(tmp_path))
-    monkeypatch.setattr(cg, "SYNC", True)
-    monkeypatch.setattr(cg, "AFTER", 1)
-    for name in ("_ready", "_seen"):
-        monkeypatch.setattr(cg, name, {})
-    monkeypatch.setattr(cg, "_failed", set())
+    cg = _fresh_codegen(monkeypatch, tmp_path, sync=True, after=1)
 
     def general(*args):
         raise AssertionError("the general kernel ran")
@@ -411,26 +430,18 @@ def specialised(monkeypatch, tmp_path):
 def test_shape_kernels_equal_numpy_bit_for_bit(chain, seed, runs, specialised):
     """Random chains through the kernel generated for their shape: numpy's bits, and numpy's
     path (no pass) exactly when a value is not finite."""
-    expr, numbers = chain
-    rng = np.random.default_rng(seed)
-    a, b = _series(y=rng.standard_normal(N) * 10.0), _series(y=rng.uniform(0.5, 2.0, N), name="b")
+    expr, names, ref = _operands(chain, seed)
     with np.errstate(all="ignore"):
-        ref = eval(compile(expr, "<numpy>", "eval"), {"a": np.array(a.y), "b": np.array(b.y), **numbers})
         runs.clear()
-        out = _eval(expr, {"a": a, "b": b, **numbers})
+        out = _eval(expr, names)
     assert out.y.tobytes() == ref.tobytes(), expr
     assert runs == [bool(np.all(np.isfinite(ref)))], (expr, runs)
 
 
 def test_shape_kernel_is_compiled_by_a_child_after_two_fusions(monkeypatch, tmp_path, runs):
-    from ltpda_py.core import _fuse_codegen as cg
     from ltpda_py.core import _fuse_kernel
 
-    assert cg.wait(120)  # no build left from an earlier test
-    monkeypatch.setenv("LTPDA_FUSION_CACHE", str(tmp_path))
-    monkeypatch.setattr(cg, "SYNC", False)
-    monkeypatch.setattr(cg, "_ready", {})
-    monkeypatch.setattr(cg, "_seen", {})
+    cg = _fresh_codegen(monkeypatch, tmp_path, sync=False)
     started = []
     real_start = cg._start
     monkeypatch.setattr(cg, "_start", lambda key: started.append(key) or real_start(key))
@@ -455,15 +466,7 @@ def test_shape_kernel_is_compiled_by_a_child_after_two_fusions(monkeypatch, tmp_
 
 
 def test_failing_child_leaves_the_general_kernel(monkeypatch, tmp_path, caplog, runs):
-    from ltpda_py.core import _fuse_codegen as cg
-
-    assert cg.wait(120)
-    monkeypatch.setenv("LTPDA_FUSION_CACHE", str(tmp_path))
-    monkeypatch.setattr(cg, "SYNC", False)
-    monkeypatch.setattr(cg, "AFTER", 1)
-    monkeypatch.setattr(cg, "_ready", {})
-    monkeypatch.setattr(cg, "_seen", {})
-    monkeypatch.setattr(cg, "_failed", set())
+    cg = _fresh_codegen(monkeypatch, tmp_path, sync=False, after=1)
     monkeypatch.setattr(cg, "_CHILD", "import sys; sys.exit('compiler crashed')")
     ts = _series(4)
     y = np.array(ts.y)
@@ -509,14 +512,7 @@ def test_shape_kernel_is_loaded_from_the_cache_and_works_without_one(monkeypatch
 
 
 def test_failing_shape_kernel_leaves_the_general_kernel(monkeypatch, caplog, runs):
-    from ltpda_py.core import _fuse_codegen as cg
-
-    assert cg.wait(120)
-    monkeypatch.setattr(cg, "SYNC", True)
-    monkeypatch.setattr(cg, "AFTER", 1)
-    monkeypatch.setattr(cg, "_ready", {})
-    monkeypatch.setattr(cg, "_seen", {})
-    monkeypatch.setattr(cg, "_failed", set())
+    cg = _fresh_codegen(monkeypatch, None, sync=True, after=1)
     tried = []
 
     def broken(key):
@@ -534,15 +530,7 @@ def test_failing_shape_kernel_leaves_the_general_kernel(monkeypatch, caplog, run
 
 
 def test_one_child_at_a_time_and_the_others_follow(monkeypatch, tmp_path):
-    from ltpda_py.core import _fuse_codegen as cg
-
-    assert cg.wait(120)
-    monkeypatch.setenv("LTPDA_FUSION_CACHE", str(tmp_path))
-    monkeypatch.setattr(cg, "SYNC", False)
-    monkeypatch.setattr(cg, "AFTER", 1)
-    for name in ("_ready", "_seen"):
-        monkeypatch.setattr(cg, name, {})
-    monkeypatch.setattr(cg, "_waiting", set())
+    cg = _fresh_codegen(monkeypatch, tmp_path, sync=False, after=1)
     keys = [((2, 0, 0), (k, 0, 0)) for k in range(4)]
     assert [cg.kernel_for(k) for k in keys] == [None] * 4
     assert list(cg._running) == keys[:1] and cg._waiting == set(keys[1:])
