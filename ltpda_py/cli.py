@@ -94,6 +94,28 @@ def cmd_compile(args: argparse.Namespace) -> int:
     return 1 if any("error" in r for r in job.results) else 0
 
 
+def cmd_cache(args: argparse.Namespace) -> int:
+    """``ltpda cache``: the machine-local caches (where, how large); ``--clear`` empties them."""
+    from .exec.caches import CACHES, clear, report
+
+    names = list(CACHES) if "all" in (args.clear or []) else (args.clear or [])
+    freed = {n: clear(n) for n in names}
+    rows = [report(n) for n in CACHES]
+    if args.json:
+        print(json.dumps([{"name": r.name, "folder": str(r.folder) if r.folder else None, "files": r.files,
+                           "bytes": r.nbytes, "limit": r.limit, "what": r.what,
+                           **({"cleared_files": freed[r.name][0], "cleared_bytes": freed[r.name][1]}
+                              if r.name in freed else {})} for r in rows], indent=1))
+        return 0
+    for n, (files, nbytes) in freed.items():
+        print(f"cleared {n}: {files} files, {nbytes / 1e6:.1f} MB")
+    for r in rows:
+        where = str(r.folder) if r.folder else "off"
+        limit = f" (bound {r.limit / 2**30:.1f} GiB)" if r.limit else ""
+        print(f"{r.name:<10} {r.nbytes / 1e6:9.1f} MB in {r.files:5d} files{limit}  {where}  - {r.what}")
+    return 0
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     from .exec.deferred import deferring
 
@@ -341,6 +363,11 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--workers", type=int, help="worker processes (default: one per CPU; 1: in this process)")
     cp.add_argument("--list", action="store_true", help="list the groups and their kernels")
     cp.set_defaults(func=cmd_compile)
+    ca = sub.add_parser("cache", help="the machine-local caches: where they are, their size; --clear")
+    ca.add_argument("--clear", nargs="+", choices=["operators", "fused", "all"], metavar="NAME",
+                    help="empty these caches: operators, fused or all")
+    ca.add_argument("--json", action="store_true", help="machine-readable output")
+    ca.set_defaults(func=cmd_cache)
     rp = sub.add_parser("replay", help="re-create every object of a file from its history and compare")
     rp.add_argument("file")
     rp.add_argument("--rtol", type=float, default=0.0)
