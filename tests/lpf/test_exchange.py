@@ -10,6 +10,8 @@ cheaper parts of this.
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.constants import c, sigma
 
 from ltpda_py.lpf import exchange as ex
@@ -389,3 +391,23 @@ def test_fold_kernel_equals_reduceat_and_refuses_large_groups():
         done += 1
     with pytest.raises(ValueError, match="groups of more than 7"):
         fold_block(np.ones((1, 8)), np.arange(8), np.array([0]), np.zeros(8, int), np.ones((1, 8)))
+
+
+@settings(max_examples=80, deadline=None)
+@given(n=st.integers(1, 400), seed=st.integers(0, 2**32 - 1), block=st.sampled_from([5, 64, 256]))
+def test_reciprocal_average_in_place_is_the_array_expression_bit_for_bit(n, seed, block):
+    """The in-place, block-pair symmetrisation of the EH blocks (operators._reciprocal_average)
+    against the whole-array numpy expression it replaced."""
+    from ltpda_py.lpf.exchange.operators import _reciprocal_average
+
+    r = np.random.default_rng(seed)
+    P = r.standard_normal((n, n)) * 10.0 ** r.integers(-5, 5, (n, n))
+    AE = r.uniform(0.1, 3.0, n)
+    axis = r.integers(0, 3, n)
+    lower = axis[:, None] > axis[None, :]
+    M = P / AE[None, :]
+    M = np.where(lower, M.T, M)
+    ref = 0.5 * (M + M.T)
+    work = P.copy()
+    out = _reciprocal_average(work, AE, lower, block)
+    assert out is work and out.tobytes() == ref.tobytes()

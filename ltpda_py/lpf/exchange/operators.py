@@ -126,6 +126,30 @@ def exchange_operators(
                                 lambda: _symmetric_operators(mesh, n_prism, n_general, ng))
 
 
+def _reciprocal_average(P: np.ndarray, AE: np.ndarray, lower: np.ndarray, block: int = 256) -> np.ndarray:
+    """``M = P / AE``, its ``lower`` entries taken from the transpose, then the average of the
+    two reciprocal estimates ``(M + Mᵀ) / 2``, computed in place in ``P`` (returned).
+
+    The same operations as ``M = P / AE[None, :]; M = np.where(lower, M.T, M);
+    0.5 * (M + M.T)`` entry by entry, so the same bits; by pairs of blocks, without the three
+    matrices of fresh memory those make (on the project machine fresh memory costs more than
+    the arithmetic: docs/performance.md, session 7).
+    """
+    np.divide(P, AE[None, :], out=P)
+    n = P.shape[0]
+    for i0 in range(0, n, block):
+        i1 = min(i0 + block, n)
+        for j0 in range(i0, n, block):
+            j1 = min(j0 + block, n)
+            a, b = P[i0:i1, j0:j1], P[j0:j1, i0:i1]  # the same block on the diagonal
+            s_ij = np.where(lower[i0:i1, j0:j1], b.T, a)
+            s_ji = np.where(lower[j0:j1, i0:i1], a.T, b)
+            avg = 0.5 * (s_ij + s_ji.T)
+            a[...] = avg
+            b[...] = avg.T
+    return P
+
+
 def _full_operators(mesh, n_prism, n_general, ng):
     t0 = time.perf_counter()
     N = mesh.size
@@ -217,9 +241,7 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
                                     -(2.0 / 3.0) * np.cross(mesh.centre[tmr], nT)], axis=1)}
     rowsum = None
     for c in chis:
-        M = PEE[c] / AE[None, :]
-        M = np.where(lower, M.T, M)
-        M = 0.5 * (M + M.T)  # same-axis blocks: average the two reciprocal estimates
+        M = _reciprocal_average(PEE[c], AE, lower)
         if c == 0:
             rowsum = (M * AE[None, :]).sum(axis=1) + PET[c].sum(axis=1)
             continue
