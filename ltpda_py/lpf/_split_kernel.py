@@ -235,6 +235,7 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
         acc = 0.0
         i_lo = l1[inner]
         i_hi = h1[inner]
+        ni = _sorted_pieces(i_lo, i_hi, ipts, _uniform_points(i_lo, i_hi, ell, ipts, 0))
         for q in range(npts - 1):
             pl = pts[q]
             L = pts[q + 1] - pl
@@ -243,7 +244,6 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
             for qo in range(n):
                 ov = pl + L * x[qo]
                 wt = (L * w[qo]) / (w_hi - w_lo)
-                ni = _sorted_pieces(i_lo, i_hi, ipts, _uniform_points(i_lo, i_hi, ell, ipts, 0))
                 for qi in range(ni - 1):
                     s0 = ipts[qi]
                     s1 = ipts[qi + 1]
@@ -262,15 +262,18 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
                         t1 = s0pts[q0 + 1]
                         if not (t1 - t0 > tol):
                             continue
-                        # stage 1: zeros of the cone-line kink functions within the piece
-                        _set_point(ref, A, c1, outer, ov, inner, 0.5 * (t0 + t1))
-                        _ref_state(ref, B, u, v, c2, a, cu, cv, ang, st)
-                        _set_point(p, A, c1, outer, ov, inner, t0)
-                        _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fa[:8],
-                                   fa[8:])
-                        _set_point(p, A, c1, outer, ov, inner, t1)
-                        _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fb[:8],
-                                   fb[8:])
+                        # stage 1: zeros of the cone-line kink functions within the piece.  A
+                        # piece that is the whole stage-0 interval has its reference point and
+                        # end points: the state and both rows computed above are its own
+                        if not (n0 == 2 and t0 == s0 and t1 == s1):
+                            _set_point(ref, A, c1, outer, ov, inner, 0.5 * (t0 + t1))
+                            _ref_state(ref, B, u, v, c2, a, cu, cv, ang, st)
+                            _set_point(p, A, c1, outer, ov, inner, t0)
+                            _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi,
+                                       fa[:8], fa[8:])
+                            _set_point(p, A, c1, outer, ov, inner, t1)
+                            _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi,
+                                       fb[:8], fb[8:])
                         n1 = _sorted_pieces(t0, t1, s1pts,
                                             _linear_roots(fa[8:], fb[8:], t0, t1, s1pts))
                         for q1 in range(n1 - 1):
