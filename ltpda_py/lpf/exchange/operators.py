@@ -219,9 +219,13 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
         target = PEE if is_eh else PET
         r0, r1 = int(rpos.min()), int(rpos.max()) + 1
         contiguous = np.array_equal(rpos, np.arange(r0, r1))
+        u0, u1 = int(uq[0]), int(uq[-1]) + 1
+        # uq is sorted and unique: a range when its span is its length (every block of the
+        # default meshes), then the add is in place on a view, without a gather and a scatter
+        cols = slice(u0, u1) if u1 - u0 == len(uq) else uq
         for c, acc in zip(chis, accs, strict=True):
             if contiguous:
-                target[c][r0:r1, uq] += acc
+                target[c][r0:r1, cols] += acc
             else:
                 target[c][np.ix_(rpos, uq)] += acc
     t1 = time.perf_counter()
