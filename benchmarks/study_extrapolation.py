@@ -9,7 +9,9 @@ their error
 ``max|G − G_ref| / max|G_ref|`` over the force rows and the torque rows against the 4-level
 reference (3, 4, 5, 6) with powers (2, 4, 6) of each grading (both converge to the same
 limit; their difference is printed as the uncertainty of the references).  The default scheme (2, 3, 4) with (2, 4) must
-reproduce ``radiation_pressure_gains`` bit for bit (correctness assertion).  The agreement
+reproduce ``radiation_pressure_gains`` bit for bit (correctness assertion).  With both
+gradings it also fits one limit shared by both (each grading its own error coefficients,
+least squares over M = 4 … top, :func:`joint_limit`) and compares every scheme with it too.  The agreement
 of the reference with the 3-level (4, 5, 6) is printed as its own uncertainty.
 
 Run: ``PYTHONPATH=. python benchmarks/study_extrapolation.py [--gradings graded blended] [--fine]``
@@ -69,12 +71,38 @@ def main() -> None:
             a, b = refs.values()
             cross = exchange._rel(a - b, a)
             print(f"  the two gradings' references differ by: forces {cross[0]:.1e}, torques {cross[1]:.1e}")
+            top_levels = tuple(range(4, top + 1))
+            for powers in ((2, 4), (2, 4, 6), (2, 3, 4)):
+                lim, resid = joint_limit(levels["graded"], levels["blended"], top_levels, powers)
+                refs[f"joint {powers}"] = lim
+                print(f"  joint limit of both gradings, levels {top_levels}, powers {powers}: largest residual "
+                      f"forces {resid[0]:.1e}, torques {resid[1]:.1e}")
         for grading, G in levels.items():
             for lv, powers in SCHEMES:
                 cost = _cost(lv)
                 errs = ", ".join(f"vs {r}: forces {e[0]:.1e}, torques {e[1]:.1e}" for r, e in
                                  ((r, exchange._rel(extrapolate(G, lv, powers) - ref, ref)) for r, ref in refs.items()))
                 print(f"  {grading:<8} levels {lv!s:<13} powers {powers!s:<10} cost {cost:4.2f}x: {errs}")
+
+
+def joint_limit(Ga: np.ndarray, Gb: np.ndarray, levels: tuple[int, ...],
+                powers: tuple[float, ...]) -> tuple[np.ndarray, tuple[float, float]]:
+    """The limit shared by two gradings, each with its own error coefficients, by least squares
+    over ``levels`` of both (``G_g(M) = G∞ + Σ c_gj M^(−p_j)``); returns the limit and the
+    largest residual relative to it (forces, torques): a small residual says one limit and
+    the error model describe both gradings' sequences."""
+    p, n = len(powers), len(levels)
+    A = np.zeros((2 * n, 1 + 2 * p))
+    A[:, 0] = 1.0
+    for gi in range(2):
+        for j, m in enumerate(levels):
+            A[gi * n + j, 1 + gi * p:1 + (gi + 1) * p] = [float(m) ** (-q) for q in powers]
+    Y = np.concatenate([Ga[[m - 1 for m in levels]], Gb[[m - 1 for m in levels]]]).reshape(2 * n, -1)
+    sol = np.linalg.lstsq(A, Y, rcond=None)[0]
+    lim = sol[0].reshape(Ga.shape[1:])
+    res = (A @ sol - Y).reshape((2 * n,) + Ga.shape[1:])
+    worst = [exchange._rel(r, lim) for r in res]
+    return lim, (max(w[0] for w in worst), max(w[1] for w in worst))
 
 
 def _cost(levels: tuple[int, ...]) -> float:

@@ -58,9 +58,9 @@ statistical error (4e-4 with 1e7 rays per facet).  ``grading="uniform"`` (``ceil
 equal cells between break points, the straightforward mesh) and ``"cosine"`` are kept for
 comparison. ``grading="blended"`` (opt-in) mixes 30 % of a smoothstep into the graded
 interval's map, so that the cells next to the facet edges at the face centres are 0.7× as
-large: with the same levels its worst torque entry extrapolates to 0.86–1.0e-4 of the largest
-torque instead of 1.2–1.5e-4 against fine references of both gradings (which themselves
-differ by 3.9e-5; docs/performance.md, "Force gains").
+large: with the same levels its worst torque entry extrapolates to 0.79–0.84e-4 of the
+largest torque instead of 1.1–1.3e-4 against the limit shared by both gradings (fitted to
+M = 4 … 8 of both; docs/performance.md, "Force gains").
 
 Operators and solution (numerical choices)
 ------------------------------------------
