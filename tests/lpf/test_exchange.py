@@ -323,6 +323,44 @@ def test_assembly_is_independent_of_the_thread_count(monkeypatch):
     np.testing.assert_array_equal(out[0], out[1])
 
 
+@pytest.mark.parametrize("n", [1, 7, 300])
+def test_direct_lapack_is_scipys_wrapper_bit_for_bit(n, monkeypatch):
+    """The GIL-free potrf/potrs calls (solve._lapack) against scipy's lapack wrappers: the same
+    factor and solution bits, and the wrappers are what runs when the direct calls are missing."""
+    import scipy.linalg
+
+    from ltpda_py.lpf.exchange import solve
+
+    assert solve._lapack() is not None, "scipy.linalg.cython_lapack has dpotrf/dpotrs with int32"
+    rng = np.random.default_rng(n)
+    a = rng.standard_normal((n, n))
+    s = a @ a.T + n * np.eye(n)
+    b = rng.standard_normal(n)
+    wrapped = s.copy()
+    c, info = scipy.linalg.lapack.dpotrf(wrapped.T, lower=0, overwrite_a=1, clean=0)
+    ref, info2 = scipy.linalg.lapack.dpotrs(c, b, lower=0)
+    assert info == info2 == 0
+    direct = s.copy()
+    got = solve._spd_solve(direct, b)
+    assert got.tobytes() == ref.tobytes() and direct.tobytes() == wrapped.tobytes()
+    monkeypatch.setattr(solve, "_LAPACK", [None])
+    assert solve._spd_solve(s.copy(), b).tobytes() == ref.tobytes()
+
+
+def test_gains_are_the_same_bits_for_any_number_of_solve_threads(monkeypatch):
+    from ltpda_py.lpf.exchange import solve
+
+    mesh = build_mesh(G0, 24e-3, refine=2)
+    ops = ex._symmetric_operators(mesh, 3, 2, 8)
+    out = []
+    for workers in (1, 2, 3):
+        monkeypatch.setattr(solve, "max_workers", lambda w=workers: w)
+        out.append(ex.exchange_gains(ops, *ex._rm_params()))
+    monkeypatch.setattr(solve, "_LAPACK", [None])  # scipy's wrappers, one thread
+    out.append(ex.exchange_gains(ops, *ex._rm_params()))
+    assert all(g.tobytes() == out[0].tobytes() for g in out)
+
+
 def test_spd_solve_matches_scipy_and_rejects_indefinite():
     rng = np.random.default_rng(2)
     a = rng.standard_normal((40, 40))

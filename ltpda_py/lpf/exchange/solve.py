@@ -5,7 +5,9 @@ gains.  The symmetric solver eliminates the TM patches, solves each symmetry blo
 Cholesky factorisation (:func:`_spd_solve`) and uses the adjoint (one solve per output);
 the dense and the uniform-facet solves are kept for checks (see :mod:`ltpda_py.lpf.exchange`).
 
-The solve runs with a one-thread BLAS (:func:`~ltpda_py.ssm._threads.single_threaded_blas`):
+The solve runs with a one-thread BLAS (:func:`~ltpda_py.ssm._threads.single_threaded_blas`),
+its six symmetry blocks on as many threads as there are CPUs, LAPACK called without the GIL
+(:func:`_lapack`; the bits do not depend on the number of threads, tested):
 the rounding of a multi-threaded Cholesky factorisation depends on the thread count, so the
 gains would otherwise differ in their last bits between machines (and between a serial run
 and Dask workers), and these small systems (≲ 800 unknowns per block) are faster on one
@@ -17,14 +19,17 @@ thread — a two-thread ``potrf`` stalls whenever another process holds a core.
 from __future__ import annotations
 
 import contextvars
+import functools
 import math
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 
-from ...ssm._threads import single_threaded_blas
+from ...ssm._threads import max_workers, run_tasks, single_threaded_blas
 from .operators import ExchangeOperators
 from .symmetry import _CHI_OUT, _GROUP, _char
 
@@ -75,22 +80,27 @@ def exchange_gains(
         needs ``solver="full"`` operators).
     """
     if _SOLVE_THREADS.get() is None:
-        return _gains(ops, emission_per_kelvin, reflectivity, momentum_scale, uniform_facets)
+        return _gains(ops, emission_per_kelvin, reflectivity, momentum_scale, uniform_facets, 1)
     with single_threaded_blas():
-        return _gains(ops, emission_per_kelvin, reflectivity, momentum_scale, uniform_facets)
+        workers = max_workers() if _lapack() is not None else 1
+        return _gains(ops, emission_per_kelvin, reflectivity, momentum_scale, uniform_facets, workers)
 
 
-def _gains(ops, emission_per_kelvin, reflectivity, momentum_scale, uniform_facets):
+def _gains(ops, emission_per_kelvin, reflectivity, momentum_scale, uniform_facets, workers):
     if uniform_facets:
         if ops.solver != "full":
             raise ValueError("uniform_facets=True needs operators with solver='full'")
         return momentum_scale * _uniform_facet_gains(ops, emission_per_kelvin, reflectivity)
     if ops.solver == "full":
         return momentum_scale * _dense_gains(ops, emission_per_kelvin, reflectivity)
-    return momentum_scale * _symmetric_gains(ops, emission_per_kelvin, reflectivity)
+    return momentum_scale * _symmetric_gains(ops, emission_per_kelvin, reflectivity, workers)
 
 
-def _symmetric_gains(ops, emis, rho):
+def _symmetric_gains(ops, emis, rho, workers=1):
+    """The six output rows, one symmetry block each.  ``workers`` threads take the rows from a
+    queue (:func:`~ltpda_py.ssm._threads.run_tasks`): with the one-thread BLAS each row's
+    arithmetic is the same whatever their number, and LAPACK is called without the GIL
+    (:func:`_lapack`); each thread builds its blocks ``S`` in one reused buffer."""
     mesh = ops.mesh
     nre = mesh.n_rep_eh
     ehr = mesh.reps[:nre]
@@ -106,7 +116,9 @@ def _symmetric_gains(ops, emis, rho):
     inv8 = 1.0 / math.sqrt(8.0)
     facE = [mesh.facet[mesh.mirror[g, ehr]] for g in _GROUP]
     facT = [mesh.facet[mesh.mirror[g, tmr]] for g in _GROUP]
-    for o, c in enumerate(_CHI_OUT):
+    buffers = threading.local()
+
+    def row(o, c):
         bE = np.zeros((nre, nf))
         bT = np.zeros((len(tmr), nf))
         for g in _GROUP:  # each row gets one facet per mirror: plain fancy-index adds
@@ -114,28 +126,94 @@ def _symmetric_gains(ops, emis, rho):
             bE[rows_e, facE[g]] += ch * eE
             bT[rows_t, facT[g]] += ch * eT
         blk = bl[c]
-        S = -rho[0] * (blk["M"] + rho[1] * blk["Q"])
+        S = getattr(buffers, "S", None)
+        if S is None:
+            S = buffers.S = np.empty((nre, nre))
+        # S = -rho_EH (M + rho_TM Q), the operations of that expression in their order
+        np.multiply(rho[1], blk["Q"], out=S)
+        np.add(blk["M"], S, out=S)
+        np.multiply(-rho[0], S, out=S)
         S[np.diag_indices_from(S)] += 1.0 / AE
         cE = ops.W[:, o] + rho[1] * (blk["P"] @ cT[:, o])
         y = _spd_solve(S, cE)
         # x_E = S^-1 D_E^-1 (b_E + rho_EH D_E P D_T^-1 b_T)
         rhs = bE / AE[:, None] + rho[0] * (blk["P"] @ (bT / AT[:, None]))
         G[o] = math.sqrt(8.0) * (y @ rhs + cT[:, o] @ bT)
+
+    run_tasks([functools.partial(row, o, c) for o, c in enumerate(_CHI_OUT)], workers)
     return G
+
+
+_LAPACK_SIGNATURES = {
+    "dpotrf": b"void (char *, int *, __pyx_t_5scipy_6linalg_13cython_lapack_d *, int *, int *)",
+    "dpotrs": b"void (char *, int *, int *, __pyx_t_5scipy_6linalg_13cython_lapack_d *, int *, "
+              b"__pyx_t_5scipy_6linalg_13cython_lapack_d *, int *, int *)",
+}
+_LAPACK: list = []
+
+
+def _lapack() -> tuple[Any, Any] | None:
+    """scipy's own ``dpotrf`` and ``dpotrs`` (``scipy.linalg.cython_lapack``) as ctypes
+    functions, which release the GIL while they run (scipy's ``lapack.dpotrf`` wrapper holds
+    it, measured: four factorisations on two threads took as long as one after the other);
+    None if they are not there with the expected 32-bit integer signatures."""
+    if not _LAPACK:
+        try:
+            import ctypes
+
+            from scipy.linalg import cython_lapack
+
+            api = ctypes.pythonapi
+            api.PyCapsule_GetName.restype = ctypes.c_char_p
+            api.PyCapsule_GetName.argtypes = [ctypes.py_object]
+            api.PyCapsule_GetPointer.restype = ctypes.c_void_p
+            api.PyCapsule_GetPointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+            fns = []
+            for name, nargs in (("dpotrf", 5), ("dpotrs", 8)):
+                cap = cython_lapack.__pyx_capi__[name]
+                sig = api.PyCapsule_GetName(cap)
+                if sig != _LAPACK_SIGNATURES[name]:
+                    raise TypeError(f"{name}: signature {sig!r}")
+                fns.append(ctypes.CFUNCTYPE(None, *[ctypes.c_void_p] * nargs)(api.PyCapsule_GetPointer(cap, sig)))
+            _LAPACK.append(tuple(fns))
+        except Exception:  # another scipy: its lapack wrappers (the same routines)
+            _LAPACK.append(None)
+    return _LAPACK[0]
 
 
 def _spd_solve(S: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve ``S y = b`` for a symmetric positive definite ``S`` (overwritten).
 
-    LAPACK ``potrf``/``potrs`` on the Fortran-ordered view ``S.T`` (equal to ``S``), which
-    saves the copy that :func:`scipy.linalg.cho_factor` makes of a C-ordered matrix.
+    LAPACK ``potrf``/``potrs`` (upper) on the Fortran-ordered view ``S.T`` (equal to ``S``),
+    which saves the copy that :func:`scipy.linalg.cho_factor` makes of a C-ordered matrix:
+    called directly without the GIL (:func:`_lapack`), else through scipy's wrappers; the
+    same routine with the same arguments either way (tested bit for bit).
     """
+    fns = _lapack()
+    if fns is not None and S.flags.c_contiguous and S.dtype == np.float64 and b.ndim == 1:
+        return _spd_solve_direct(fns, S, b)
     c, info = scipy.linalg.lapack.dpotrf(S.T, lower=0, overwrite_a=1, clean=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"radiosity block not positive definite (potrf info {info})")
     y, info = scipy.linalg.lapack.dpotrs(c, b, lower=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"potrs failed (info {info})")
+    return y
+
+
+def _spd_solve_direct(fns, S: np.ndarray, b: np.ndarray) -> np.ndarray:
+    import ctypes
+
+    potrf, potrs = fns
+    uplo, n, one, info = ctypes.c_char(b"U"), ctypes.c_int(S.shape[0]), ctypes.c_int(1), ctypes.c_int(0)
+    ref = ctypes.addressof
+    potrf(ref(uplo), ref(n), S.ctypes.data, ref(n), ref(info))
+    if info.value != 0:
+        raise np.linalg.LinAlgError(f"radiosity block not positive definite (potrf info {info.value})")
+    y = np.array(b, dtype=np.float64, copy=True)
+    potrs(ref(uplo), ref(n), ref(one), S.ctypes.data, ref(n), y.ctypes.data, ref(n), ref(info))
+    if info.value != 0:
+        raise np.linalg.LinAlgError(f"potrs failed (info {info.value})")
     return y
 
 
