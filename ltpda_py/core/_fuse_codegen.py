@@ -14,10 +14,10 @@ kernel once it is ready.
   0.5 s on the other core) that compiles the generated module into numba's cache, while the
   general kernel computes the chains; the first chain of that shape after the child is done
   loads the kernel (milliseconds) and uses it.  One child at a time (:data:`MAX_CHILDREN`):
-  a shape due while another compiles is started by a later chain of it.  Not in a thread of the process: numba's
-  compiler replaces the process's warning filters while it runs (``warnings.catch_warnings``
-  is not thread-safe), so a compilation beside the user's code could swallow the user's
-  warnings.  ``LTPDA_FUSION_BUILD`` (read at import): ``child`` (default), ``here`` (compile
+  a shape due while another compiles is started by a later chain of it.  Not in a thread of
+  the process: numba's compiler replaces the process's warning filters while it runs
+  (``warnings.catch_warnings`` is not thread-safe), so a compilation beside the user's code
+  could swallow the user's warnings.  ``LTPDA_FUSION_BUILD`` (read at import): ``child`` (default), ``here`` (compile
   in the thread that runs the chain, a one-time pause; the test suite uses it so that no test
   leaves a process behind) or ``off`` (general kernel only).
 * **Same bits.** The generated loop does the same IEEE ``+ − × ÷`` of float64 values in the
@@ -31,8 +31,9 @@ kernel once it is ready.
   on-disk cache of it (``__pycache__`` beside it, or ``NUMBA_CACHE_DIR``) stays valid and a
   later process loads the kernel instead of compiling it (a few milliseconds).
   ``LTPDA_FUSION_CACHE=off``, or a folder that cannot be written, compiles in memory in the
-  thread that runs the chain, for the process only.  The source contains nothing but the step codes
-  (small integers): the constants are arguments.
+  thread that runs the chain, for the process only.  The source contains nothing but the
+  step codes (small integers): the constants are arguments.  ``ltpda cache`` shows and
+  clears the folder.
 * **Failures.** A shape whose kernel cannot be built is not tried again in the process; the
   general kernel keeps computing it, and the failure is logged as a warning.
 """
