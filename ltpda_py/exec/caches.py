@@ -101,6 +101,13 @@ def _folder(name: str) -> Path | None:
     return operator_cache.cache_dir() if name == "operators" else _fuse_codegen.cache_dir()
 
 
+def _existing(name: str) -> tuple[Path | None, bool]:
+    """The cache's folder (None: switched off) and whether it exists; checks ``name``."""
+    _check(name)
+    folder = _folder(name)
+    return folder, folder is not None and folder.is_dir()
+
+
 def report(name: str) -> CacheReport:
     """What the cache ``name`` holds now.
 
@@ -109,10 +116,9 @@ def report(name: str) -> CacheReport:
     ValueError
         If ``name`` is not one of :data:`CACHES`.
     """
-    _check(name)
-    folder = _folder(name)
+    folder, exists = _existing(name)
     files = nbytes = 0
-    if folder is not None and folder.is_dir():
+    if exists:
         for path in set(_files(name, folder)):
             try:
                 nbytes += path.stat().st_size
@@ -147,16 +153,10 @@ def _unlink_lock(path: Path) -> bool:
 
 
 def clear(name: str) -> tuple[int, int]:
-    """Remove what the cache ``name`` holds; returns ``(files, bytes)`` removed.
-
-    Raises
-    ------
-    ValueError
-        If ``name`` is not one of :data:`CACHES`.
-    """
-    _check(name)
-    folder = _folder(name)
-    if folder is None or not folder.is_dir():
+    """Remove what the cache ``name`` holds; returns ``(files, bytes)`` removed (a ``name``
+    not in :data:`CACHES` raises ValueError, as for :func:`report`)."""
+    folder, exists = _existing(name)
+    if not exists:
         return 0, 0
     files = nbytes = 0
     for path in set(_files(name, folder)):
