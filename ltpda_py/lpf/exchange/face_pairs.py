@@ -89,11 +89,18 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
         return (k1, rows, k2, cols, blk) if post is None else post(k1, rows, k2, cols, blk)
 
     # The face pairs are independent; numpy releases the GIL in the large array
-    # operations, so two threads overlap well.  ``map`` keeps the task order, so the
-    # accumulation (and the result) is the same bit for bit with any number of workers.
+    # operations, so two threads overlap well.  The results are yielded in the task order,
+    # so the accumulation (and the result) is the same bit for bit with any number of
+    # workers; the threads take the largest tasks first (an obstructed EH–EH block costs
+    # several times an unobstructed one of its size), which evens out their ends.
     workers = min(_ASSEMBLY_THREADS, len(tasks)) or 1
     if workers == 1:
         yield from progress(map(block, tasks), total=len(tasks), desc="view factors", unit="face pair")
         return
+    order = sorted(range(len(tasks)), key=lambda i: -len(tasks[i][1]) * len(tasks[i][3]) * (4 if tasks[i][6] else 1))
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        yield from progress(pool.map(block, tasks), total=len(tasks), desc="view factors", unit="face pair")
+        futures = [None] * len(tasks)
+        for i in order:
+            futures[i] = pool.submit(block, tasks[i])
+        yield from progress((f.result() for f in futures), total=len(tasks), desc="view factors",
+                            unit="face pair")
