@@ -332,8 +332,7 @@ def _run(src: np.ndarray, steps: tuple, arrays: list) -> np.ndarray | None:
     out = np.empty(src.shape)
     special = _fuse_codegen.kernel_for(key) if _SPECIALISE else None
     if special is not None:  # the loop written for this shape (one pass, the same bits)
-        flat = [a.reshape(-1) for a in pad]
-        ok = special(src.reshape(-1), flat[0], flat[1], flat[2], flat[3], consts, out.reshape(-1))
+        ok = special(src.reshape(-1), *(a.reshape(-1) for a in pad), consts, out.reshape(-1))
     else:
         ok = _fused(src, codes, kinds, consts, aidx, pad[0], pad[1], pad[2], pad[3], out)
     return out if ok else None

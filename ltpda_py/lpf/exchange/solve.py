@@ -19,6 +19,7 @@ thread — a two-thread ``potrf`` stalls whenever another process holds a core.
 from __future__ import annotations
 
 import contextvars
+import ctypes
 import functools
 import math
 import threading
@@ -159,8 +160,6 @@ def _lapack() -> tuple[Any, Any] | None:
     None if they are not there with the expected 32-bit integer signatures."""
     if not _LAPACK:
         try:
-            import ctypes
-
             from scipy.linalg import cython_lapack
 
             api = ctypes.pythonapi
@@ -202,8 +201,6 @@ def _spd_solve(S: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _spd_solve_direct(fns, S: np.ndarray, b: np.ndarray) -> np.ndarray:
-    import ctypes
-
     potrf, potrs = fns
     uplo, n, one, info = ctypes.c_char(b"U"), ctypes.c_int(S.shape[0]), ctypes.c_int(1), ctypes.c_int(0)
     ref = ctypes.addressof
