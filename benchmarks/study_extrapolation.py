@@ -14,7 +14,11 @@ gradings it also fits one limit shared by both (each grading its own error coeff
 least squares over M = 4 … top, :func:`joint_limit`) and compares every scheme with it too.  The agreement
 of the reference with the 3-level (4, 5, 6) is printed as its own uncertainty.
 
-Run: ``PYTHONPATH=. python benchmarks/study_extrapolation.py [--gradings graded blended] [--fine]``
+``--edge-crossings`` uses the shadow quadrature with the edge-crossing split points (that of
+``lpf.force_block`` version 2; the public default scheme is then not asserted).
+
+Run: ``PYTHONPATH=. python benchmarks/study_extrapolation.py [--gradings graded blended] [--fine]
+[--edge-crossings]``
 (about a minute per grading with the operator store filled; a few without it).  ``--fine``
 adds M = 7, 8 (61 152 and 79 872 sub-patches) and takes the references from (5, 6, 7, 8).
 """
@@ -49,6 +53,8 @@ def main() -> None:
     ap.add_argument("--gradings", nargs="+", default=["graded", "blended"], choices=["graded", "blended"])
     ap.add_argument("--fine", action="store_true",
                     help="also M = 7, 8 and the references (5, 6, 7, 8) (2-3 min per grading, ~9 GB)")
+    ap.add_argument("--edge-crossings", action="store_true",
+                    help="the shadow quadrature with the edge crossings (lpf.force_block version 2)")
     args = ap.parse_args()
     g = Geometry()
     for name, params, public in (("radiation pressure", _rp_params(), exchange.radiation_pressure_gains),
@@ -57,10 +63,11 @@ def main() -> None:
         for grading in args.gradings:
             t = time.perf_counter()
             top = 8 if args.fine else 6
-            G, sizes = _level_gains(g, DEFAULT_H, grading, tuple(range(1, top + 1)), "symmetric", params)
+            G, sizes = _level_gains(g, DEFAULT_H, grading, tuple(range(1, top + 1)), "symmetric", params,
+                                    args.edge_crossings)
             print(f"{name}, {grading}: level gains M = 1 … {top} ({[int(n) for n in sizes]} sub-patches) in "
                   f"{time.perf_counter() - t:.0f} s")
-            if grading == DEFAULT_GRADING:
+            if grading == DEFAULT_GRADING and not args.edge_crossings:
                 assert np.array_equal(extrapolate(G, (2, 3, 4), (2, 4)), public(g)), \
                     "the default scheme does not reproduce the public gains"
             ref_levels = (5, 6, 7, 8) if args.fine else (3, 4, 5, 6)

@@ -1,13 +1,15 @@
 """Deferred compilation: a kernel not in numba's cache yet runs its same-bits fallback meanwhile.
 
 On a first run (empty numba cache) the compilation of the numba kernels is the largest single
-cost of ``ltpda run`` (seconds per kernel, docs/performance.md).  Four of them have a path
+cost of ``ltpda run`` (seconds per kernel, docs/performance.md).  Five of them have a path
 that computes the same bits without them, and that path stays in the library (the tests compare
 the two): the compiled shadow split quadrature (``lpf/_split_kernel.py``, fallback: the array
 code ``_general_shadow_split``), the block fold of the exchange operators
 (``lpf/exchange/_fold_kernel.py``, fallback: ``numpy.add.reduceat``), the classification of
 the EH–EH pairs (``lpf/_vf_kernel.py:_classify``, fallback: the numpy tests
-``_numpy_categories``, the same categories pair by pair) and the fused arithmetic chains
+``_numpy_categories``, the same categories pair by pair), the fourth differences of the
+face-grid view factors (``lpf/viewfactors/_grid_kernel.py``, fallback: ``np.diff`` four times
+and ``np.clip``) and the fused arithmetic chains
 (``core/_fuse_kernel.py``, fallback: the operators one by one with numpy; compiled in the
 background only when a run asked for it).  They are declared in :data:`FALLBACKS`.
 
@@ -123,6 +125,9 @@ FALLBACKS: dict[str, Fallback] = {f.kernel: f for f in (
     Fallback("ltpda_py.lpf._vf_kernel:_classify", (),
              "ltpda_py.lpf.viewfactors.grid_obstruction: the numpy tests _numpy_categories",
              "tests/lpf/test_viewfactors.py::test_numpy_categories_equal_the_classification_kernel"),
+    Fallback("ltpda_py.lpf.viewfactors._grid_kernel:_accumulate", (),
+             "ltpda_py.lpf.viewfactors.grids: np.diff four times (_diff4), the transposed add and np.clip",
+             "tests/lpf/test_grid_kernel.py::test_kernel_equals_numpy_on_the_face_pairs_of_a_mesh"),
     Fallback("ltpda_py.core._fuse_kernel:_fused", (),
              "ltpda_py.core.fusion: the operators one by one with numpy (no fused chain)",
              "tests/core/test_fusion.py::test_fused_chains_equal_numpy_bit_for_bit", together=False),

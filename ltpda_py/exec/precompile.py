@@ -60,10 +60,14 @@ GROUPS: dict[str, tuple[tuple[str, str, str, float], ...]] = {
          "int64, float64, int64, int64, int64, int64, int8[::1])", 1.6),
         ("ltpda_py.lpf._split_kernel", "_split_shadow",
          "(int64[::1], int64, float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], int64, int64, "
-         "int64, int64, float64, float64, float64, int64, int64, int64, float64[::1], float64[::1], float64[::1])",
+         "int64, int64, float64, float64, float64, int64, int64, int64, float64[::1], float64[::1], boolean, "
+         "float64[::1])",
          4.0),
         ("ltpda_py.lpf.exchange._fold_kernel", "_fold",
          "(float64[:, ::1], int64[::1], int64[::1], int64[::1], float64[:, ::1], float64[:, :, ::1])", 0.6),
+        ("ltpda_py.lpf.viewfactors._grid_kernel", "_accumulate",
+         "(float64[:, ::1], int64[:, ::1], int64[:, ::1], float64, boolean, boolean, boolean, boolean, "
+         "float64[::1], float64[:, ::1])", 0.7),
     ),
     "dsp.lpsd": (
         ("ltpda_py.dsp._lpsd_numba", "_products",

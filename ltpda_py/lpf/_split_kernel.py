@@ -149,7 +149,7 @@ def _event_col(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, st, ce):  # pragma: no 
 
 
 def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u, v, wmode, x,
-                  w, out):  # pragma: no cover - compiled
+                  w, crossings, out):  # pragma: no cover - compiled
     n = x.shape[0]
     same = A == B
     tol = 1e-12 * a
@@ -188,9 +188,10 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
         for q in range(cnt):
             first[q] = pts[q]
         nf = _sorted_pieces(w_lo, w_hi, first, cnt)
-        # crossings of the kink lines with the inner edges (regula falsi, Illinois variant)
+        # crossings of the kink lines with the inner edges (regula falsi, Illinois variant);
+        # without them (edge_crossings=False) the outer pieces end at the points above only
         v_mid = 0.5 * (l1[inner] + h1[inner])
-        for q in range(nf - 1):
+        for q in range(nf - 1 if crossings else 0):
             o0 = first[q]
             o1 = first[q + 1]
             if not (o1 - o0 > 1e-12 * a):
@@ -302,7 +303,8 @@ if HAVE_NUMBA:
 
 def split_shadow(rest: np.ndarray, n2: int, lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray,
                  hi2: np.ndarray, A: int, B: int, outer: int, inner: int, c1: float, c2: float,
-                 a: float, u: int, v: int, wmode: int, x: np.ndarray, w: np.ndarray) -> np.ndarray:
+                 a: float, u: int, v: int, wmode: int, x: np.ndarray, w: np.ndarray,
+                 edge_crossings: bool = True) -> np.ndarray:
     """Shadowed view factors of the partially visible pairs ``rest`` (flat ``i * n2 + j``).
 
     Parameters
@@ -327,6 +329,10 @@ def split_shadow(rest: np.ndarray, n2: int, lo1: np.ndarray, hi1: np.ndarray, lo
         Emitter normal: 0 the receiver normal, 1 / 2 its first / second in-plane axis.
     x, w : ndarray
         Gauss–Legendre nodes and weights on ``[0, 1]``.
+    edge_crossings : bool
+        Also split the outer axis where a kink line crosses an inner edge of the emitter
+        (the quadrature of ``lpf.force_block`` versions 1 and 2); see
+        :func:`~ltpda_py.lpf.viewfactors.shadow_quadrature._general_shadow_split`.
 
     Returns
     -------
@@ -338,5 +344,5 @@ def split_shadow(rest: np.ndarray, n2: int, lo1: np.ndarray, hi1: np.ndarray, lo
                   np.ascontiguousarray(hi1), np.ascontiguousarray(lo2), np.ascontiguousarray(hi2),
                   int(A), int(B), int(outer), int(inner), float(c1), float(c2), float(a), int(u),
                   int(v), int(wmode), np.ascontiguousarray(x, dtype=float),
-                  np.ascontiguousarray(w, dtype=float), out)
+                  np.ascontiguousarray(w, dtype=float), bool(edge_crossings), out)
     return out

@@ -82,6 +82,35 @@ def _silhouette_angles(qu, qv, a, cu, cv, ang):
         ang[c] = math.atan2(-qu * dv + qv * du, -qu * du - qv * dv)
 
 
+#: Silhouette corners (argmin, argmax of :func:`_silhouette_angles`) of a point outside the
+#: cube section, by region ``3 * ru + rv`` (``ru``, ``rv``: 0 below ``-a``, 1 inside, 2 above
+#: ``a``); the middle entry (inside the section) is never used.
+_SIL_MIN = np.array([1, 0, 0, 1, -1, 3, 2, 2, 3], dtype=np.int64)
+_SIL_MAX = np.array([3, 3, 2, 0, -1, 2, 0, 1, 1], dtype=np.int64)
+
+
+def _silhouette_corners(qu, qv, a, cu, cv, ang):  # pragma: no cover - compiled
+    """``(argmin, argmax)`` of the silhouette angles seen from ``(qu, qv)`` (outside the
+    section), as ``_nan_argext`` of :func:`_silhouette_angles` returns them.
+
+    The extreme corners of a square seen from outside change only where the point crosses
+    the line of one of its sides, so away from those lines they follow from the region of
+    the point (the table above) without the four ``atan2``.  Within ``1e-9 a`` of a side line
+    (where two corners are nearly collinear with the point and rounding could order their
+    angles either way), or for NaN, the angles are computed and compared as before: the
+    corners are the same as the angles' in every case (tests/lpf/test_viewfactors.py).
+    """
+    m = 1e-9 * a
+    du = abs(qu) - a
+    dv = abs(qv) - a
+    if abs(du) > m and abs(dv) > m:
+        ru = 1 if du < 0 else (0 if qu < 0 else 2)
+        rv = 1 if dv < 0 else (0 if qv < 0 else 2)
+        return _SIL_MIN[3 * ru + rv], _SIL_MAX[3 * ru + rv]
+    _silhouette_angles(qu, qv, a, cu, cv, ang)
+    return _nan_argext(ang, False), _nan_argext(ang, True)
+
+
 def _classify(rest, n2, lo1, hi1, lo2, hi2, a, b, c2, eu, ev, u, v, out):  # pragma: no cover - compiled
     m = rest.shape[0]
     for k in range(m):
@@ -237,9 +266,7 @@ def _ref_state(ref, b, u, v, c2, a, cu, cv, ang, st):  # pragma: no cover - comp
     outside = has and (abs(qu) >= a or abs(qv) >= a)
     st[2] = 1 if outside else 0
     if outside:
-        _silhouette_angles(qu, qv, a, cu, cv, ang)
-        st[3] = _nan_argext(ang, False)
-        st[4] = _nan_argext(ang, True)
+        st[3], st[4] = _silhouette_corners(qu, qv, a, cu, cv, ang)
 
 
 def _event_row(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, st, blo, bhi, e1, e2):  # pragma: no cover - compiled
@@ -296,6 +323,7 @@ def _events(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, e1, e2):  # pragma: no cov
 
 if HAVE_NUMBA:
     _nan_argext = numba.njit(cache=True, error_model="numpy")(_nan_argext)
+    _silhouette_corners = numba.njit(cache=True, error_model="numpy")(_silhouette_corners)
     _ref_state = numba.njit(cache=True, error_model="numpy")(_ref_state)
     _event_row = numba.njit(cache=True, error_model="numpy")(_event_row)
     _events = numba.njit(cache=True, nogil=True, error_model="numpy")(_events)
@@ -340,9 +368,9 @@ def _shadowed_row(p, lo2, hi2, b, u, v, c2, a, cu, cv, wmode, U, V, NU, NV, dd, 
     V[0], V[1], V[2], V[3] = rv0, rv0, rv1, rv1
     ok = True
     if abs(pu) >= a or abs(pv) >= a:
-        _silhouette_angles(pu, pv, a, cu, cv, ang)
+        cmin, cmax = _silhouette_corners(pu, pv, a, cu, cv, ang)
         for wm in range(2):
-            cc = _nan_argext(ang, wm == 1)
+            cc = cmin if wm == 0 else cmax
             sg = 1.0 if wm == 0 else -1.0
             eu = a * cu[cc] - pu
             ev = a * cv[cc] - pv

@@ -26,6 +26,8 @@ parameters, so that a fit can rebuild them at any parameter vector and replay.
     :mod:`.forces`, with inputs ``T_<facet>`` and outputs ``F_x ... tau_z``: per-effect scale
     factors of the radiation-pressure and radiometer gain matrices (both 1 nominally). The
     family is linear in its parameters (see :func:`ltpda_py.analysis.forces.force_coefficients`).
+    Version 2 uses the gains of ``lpf.force_block`` version 3, version 1
+    (:func:`force_effects_v1`, kept for replay) those of version 2 (:data:`.forces.SCHEMES`).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ from .forces import AXES, gain_matrix
 from .thermal_model import geometry_from
 from .thermal_network import ThermalParameters, build_network
 
-__all__ = ["eh_thermal", "force_effects", "THERMAL_PARAMETERS", "FORCE_PARAMETERS"]
+__all__ = ["eh_thermal", "force_effects", "force_effects_v1", "THERMAL_PARAMETERS", "FORCE_PARAMETERS"]
 
 THERMAL_PARAMETERS = (
     FamilyParameter("heat_capacity_scale", 1.0, "", 1e-3, 1e3, "scale of every EH node heat capacity"),
@@ -114,7 +116,7 @@ def eh_thermal(
                                 "efficiency), T relative to T0")
 
 
-@model_family("lpf.families.force_effects", 1, FORCE_PARAMETERS, public_path="lp.lpf.families.force_effects")
+@model_family("lpf.families.force_effects", 2, FORCE_PARAMETERS, public_path="lp.lpf.families.force_effects")
 def force_effects(
     parameters: dict[str, float] | None = None,
     geometry: dict[str, Any] | None = None,
@@ -142,9 +144,29 @@ def force_effects(
     StateSpaceModel
         No states; inputs ``T_<facet>`` (K); outputs ``F_x ... tau_z`` (N, N m).
     """
+    return _force_effects(parameters, geometry, optics, mesh, variant, name, 3)
+
+
+@model_family("lpf.families.force_effects", 1, FORCE_PARAMETERS, public_path="lp.lpf.families.force_effects_v1")
+def force_effects_v1(
+    parameters: dict[str, float] | None = None,
+    geometry: dict[str, Any] | None = None,
+    optics: dict[str, Any] | None = None,
+    mesh: float = DEFAULT_H,
+    variant: str = "accommodation",
+    name: str = "forces_scaled",
+) -> StateSpaceModel:
+    """Version 1 of :func:`force_effects`: the gains of ``lpf.force_block`` version 2. Kept so
+    that files holding version 1 replay bit-exactly; use :func:`force_effects`."""
+    return _force_effects(parameters, geometry, optics, mesh, variant, name, 2)
+
+
+def _force_effects(parameters: dict[str, float] | None, geometry: dict[str, Any] | None,
+                   optics: dict[str, Any] | None, mesh: float, variant: str, name: str,
+                   version: int) -> StateSpaceModel:
     p = dict(parameters or {})
-    g_rp = gain_matrix("radiation_pressure", geometry, optics, mesh, variant)
-    g_rm = gain_matrix("radiometer", geometry, optics, mesh, variant)
+    g_rp = gain_matrix("radiation_pressure", geometry, optics, mesh, variant, version=version)
+    g_rm = gain_matrix("radiometer", geometry, optics, mesh, variant, version=version)
     d = p["rp_scale"] * np.asarray(g_rp) + p["rm_scale"] * np.asarray(g_rm)
     names = [f"T_{n}" for n in geometry_from(geometry).facets().names]
     return make_ssm(np.zeros((0, 0)), np.zeros((0, len(names))), np.zeros((6, 0)), d, None, inputs=names,

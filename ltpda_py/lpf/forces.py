@@ -8,10 +8,21 @@ facet-temperature outputs, so :func:`ltpda_py.assemble` joins them — and outpu
 
 The gain matrices are also available as plain arrays (:func:`gain_matrix`, or ``block.D``).
 
-``lpf.force_block`` version 2 solves the radiosity systems with a one-thread BLAS, so its gains
-are the same bits on every machine (:mod:`ltpda_py.lpf.exchange.solve`); version 1
-(:func:`force_block_v1`, kept to replay files that hold it) used the caller's BLAS thread
-count, and its last bits depended on it.
+Versions of ``lpf.force_block`` (the older ones are kept, so that files holding them replay
+bit-exactly):
+
+* 3 (:func:`force_block`): the gains of the ``"blended"`` radiosity-mesh grading and the shadow
+  quadrature without the edge-crossing split points (:func:`~ltpda_py.lpf.exchange.exchange_operators`),
+  the defaults of :mod:`.exchange` since session 8: worst torque entry 0.79-0.84e-4 of the
+  largest torque (radiation pressure; radiometer 3.9-4.6e-5) instead of 1.1-1.3e-4 against the
+  limit of fine meshes, computed faster; its gains differ from version 2's by up to 1.7e-4
+  (radiation-pressure torques; forces 3.0e-5, radiometer 1.7e-5 / 8.7e-5) of the largest
+  entry, within version 2's own error (docs/performance.md, session 8).
+* 2 (:func:`force_block_v2`): ``"graded"`` grading with the edge crossings; radiosity solves
+  on a one-thread BLAS, so the gains are the same bits on every machine
+  (:mod:`ltpda_py.lpf.exchange.solve`).
+* 1 (:func:`force_block_v1`): as 2 with the solves on the caller's BLAS thread count (its last
+  bits depended on it).
 """
 
 from __future__ import annotations
@@ -29,7 +40,8 @@ from .exchange.solve import caller_blas_solve, solve_threads
 from .geometry import SurfaceOptics
 from .thermal_model import geometry_from
 
-__all__ = ["force_block", "force_block_v1", "gain_matrix", "EFFECTS", "AXES", "DEFAULT_OPTICS"]
+__all__ = ["force_block", "force_block_v1", "force_block_v2", "gain_matrix", "EFFECTS", "AXES", "DEFAULT_OPTICS",
+           "SCHEMES"]
 
 AXES = ("F_x", "F_y", "F_z", "tau_x", "tau_y", "tau_z")
 EFFECTS = {"radiation_pressure": "_RP", "radiometer": "_RM", "total": ""}
@@ -40,6 +52,13 @@ DEFAULT_OPTICS: dict[str, float] = {
     "rm_rho_tm": 0.8, "rm_rho_eh": 0.8, "rm_eps_tm": 0.02, "rm_eps_eh": 0.05,  # radiometer
     "p": 1e-5, "T0": 293.0,
 }
+
+
+#: The gain scheme of each ``lpf.force_block`` version: (radiosity-mesh grading, edge crossings
+#: in the shadow quadrature), see :func:`~ltpda_py.lpf.exchange.radiation_pressure_gains`.
+SCHEMES: dict[int, tuple[str, bool]] = {1: ("graded", True), 2: ("graded", True), 3: ("blended", False)}
+#: The current version of ``lpf.force_block`` (the scheme of :func:`force_block` and :func:`gain_matrix`).
+VERSION: int = 3
 
 
 def _optics(optics: dict[str, Any] | None) -> dict[str, float]:
@@ -57,20 +76,23 @@ def _optics(optics: dict[str, Any] | None) -> dict[str, float]:
 
 @lru_cache(maxsize=32)
 def _gains_cached(effect: str, geometry_key: tuple, optics_key: tuple, mesh: float, variant: str,
-                  threads: int | None = 1) -> np.ndarray:
+                  threads: int | None = 1, scheme: tuple[str, bool] = SCHEMES[VERSION]) -> np.ndarray:
     """The gains; ``threads`` is :func:`solve_threads` of the call (a key only: the solve reads it)."""
     geometry = geometry_from({"side": geometry_key[0], "gaps": list(geometry_key[1]), "n": geometry_key[2]})
     o = dict(optics_key)
+    grading, crossings = scheme
     try:
         if effect == "radiation_pressure":
             g = radiation_pressure_gains(geometry, SurfaceOptics(o["eps_tm"], o["rho_tm"]),
-                                         SurfaceOptics(o["eps_eh"], o["rho_eh"]), T0=o["T0"], mesh=mesh)
+                                         SurfaceOptics(o["eps_eh"], o["rho_eh"]), T0=o["T0"], mesh=mesh,
+                                         grading=grading, edge_crossings=crossings)
         elif effect == "radiometer":
             g = radiometer_gains(geometry, p=o["p"], T0=o["T0"], rho_tm=o["rm_rho_tm"], rho_eh=o["rm_rho_eh"],
-                                 variant=variant, mesh=mesh, eps_tm=o["rm_eps_tm"], eps_eh=o["rm_eps_eh"])
+                                 variant=variant, mesh=mesh, eps_tm=o["rm_eps_tm"], eps_eh=o["rm_eps_eh"],
+                                 grading=grading, edge_crossings=crossings)
         else:
-            g = (_gains_cached("radiation_pressure", geometry_key, optics_key, mesh, variant, threads)
-                 + _gains_cached("radiometer", geometry_key, optics_key, mesh, variant, threads))
+            g = (_gains_cached("radiation_pressure", geometry_key, optics_key, mesh, variant, threads, scheme)
+                 + _gains_cached("radiometer", geometry_key, optics_key, mesh, variant, threads, scheme))
     except ValueError as exc:
         raise ShapeError(f"force gains: {exc}") from None
     g = np.array(g, dtype=np.float64)
@@ -79,22 +101,26 @@ def _gains_cached(effect: str, geometry_key: tuple, optics_key: tuple, mesh: flo
 
 
 def gain_matrix(effect: str = "total", geometry: dict[str, Any] | None = None, optics: dict[str, Any] | None = None,
-                mesh: float = DEFAULT_H, variant: str = "accommodation") -> np.ndarray:
+                mesh: float = DEFAULT_H, variant: str = "accommodation", *, version: int = VERSION) -> np.ndarray:
     """The ``6 × N_facets`` gain matrix of an effect as a plain (read-only) array.
 
     Rows F_x, F_y, F_z (N/K), tau_x, tau_y, tau_z (N m/K about the TM centre); columns the
-    facets in geometry order (EH facets, then TM facets). Cached in-process.
+    facets in geometry order (EH facets, then TM facets). Cached in-process. ``version``: the
+    gains of that version of ``lpf.force_block`` (:data:`SCHEMES`; default the current one).
     """
+    if version not in SCHEMES:
+        raise ShapeError(f"version: expected one of {sorted(SCHEMES)}, got {version!r}")
     if effect not in EFFECTS:
         raise ShapeError(f"effect: expected one of {sorted(EFFECTS)}, got {effect!r}")
     if not (isinstance(mesh, (int, float)) and np.isfinite(mesh) and mesh > 0):
         raise ShapeError(f"mesh: expected a radiosity-mesh size > 0 m, got {mesh!r}")
     geo = geometry_from(geometry)
     key = (geo.side, tuple(geo.gaps), geo.n)
-    return _gains_cached(effect, key, tuple(sorted(_optics(optics).items())), float(mesh), variant, solve_threads())
+    return _gains_cached(effect, key, tuple(sorted(_optics(optics).items())), float(mesh), variant, solve_threads(),
+                         SCHEMES[version])
 
 
-@operation("lpf.force_block", 2, public_path="lp.lpf.force_block")
+@operation("lpf.force_block", 3, public_path="lp.lpf.force_block")
 def force_block(
     effect: str = "total",
     geometry: dict[str, Any] | None = None,
@@ -124,7 +150,22 @@ def force_block(
     StateSpaceModel
         No states; inputs ``T_<facet>`` (K); outputs ``F_x<sfx> ... tau_z<sfx>`` (N, N m).
     """
-    return _force_block(effect, geometry, optics, mesh, variant, name)
+    return _force_block(effect, geometry, optics, mesh, variant, name, 3)
+
+
+@operation("lpf.force_block", 2, public_path="lp.lpf.forces.force_block_v2")
+def force_block_v2(
+    effect: str = "total",
+    geometry: dict[str, Any] | None = None,
+    optics: dict[str, Any] | None = None,
+    mesh: float = DEFAULT_H,
+    variant: str = "accommodation",
+    name: str | None = None,
+) -> StateSpaceModel:
+    """Version 2 of :func:`force_block`: the gains of the ``"graded"`` mesh grading with the
+    edge-crossing split points of the shadow quadrature (:data:`SCHEMES`). Kept so that files
+    holding version 2 replay bit-exactly; use :func:`force_block`."""
+    return _force_block(effect, geometry, optics, mesh, variant, name, 2)
 
 
 @operation("lpf.force_block", 1, public_path="lp.lpf.forces.force_block_v1")
@@ -140,12 +181,12 @@ def force_block_v1(
     BLAS thread count (the last bits of its gains depend on that count). Kept so that files
     holding version 1 replay bit-exactly where they were made; use :func:`force_block`."""
     with caller_blas_solve():
-        return _force_block(effect, geometry, optics, mesh, variant, name)
+        return _force_block(effect, geometry, optics, mesh, variant, name, 1)
 
 
 def _force_block(effect: str, geometry: dict[str, Any] | None, optics: dict[str, Any] | None, mesh: float,
-                 variant: str, name: str | None) -> StateSpaceModel:
-    g = gain_matrix(effect, geometry, optics, mesh, variant)
+                 variant: str, name: str | None, version: int) -> StateSpaceModel:
+    g = gain_matrix(effect, geometry, optics, mesh, variant, version=version)
     geo = geometry_from(geometry)
     names = [f"T_{n}" for n in geo.facets().names]
     sfx = EFFECTS[effect]

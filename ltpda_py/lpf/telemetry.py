@@ -46,10 +46,10 @@ from ..dsp import _noise
 from ..dsp.noise import psd_model
 from ..ssm.ops import discretize, simulate
 from .exchange import DEFAULT_H
-from .families import FORCE_PARAMETERS, THERMAL_PARAMETERS, eh_thermal, force_effects
+from .families import FORCE_PARAMETERS, THERMAL_PARAMETERS, eh_thermal, force_effects, force_effects_v1
 
-__all__ = ["telemetry", "sensor_noise_psd", "acceleration_noise_psd", "TRUTH_NAMES", "DEFAULT_SENSOR_NOISE",
-           "DEFAULT_ACCELERATION_NOISE"]
+__all__ = ["telemetry", "telemetry_v1", "sensor_noise_psd", "acceleration_noise_psd", "TRUTH_NAMES",
+           "DEFAULT_SENSOR_NOISE", "DEFAULT_ACCELERATION_NOISE"]
 
 #: Every parameter a study may inject: the thermal family's and the force family's.
 TRUTH_NAMES = tuple(p.name for p in THERMAL_PARAMETERS + FORCE_PARAMETERS)
@@ -117,7 +117,7 @@ def _heater_series(heaters: Any) -> dict[str, TimeSeries]:
     return pairs
 
 
-@operation("lpf.telemetry", 1, public_path="lp.lpf.telemetry", multi_output=True, normalize={"seed": seed_arg})
+@operation("lpf.telemetry", 2, public_path="lp.lpf.telemetry", multi_output=True, normalize={"seed": seed_arg})
 def telemetry(
     heaters: Any,
     truth: dict[str, float] | None = None,
@@ -166,7 +166,43 @@ def telemetry(
     -------
     Collection
         The sensor readouts ``TS_...`` (K, relative to T0) and ``a_<axis>`` (m s⁻²).
+
+    Notes
+    -----
+    Version 2 builds the force family's version 2 (the gains of ``lpf.force_block`` version 3);
+    version 1 (:func:`telemetry_v1`, kept for replay) its version 1.
     """
+    return _telemetry(heaters, truth, seed, sensor_noise, acceleration_noise, geometry, thermal, optics, mesh,
+                      variant, tm_mass, axis, pad, force_effects)
+
+
+@operation("lpf.telemetry", 1, public_path="lp.lpf.telemetry_v1", multi_output=True, normalize={"seed": seed_arg})
+def telemetry_v1(
+    heaters: Any,
+    truth: dict[str, float] | None = None,
+    seed: int | None = None,
+    sensor_noise: dict[str, float] | None = None,
+    acceleration_noise: dict[str, float] | None = None,
+    geometry: dict[str, Any] | None = None,
+    thermal: dict[str, Any] | None = None,
+    optics: dict[str, Any] | None = None,
+    mesh: float = DEFAULT_H,
+    variant: str = "accommodation",
+    tm_mass: float = 1.96,
+    axis: str = "x",
+    pad: int = 2,
+) -> Collection:
+    """Version 1 of :func:`telemetry`: the acceleration from the force family's version 1 (the
+    gains of ``lpf.force_block`` version 2). Kept so that files holding version 1 replay
+    bit-exactly; use :func:`telemetry`."""
+    return _telemetry(heaters, truth, seed, sensor_noise, acceleration_noise, geometry, thermal, optics, mesh,
+                      variant, tm_mass, axis, pad, force_effects_v1)
+
+
+def _telemetry(heaters: Any, truth: dict[str, float] | None, seed: int | None, sensor_noise: dict[str, float] | None,
+               acceleration_noise: dict[str, float] | None, geometry: dict[str, Any] | None,
+               thermal: dict[str, Any] | None, optics: dict[str, Any] | None, mesh: float, variant: str,
+               tm_mass: float, axis: str, pad: int, force_family: Any) -> Collection:
     if axis not in ("x", "y", "z"):
         raise ShapeError(f"axis: expected 'x', 'y' or 'z', got {axis!r}")
     if isinstance(tm_mass, bool) or not isinstance(tm_mass, (int, float)) or not np.isfinite(tm_mass) or tm_mass <= 0:
@@ -181,7 +217,7 @@ def telemetry(
     fs, n = ref.fs, len(ref)
     model = eh_thermal(thermal_truth, geometry=geometry, thermal=thermal, include_tm_outputs=True)
     temps = simulate(discretize(model, 1.0 / fs), series)
-    block = force_effects(force_truth, geometry=geometry, optics=optics, mesh=mesh, variant=variant)
+    block = force_family(force_truth, geometry=geometry, optics=optics, mesh=mesh, variant=variant)
     row = block.output_index(f"F_{axis}")
     force = np.zeros(n)
     for j, port in enumerate(block.inputs):

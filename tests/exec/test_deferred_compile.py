@@ -30,7 +30,9 @@ REPO = Path(__file__).resolve().parents[2]
 SPLIT = "ltpda_py.lpf._split_kernel:_split_shadow"
 FOLD = "ltpda_py.lpf.exchange._fold_kernel:_fold"
 CLASSIFY = "ltpda_py.lpf._vf_kernel:_classify"
-DEFERRED = {SPLIT, FOLD, CLASSIFY}  # the kernels of the main job (compiled together)
+GRID = "ltpda_py.lpf.viewfactors._grid_kernel:_accumulate"
+DEFERRED = {SPLIT, FOLD, CLASSIFY, GRID}  # the kernels of the main job (compiled together)
+MAIN = ("_split_shadow", "_fold", "_classify", "_accumulate")  # their function names
 FUSED = "ltpda_py.core._fuse_kernel:_fused"  # deferrable, compiled only when asked for
 # a short, coarse main job (the README pipeline): seconds, not minutes
 SMALL = ["--set", "mesh=0.046", "--set", "total=4000.0", "--set", "duration=1000.0", "--set", "period=500.0"]
@@ -41,9 +43,10 @@ from ltpda_py.cli import main
 rc = main(sys.argv[1:])
 from ltpda_py.lpf import _split_kernel, _vf_kernel
 from ltpda_py.lpf.exchange import _fold_kernel
+from ltpda_py.lpf.viewfactors import _grid_kernel
 from ltpda_py.exec import deferred
 out = {"rc": rc, "handed": sorted(deferred._handed)}
-for disp in (_split_kernel._split_shadow, _fold_kernel._fold, _vf_kernel._classify):
+for disp in (_split_kernel._split_shadow, _fold_kernel._fold, _vf_kernel._classify, _grid_kernel._accumulate):
     out[disp.py_func.__name__] = {"called": len(disp.signatures), "hits": sum(disp.stats.cache_hits.values()),
                                   "misses": sum(disp.stats.cache_misses.values())}
 print("RESULT " + json.dumps(out))
@@ -123,13 +126,14 @@ def test_fallbacks_name_existing_proofs_and_listed_kernels():
 
 
 def test_fallback_paths_compile_exactly_their_declared_uses(run_python):
-    """With the gate answering False, the operators compile no split, fold or classification kernel, and every
+    """With the gate answering False, the operators compile no split, fold, classification or grid kernel, and every
     specialisation the fallbacks declare in ``uses`` is compiled by that path (fresh process)."""
     code = r"""
 import json
 from ltpda_py.core import kernel_gate
 from ltpda_py.lpf import _split_kernel, _vf_kernel, exchange as ex
 from ltpda_py.lpf.exchange import _fold_kernel
+from ltpda_py.lpf.viewfactors import _grid_kernel
 from ltpda_py.lpf.exchange.mesh import build_mesh
 from ltpda_py.lpf.geometry import Geometry
 from ltpda_py.exec.precompile import format_signature
@@ -141,6 +145,7 @@ with kernel_gate.gated(no):
     ex._symmetric_operators(build_mesh(Geometry(), 24e-3, refine=2), 3, 2, 8)
 sigs = {f"{m.__name__}:{n}": [format_signature(s) for s in getattr(m, n).signatures]
         for m, n in ((_split_kernel, "_split_shadow"), (_fold_kernel, "_fold"), (_vf_kernel, "_classify"),
+                     (_grid_kernel, "_accumulate"),
                      (_vf_kernel, "_events"),
                      (_vf_kernel, "_shadowed"))}
 print(json.dumps({"asked": sorted(asked), "sigs": sigs}))
@@ -148,6 +153,7 @@ print(json.dumps({"asked": sorted(asked), "sigs": sigs}))
     out = json.loads(run_python(code, timeout=600).stdout.splitlines()[-1])
     assert set(out["asked"]) == DEFERRED
     assert out["sigs"][SPLIT] == [] and out["sigs"][FOLD] == [] and out["sigs"][CLASSIFY] == []
+    assert out["sigs"][GRID] == []
     for fb in d.FALLBACKS.values():
         for mod, fn, sig in fb.uses:
             assert sig in out["sigs"][f"{mod}:{fn}"], (fb.kernel, fn)
@@ -181,7 +187,7 @@ print(json.dumps({"numba": _vf_kernel.HAVE_NUMBA, "asked": sorted(set(asked)), "
 
 
 def test_gate_fallback_gives_the_kernel_bits(run_python):
-    """The operators and gains through the gate's fallback (all three kernels refused) equal those
+    """The operators and gains through the gate's fallback (all four kernels refused) equal those
     of the kernels bit for bit (a fresh process, so that this test's compilations do not show
     in the dispatchers that test_precompile.py inspects)."""
     out = json.loads(run_python(_BITS, timeout=600).stdout.splitlines()[-1])
@@ -267,10 +273,10 @@ def test_deferred_first_run_same_bits_and_fills_the_cache(tmp_path):
     """The README main job (coarse) on an empty numba cache, four ways, one saved result:
 
     1. deferred (``auto``): starts the background compilation; then waited for, it leaves
-       the three kernels in the cache with no error;
-    2. the same cache again: nothing deferred, all three loaded from the disk cache;
+       the four kernels in the cache with no error;
+    2. the same cache again: nothing deferred, all four loaded from the disk cache;
     3. another empty cache, ``fallback``: no kernel called, no background started;
-    4. that cache, deferral off (``0``): the three compiled in the process.
+    4. that cache, deferral off (``0``): the four compiled in the process.
     """
     a, b = tmp_path / "numba_a", tmp_path / "numba_b"
     r1, e1 = _run(a, "auto", tmp_path / "o1")
@@ -287,17 +293,17 @@ def test_deferred_first_run_same_bits_and_fills_the_cache(tmp_path):
 
     r2, e2 = _run(a, "auto", tmp_path / "o2")
     assert not _started_background(e2) and r2["handed"] == []
-    for fn in ("_split_shadow", "_fold", "_classify"):
+    for fn in MAIN:
         assert r2[fn]["called"] == 1 and r2[fn]["hits"] >= 1 and r2[fn]["misses"] == 0, r2
 
     r3, e3 = _run(b, "fallback", tmp_path / "o3")
     assert not _started_background(e3) and r3["handed"] == []
-    assert all(r3[fn]["called"] == 0 for fn in ("_split_shadow", "_fold", "_classify")), r3
+    assert all(r3[fn]["called"] == 0 for fn in MAIN), r3
     assert not list(b.rglob("*.ltpda-compile.lock"))
 
     r4, e4 = _run(b, "0", tmp_path / "o4")
     assert not _started_background(e4)
-    for fn in ("_split_shadow", "_fold", "_classify"):
+    for fn in MAIN:
         assert r4[fn]["called"] == 1 and r4[fn]["misses"] >= 1 and r4[fn]["hits"] == 0, r4
 
     prints = {i: _fingerprint(tmp_path / f"o{i}") for i in (1, 2, 3, 4)}

@@ -85,13 +85,16 @@ def _check_group(group: str, module, compiled: set[tuple[str, str]]) -> None:
 def test_gains_group_is_what_the_gains_compile(run_python):
     from ltpda_py.lpf import _split_kernel, _vf_kernel
     from ltpda_py.lpf.exchange import _fold_kernel
+    from ltpda_py.lpf.viewfactors import _grid_kernel
 
     compiled = _compiled_by(run_python, (
         "from ltpda_py.lpf import _split_kernel, _vf_kernel\n"
         "from ltpda_py.lpf.exchange import _fold_kernel, radiation_pressure_gains\n"
+        "from ltpda_py.lpf.viewfactors import _grid_kernel\n"
         "from ltpda_py.lpf.geometry import Geometry\n"
-        "radiation_pressure_gains(Geometry(), extrapolate=False)"), "_vf_kernel, _split_kernel, _fold_kernel")
-    for module in (_vf_kernel, _split_kernel, _fold_kernel):
+        "radiation_pressure_gains(Geometry(), extrapolate=False)"),
+        "_vf_kernel, _split_kernel, _fold_kernel, _grid_kernel")
+    for module in (_vf_kernel, _split_kernel, _fold_kernel, _grid_kernel):
         _check_group("lpf.gains", module, compiled[module.__name__])
 
 
@@ -220,10 +223,12 @@ from ltpda_py.cli import main
 from ltpda_py.exec.precompile import pending, resolve
 from ltpda_py.lpf import _split_kernel, _vf_kernel
 from ltpda_py.lpf.exchange import _fold_kernel
+from ltpda_py.lpf.viewfactors import _grid_kernel
 before = [k.function for k in pending(resolve(["lpf.gains"]))]
 rc = main(["-v", "run", sys.argv[1], "--out", sys.argv[2]])
 hits = {k: sum(getattr(m, k).stats.cache_hits.values())
-        for m, k in ((_vf_kernel, "_classify"), (_split_kernel, "_split_shadow"), (_fold_kernel, "_fold"))}
+        for m, k in ((_vf_kernel, "_classify"), (_split_kernel, "_split_shadow"), (_fold_kernel, "_fold"),
+                     (_grid_kernel, "_accumulate"))}
 print(json.dumps({"rc": rc, "before": before, "after": [k.function for k in pending(resolve(["lpf.gains"]))],
                   "compiled": compiled, "hits": hits}))
 """
@@ -232,7 +237,7 @@ print(json.dumps({"rc": rc, "before": before, "after": [k.function for k in pend
 @pytest.mark.slow
 def test_ltpda_run_compiles_declared_kernels_in_workers(tmp_path, subprocess_env):
     """Empty cache, ``ltpda run`` of a pipeline declaring ``lpf.gains``: the workers compile,
-    the run compiles nothing and loads the three kernels from the cache; the gains are bit
+    the run compiles nothing and loads the four kernels from the cache; the gains are bit
     for bit those of this process (compiled lazily)."""
     from ltpda_py.lpf.exchange import radiation_pressure_gains
     from ltpda_py.lpf.geometry import Geometry
@@ -245,10 +250,10 @@ def test_ltpda_run_compiles_declared_kernels_in_workers(tmp_path, subprocess_env
     assert p.returncode == 0, p.stderr[-3000:]
     out = json.loads(p.stdout.strip().splitlines()[-1])
     assert out["rc"] == 0
-    assert out["before"] == ["_classify", "_split_shadow", "_fold"] and out["after"] == []
-    assert re.search(r"compiled kernels: 3 kernels ready in [123] worker processes", p.stderr), p.stderr[-2000:]
+    assert out["before"] == ["_classify", "_split_shadow", "_fold", "_accumulate"] and out["after"] == []
+    assert re.search(r"compiled kernels: 4 kernels ready in [1234] worker processes", p.stderr), p.stderr[-2000:]
     assert out["compiled"] == [], "the run compiled a kernel itself"
-    assert out["hits"] == {"_classify": 1, "_split_shadow": 1, "_fold": 1}
+    assert out["hits"] == {"_classify": 1, "_split_shadow": 1, "_fold": 1, "_accumulate": 1}
     G = radiation_pressure_gains(Geometry(), extrapolate=False)
     assert np.load(tmp_path / "G.npy").tobytes() == np.ascontiguousarray(G).tobytes()
 

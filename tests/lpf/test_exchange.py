@@ -195,7 +195,7 @@ def test_paper_variant_scales_emission(rm):
 
 # ------------------------------------------------------------------ mesh and convergence
 def test_mesh_conforms_and_grades_towards_the_tm_edges():
-    m = build_mesh(G0)
+    m = build_mesh(G0, grading="graded")
     a = G0.half
     for grid in m.grids:
         for b in (grid.bu, grid.bv):
@@ -208,16 +208,16 @@ def test_mesh_conforms_and_grades_towards_the_tm_edges():
             assert inside[-1] / inside[0] == pytest.approx(1 / (2 * len(inside) - 1), rel=1e-9)
     assert m.size == 8 * len(m.reps)
     np.testing.assert_allclose(np.bincount(m.facet, m.area), G0.facets().area, rtol=1e-12)
-    m2 = build_mesh(G0, level=1)
+    m2 = build_mesh(G0, grading="graded", level=1)
     assert m2.size == 4 * m.size  # nested: every cell split in 2 x 2
-    m3 = build_mesh(G0, refine=3)
+    m3 = build_mesh(G0, grading="graded", refine=3)
     assert m3.size == 9 * m.size  # the same graded map, every parameter cell split in 3
     for g1, g3 in zip(m.grids, m3.grids, strict=True):
         np.testing.assert_allclose(g3.bu[::3], g1.bu, rtol=0, atol=1e-15)
 
 
 def test_blended_mesh_conforms_and_grades_towards_both_ends_of_the_interval():
-    graded, m = build_mesh(G0), build_mesh(G0, grading="blended")
+    graded, m = build_mesh(G0, grading="graded"), build_mesh(G0, grading="blended")
     a = G0.half
     assert m.size == graded.size and m.grading == "blended"
     for grid, ref in zip(m.grids, graded.grids, strict=True):
@@ -372,11 +372,13 @@ def test_spd_solve_matches_scipy_and_rejects_indefinite():
         ex._spd_solve(-s, b)
 
 
-def test_compiled_split_and_fold_equal_the_array_code(monkeypatch):
+@pytest.mark.parametrize("crossings", [True, False])
+def test_compiled_split_and_fold_equal_the_array_code(crossings, monkeypatch):
     """The compiled shadow split quadrature (``_split_kernel``) and block folding
     (``_fold_kernel``) compute what the numpy array code they replace computes, bit for bit:
     operators and gains of a mesh with every face-pair type (parallel and perpendicular EH
-    walls, EH–TM), each path switched alone."""
+    walls, EH–TM), each path switched alone; with and without the edge-crossing split points
+    (the quadratures of force_block versions 2 and 3)."""
     from ltpda_py.lpf import _vf_kernel
     from ltpda_py.lpf.exchange import operators
     from ltpda_py.lpf.viewfactors import grid_obstruction
@@ -388,7 +390,7 @@ def test_compiled_split_and_fold_equal_the_array_code(monkeypatch):
     for split, fold in ((False, False), (True, False), (False, True), (True, True)):
         monkeypatch.setattr(grid_obstruction, "_USE_SPLIT_KERNEL", split)
         monkeypatch.setattr(operators, "_USE_FOLD_KERNEL", fold)
-        ops = ex._symmetric_operators(mesh, 3, 2, 8)
+        ops = ex._symmetric_operators(mesh, 3, 2, 8, crossings)
         out[split, fold] = (ops, ex.exchange_gains(ops, *ex._rp_params()))
     ref_ops, ref_g = out[False, False]
     for key, (ops, g) in out.items():
@@ -397,8 +399,13 @@ def test_compiled_split_and_fold_equal_the_array_code(monkeypatch):
                 for name, arr in blk.items():
                     np.testing.assert_array_equal(ops.blocks[chi][name], arr, err_msg=f"{key} {chi} {name}")
         np.testing.assert_array_equal(g, ref_g, err_msg=str(key))
-    # the shadow did something: the unobstructed rows would not close
-    assert ref_ops.raw_closure_error < 1e-4
+    # the shadow did something: the unobstructed rows would not close (by ~0.1); on this
+    # coarse mesh the rows close to 0.9e-4 with the edge crossings, 1.1e-4 without
+    assert ref_ops.raw_closure_error < 2e-4
+    # the two quadratures differ, by little (docs/performance.md, session 8)
+    other = ex.exchange_gains(ex._symmetric_operators(mesh, 3, 2, 8, not crossings), *ex._rp_params())
+    d = np.abs(other - ref_g).max() / np.abs(ref_g).max()
+    assert 0 < d < 1e-5
 
 
 def test_fold_kernel_equals_reduceat_and_refuses_large_groups():

@@ -1,7 +1,11 @@
 """Analytic, obstructed, vector and moment view factors against independent oracles."""
 
+import math
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ltpda_py.lpf.exchange import build_mesh, exchange_operators
 from ltpda_py.lpf.geometry import Geometry
@@ -153,10 +157,14 @@ def test_obstructed_against_brute_force(case, rel):
 def test_closure_of_cavity_facets():
     """Σ_j F_kj = 1 for every sub-patch of the closed gap with the exact face-pair assembly
     (no correction applied), TM rows exactly; reciprocity A_k F_kj = A_j F_jk.  The first
-    version's pairwise assembly needs its closure correction to get there."""
+    version's pairwise assembly needs its closure correction to get there.  Checked with the
+    quadrature of force_block version 2 (graded mesh, edge crossings) on the coarse base mesh;
+    the default quadrature (no edge crossings) closes these rows to 2e-4 (the gains move by
+    1e-6 of their largest entry, 1/200 of this mesh's discretisation error), the first
+    default level M = 2 to 4.9e-5 (with the edge crossings 0.7e-5)."""
     g = Geometry()
-    mesh = build_mesh(g, 12e-3)
-    ops = exchange_operators(mesh, "full")
+    mesh = build_mesh(g, 12e-3, "graded")
+    ops = exchange_operators(mesh, "full", edge_crossings=True)
     rowsum = ops.F.sum(axis=1)
     assert np.max(np.abs(rowsum - 1)) < 1e-5
     assert ops.raw_closure_error == pytest.approx(np.max(np.abs(rowsum - 1)), rel=1e-9)
@@ -168,7 +176,11 @@ def test_closure_of_cavity_facets():
     np.testing.assert_allclose(af, af.T, rtol=0, atol=3e-6 * af.max())
     assert np.max(np.abs(af - af.T).sum(axis=1) / af.sum(axis=1)) < 1e-4
     # the symmetric operators report the same closure (rows of the orbit representatives)
-    assert exchange_operators(mesh).raw_closure_error < 5e-5
+    assert exchange_operators(mesh, edge_crossings=True).raw_closure_error < 5e-5
+    # the default quadrature and mesh
+    for m in (build_mesh(g, 12e-3), build_mesh(g, 12e-3, refine=2)):
+        rows = np.abs(exchange_operators(m, "full").F.sum(axis=1) - 1)
+        assert rows.max() < (2.5e-4 if m.refine == 1 else 6e-5)
     old = exchange_operators(build_mesh(g, 12e-3, "uniform"), "full", assembly="pairwise",
                              enforce_closure=True)
     np.testing.assert_allclose(old.F.sum(axis=1), 1.0, atol=1e-10)
@@ -294,3 +306,60 @@ def test_numpy_categories_equal_the_classification_kernel(refine, monkeypatch):
     monkeypatch.setattr(go, "_obstructed_grid_view_factors", face_pair)
     ex._symmetric_operators(mesh, 3, 2, 8)
     assert seen["pairs"] > 100_000 and np.all(seen["counts"] > 1000), seen  # every category occurs
+
+
+def _angle_corners(qu, qv, a):
+    """The silhouette corners the way the kernels chose them before session 8: the four
+    angles by libm's ``atan2`` (``math.atan2``, what numba calls; numpy's ``arctan2`` may round
+    differently) and the first index of the smallest / largest."""
+    from ltpda_py.lpf._vf_kernel import _CU, _CV
+
+    ang = [math.atan2(-qu * (a * cv - qv) + qv * (a * cu - qu), -qu * (a * cu - qu) - qv * (a * cv - qv))
+           for cu, cv in zip(_CU, _CV, strict=True)]
+    return ang.index(min(ang)), ang.index(max(ang))
+
+
+def _check_corners(points, a):
+    from ltpda_py.lpf import _vf_kernel
+
+    ang = np.empty(4)
+    for qu, qv in points:
+        if abs(qu) < a and abs(qv) < a:
+            continue  # inside the section: never asked
+        got = _vf_kernel._silhouette_corners(float(qu), float(qv), a, _vf_kernel._CU, _vf_kernel._CV, ang)
+        assert tuple(int(c) for c in got) == _angle_corners(qu, qv, a), (qu, qv)
+
+
+def test_silhouette_corners_by_region_equal_the_angles():
+    """``_silhouette_corners`` picks the extreme corners of the cube section from the region of
+    the point (no atan2) away from the side lines and by the angles within 1e-9 a of them: the
+    same corners as the atan2 angles everywhere, including on the side lines (ties), just
+    inside and outside the 1e-9 a band, far away and on the diagonals."""
+    from ltpda_py.lpf import _vf_kernel
+
+    if not _vf_kernel.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    a = 0.023
+    rng = np.random.default_rng(11)
+    pts = rng.uniform(-4 * a, 4 * a, (20000, 2))
+    edge = []
+    for s in (a, -a):
+        for d in (0.0, 1e-12 * a, -1e-12 * a, 0.9e-9 * a, 1.1e-9 * a, -1.1e-9 * a, 1e-6 * a):
+            for other in rng.uniform(-3 * a, 3 * a, 20):
+                edge += [(s + d, other), (other, s + d)]
+        edge += [(s, s), (s, -s), (2 * s, 2 * s), (s + 1e-12 * a, s)]
+    _check_corners(np.concatenate([pts, np.array(edge)]), a)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-0.1, 0.1), st.floats(-0.1, 0.1), st.sampled_from([0.0, 1e-15, 1e-10, 1e-9, 2e-9]))
+def test_silhouette_corners_hypothesis(qu, qv, snap):
+    """Random points, some snapped onto (or next to) a side line ``|q| = a``."""
+    from ltpda_py.lpf import _vf_kernel
+
+    if not _vf_kernel.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    a = 0.023
+    if snap:
+        qu = math.copysign(a * (1 + snap), qu)
+    _check_corners([(qu, qv)], a)

@@ -13,6 +13,16 @@ for the platform of the original record, ``regression_fingerprints/<platform>.js
 others, each written by ``--write`` on that platform from a commit whose results matched the
 original record on its platform (the AVX-512 Zen 5 record: main at 8e8905e). A platform
 without a record has nothing to compare bits with, and its test is skipped with that reason.
+
+A record may hold a subset of the fingerprints of a result (the test compares the stored ones).
+When ``lpf.force_block`` version 3 changed the default gain scheme (session 8: blended grading,
+no edge crossings in the shadow quadrature), the records were pruned, not rewritten: the gains
+of the old scheme are computed explicitly and kept under ``gains_*_v2`` (the values stored as
+``gains_*_default`` before, unchanged: version 2 still replays bit-exactly), the EH1 results
+that depend on the force gains were dropped from the reference record (it cannot be rewritten
+off its platform) and the EH1 temperatures keep their data fingerprints without the history
+id (which now holds force_block version 3). The Zen 5 record was then completed with
+``--write`` from that commit (new ``gains_*_default`` and EH1 entries).
 """
 
 from __future__ import annotations
@@ -59,6 +69,9 @@ def fingerprints() -> dict[str, Any]:
     g = Geometry()
     out["gains_rp_default"] = _h(radiation_pressure_gains(g))
     out["gains_rm_default"] = _h(radiometer_gains(g))
+    # the scheme of lpf.force_block version 2 (the default until session 8)
+    out["gains_rp_v2"] = _h(radiation_pressure_gains(g, grading="graded", edge_crossings=True))
+    out["gains_rm_v2"] = _h(radiometer_gains(g, grading="graded", edge_crossings=True))
 
     wn = lp.noise.white(fs=10.0, nsecs=2000.0, sigma=1.0, units="m", seed=7, name="wn")
     p = wn.psd(window="hanning", nfft=2000)

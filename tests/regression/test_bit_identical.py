@@ -22,5 +22,8 @@ def current():
 def test_fingerprints_bit_identical(current):
     stored = stored_fingerprints()
     assert set(stored) <= set(current)
-    diff = {k: (stored[k], current[k]) for k in stored if stored[k] != current[k]}
+    # a record may hold a subset of a result's fingerprints (snapshot.py): compare those
+    now = {k: ({sk: current[k].get(sk) for sk in stored[k]} if isinstance(stored[k], dict) else current[k])
+           for k in stored}
+    diff = {k: (stored[k], now[k]) for k in stored if stored[k] != now[k]}
     assert not diff, f"results changed: {sorted(diff)}"

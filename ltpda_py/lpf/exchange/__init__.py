@@ -41,9 +41,9 @@ Where the error of that method comes from:
 * the strips of the EH walls beyond the TM projection ("bands", one gap wide) and the TM
   face edges.
 
-The mesh (``grading="graded"``, default) is a fixed map of a uniform parameter grid: on each
-half axis, uniform cells of about ``h`` between facet edges, a quadratic grading
-``x = a − (a − b)(1 − s)²`` on the last interval before a (projected) TM edge ``a`` and
+The mesh (``grading="graded"``; the default ``"blended"`` below modifies it) is a fixed map
+of a uniform parameter grid: on each half axis, uniform cells of about ``h`` between facet
+edges, a quadratic grading ``x = a − (a − b)(1 − s)²`` on the last interval before a (projected) TM edge ``a`` and
 ``x = a + g s²`` across the band of width ``g``.  ``refine = M`` divides every parameter
 cell into ``M`` (so all cells shrink together and no cell count is re-rounded), and then the
 gains expand in even powers of the parameter spacing, ``G(M) = G∞ + c₁ M⁻² + c₂ M⁻⁴ + …``
@@ -56,11 +56,11 @@ the Richardson extrapolation over ``M = (2, 3, 4)`` of the base mesh ``h = 12 mm
 It agrees with the independent Monte-Carlo tracer (:mod:`.montecarlo`) within its
 statistical error (4e-4 with 1e7 rays per facet).  ``grading="uniform"`` (``ceil(L/h)``
 equal cells between break points, the straightforward mesh) and ``"cosine"`` are kept for
-comparison. ``grading="blended"`` (opt-in) mixes 30 % of a smoothstep into the graded
-interval's map, so that the cells next to the facet edges at the face centres are 0.7× as
-large: with the same levels its worst torque entry extrapolates to 0.79–0.84e-4 of the
-largest torque instead of 1.1–1.3e-4 against the limit shared by both gradings (fitted to
-M = 4 … 8 of both; docs/performance.md, "Force gains").
+comparison. ``grading="blended"`` (the default since session 8, ``lpf.force_block`` version 3)
+mixes 30 % of a smoothstep into the graded interval's map, so that the cells next to the facet
+edges at the face centres are 0.7× as large: with the same levels its worst torque entry
+extrapolates to 0.79–0.84e-4 of the largest torque instead of 1.1–1.3e-4 against the limit
+shared by both gradings (fitted to M = 4 … 8 of both; docs/performance.md, "Force gains").
 
 Operators and solution (numerical choices)
 ------------------------------------------

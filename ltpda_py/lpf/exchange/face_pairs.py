@@ -40,11 +40,13 @@ def _in_front_part(grid: FaceGrid, iu: np.ndarray, iv: np.ndarray, axis: int, pl
 
 
 def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: int,
-                      skip=frozenset(), post=None):
+                      skip=frozenset(), post=None, edge_crossings: bool = False):
     """Yield ``(k1, rows, k2, cols, block)``: view factors from (a quadrant of) face ``k1``
     to face ``k2`` for every pair of faces that see each other, except the ``(k1, k2)`` in
     ``skip``; ``emitters`` lists ``(k1, quadrant)``.  With ``post``, yield
-    ``post(k1, rows, k2, cols, block)`` instead (computed in the worker threads)."""
+    ``post(k1, rows, k2, cols, block)`` instead (computed in the worker threads).
+    ``edge_crossings``: as for
+    :func:`~ltpda_py.lpf.viewfactors.grid_obstruction._obstructed_grid_view_factors`."""
     a = mesh.geometry.half
     grids = mesh.grids
     tasks = []
@@ -85,7 +87,7 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
         blk = grid_view_factors(e1, r2)
         if obstructed:
             blk = obstructed_grid_view_factors(e1, r2, a, blk, n_prism=n_prism,
-                                               n_general=n_general)
+                                               n_general=n_general, edge_crossings=edge_crossings)
         return (k1, rows, k2, cols, blk) if post is None else post(k1, rows, k2, cols, blk)
 
     # The face pairs are independent; numpy releases the GIL in the large array

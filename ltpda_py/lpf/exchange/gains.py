@@ -21,16 +21,17 @@ from .solve import exchange_gains
 __all__ = ["radiation_pressure_gains", "radiometer_gains"]
 
 
-def _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params):
+def _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params,
+           edge_crossings):
     if uniform_facets:
         m = build_mesh(geometry, mesh, grading)
-        ops = exchange_operators(m, "full")
+        ops = exchange_operators(m, "full", edge_crossings=edge_crossings)
         return exchange_gains(ops, *params, uniform_facets=True)
     if not extrapolate:
-        return exchange_gains(exchange_operators(build_mesh(geometry, mesh, grading), solver),
-                              *params)
+        return exchange_gains(exchange_operators(build_mesh(geometry, mesh, grading), solver,
+                                                 edge_crossings=edge_crossings), *params)
     levels = _check_levels(levels)
-    g, _ = _level_gains(geometry, mesh, grading, levels, solver, params)
+    g, _ = _level_gains(geometry, mesh, grading, levels, solver, params, edge_crossings)
     return _extrapolate_levels(g, levels)
 
 
@@ -46,6 +47,7 @@ def radiation_pressure_gains(
     grading: str = DEFAULT_GRADING,
     extrapolate: bool = True,
     levels: tuple[int, ...] = DEFAULT_LEVELS,
+    edge_crossings: bool = False,
 ) -> np.ndarray:
     """Radiation-pressure gain matrix (PHYSICS.md Eq. 2 generalised by multi-reflection).
 
@@ -71,6 +73,9 @@ def radiation_pressure_gains(
         (default); ``False`` returns the gains on the single mesh ``h`` (``refine=1``).
     levels : tuple of int
         Refinement multipliers of the extrapolation (see :func:`gain_estimate`).
+    edge_crossings : bool
+        The shadow quadrature's extra outer split points (see :func:`exchange_operators`):
+        ``True`` with ``grading="graded"`` gives the gains of ``lpf.force_block`` version 2.
 
     Returns
     -------
@@ -83,7 +88,8 @@ def radiation_pressure_gains(
     gain_estimate : the same with error estimates.
     """
     params = _rp_params(tm, eh, T0)
-    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params)
+    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params,
+                  edge_crossings)
 
 
 def radiometer_gains(
@@ -102,6 +108,7 @@ def radiometer_gains(
     grading: str = DEFAULT_GRADING,
     extrapolate: bool = True,
     levels: tuple[int, ...] = DEFAULT_LEVELS,
+    edge_crossings: bool = False,
 ) -> np.ndarray:
     """Radiometer-effect gain matrix (PHYSICS.md Eq. 3 generalised by multi-reflection).
 
@@ -123,7 +130,7 @@ def radiometer_gains(
         Base radiosity-mesh size ``h``, m (as for :func:`radiation_pressure_gains`).
     eps_tm, eps_eh : float
         Equivalent emissivities, used only by the paper variant.
-    solver, uniform_facets, grading, extrapolate, levels
+    solver, uniform_facets, grading, extrapolate, levels, edge_crossings
         As for :func:`radiation_pressure_gains`.
 
     Returns
@@ -132,4 +139,5 @@ def radiometer_gains(
         Forces (N/K) and torques (N·m/K) as for :func:`radiation_pressure_gains`.
     """
     params = _rm_params(p, T0, rho_tm, rho_eh, variant, eps_tm=eps_tm, eps_eh=eps_eh)
-    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params)
+    return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params,
+                  edge_crossings)

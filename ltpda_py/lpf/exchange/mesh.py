@@ -24,8 +24,8 @@ __all__ = ["DEFAULT_GRADING", "DEFAULT_H", "RadiosityMesh", "build_mesh"]
 
 #: Default base radiosity-mesh size ``h``, m (refined by the factors :data:`DEFAULT_LEVELS`).
 DEFAULT_H: float = 1.2e-2
-#: Default spacing of the radiosity mesh.
-DEFAULT_GRADING: str = "graded"
+#: Default spacing of the radiosity mesh (``lpf.force_block`` version 3; version 2: ``"graded"``).
+DEFAULT_GRADING: str = "blended"
 #: Weight of the smoothstep map ``s²(3 − 2s)`` in the ``"blended"`` grading (the rest is the
 #: ``"graded"`` map ``1 − (1 − s)²``): the cells next to the facet edge at the start of the
 #: graded interval are ``1 − β`` times the graded map's, those in the middle larger
@@ -189,9 +189,9 @@ def build_mesh(
         ``"blended"``: as ``"graded"`` with the graded interval's map
         ``x = b + (a − b) (β s²(3 − 2s) + (1 − β)(1 − (1 − s)²))``, β = :data:`BLEND`: the
         cells next to the facet edge ``b`` are ``1 − β`` times as large (the same cell counts;
-        opt-in: with levels (2, 3, 4) its worst torque is 0.86–1.0e-4 of the largest from
-        fine references of both gradings where ``"graded"`` is at 1.2–1.5e-4,
-        docs/performance.md).
+        the default since session 8: with levels (2, 3, 4) its worst torque is 0.79–0.84e-4
+        of the largest against the limit of fine meshes of both gradings, where ``"graded"``
+        is at 1.1–1.3e-4, docs/performance.md).
     level : int
         Refinement level (>= 0): all cell counts times ``2**level`` (nested meshes).
     refine : int

@@ -191,9 +191,11 @@ def _mesh_digest(mesh: Any) -> str:
     return out
 
 
-def operator_key(mesh: Any, n_prism: int, n_general: int, ng: int) -> tuple[str, dict[str, Any]]:
+def operator_key(mesh: Any, n_prism: int, n_general: int, ng: int,
+                 edge_crossings: bool = False) -> tuple[str, dict[str, Any]]:
     """The store key of the symmetric operators of ``mesh`` and what it was made of."""
     made_of = {"format": FORMAT, "solver": "symmetric", "n_prism": int(n_prism), "n_general": int(n_general),
+               "edge_crossings": bool(edge_crossings),
                "ng": int(ng), "mesh": _mesh_digest(mesh), "mesh_size": int(mesh.size),
                "mesh_params": [float(mesh.h), mesh.grading, int(mesh.level), int(mesh.refine)],
                "code": _code_digest(), "switches": _switches(), "platform": _platform()}
@@ -379,14 +381,15 @@ def _claim(root: Path, key: str, wait: bool) -> Iterator[bool]:
         os.close(fd)
 
 
-def fetch(mesh: Any, n_prism: int, n_general: int, ng: int, build: Callable[[], Any]) -> Any:
+def fetch(mesh: Any, n_prism: int, n_general: int, ng: int, build: Callable[[], Any], *,
+          edge_crossings: bool = False) -> Any:
     """The symmetric operators of ``mesh``: from the store, else ``build()`` (once across
     processes) and stored. Without a store (switched off), just ``build()``."""
     root = cache_dir()
     if root is None:
         return build()
     try:
-        key, made_of = operator_key(mesh, n_prism, n_general, ng)
+        key, made_of = operator_key(mesh, n_prism, n_general, ng, edge_crossings)
         ops = load(root, key, mesh)
         if ops is not None:
             return ops
@@ -401,12 +404,12 @@ def fetch(mesh: Any, n_prism: int, n_general: int, ng: int, build: Callable[[], 
         return build()
 
 
-def prefetch(meshes: Sequence[Any], solver: str = "symmetric") -> None:
+def prefetch(meshes: Sequence[Any], solver: str = "symmetric", edge_crossings: bool = False) -> None:
     """Make sure the store holds the default symmetric operators of every mesh (what
-    ``exchange_operators(mesh, solver)`` returns): the missing ones are assembled here, largest
-    first, except those another process is assembling right now (it stores them; :func:`fetch`
-    then waits for them). Two processes that start together thus split the work. No-op without
-    a store or for another solver."""
+    ``exchange_operators(mesh, solver, edge_crossings=edge_crossings)`` returns): the missing
+    ones are assembled here, largest first, except those another process is assembling right
+    now (it stores them; :func:`fetch` then waits for them). Two processes that start together
+    thus split the work. No-op without a store or for another solver."""
     import inspect
 
     from .operators import exchange_operators
@@ -418,12 +421,13 @@ def prefetch(meshes: Sequence[Any], solver: str = "symmetric") -> None:
     n_prism, n_general, ng = (defaults[k].default for k in ("n_prism", "n_general", "ng"))
     try:
         for mesh in sorted(meshes, key=lambda m: m.size, reverse=True):
-            key, _ = operator_key(mesh, n_prism, n_general, ng)
+            key, _ = operator_key(mesh, n_prism, n_general, ng, edge_crossings)
             if (root / f"{key}.ops").exists():
                 continue
             with _claim(root, key, wait=False) as free:
                 pass
             if free:  # nobody is building it: build it now (fetch claims it again)
-                exchange_operators(mesh, solver)  # the caller's very call: one in-process cache entry
+                # the caller's very call: one in-process cache entry
+                exchange_operators(mesh, solver, edge_crossings=edge_crossings)
     except OSError as exc:
         log.warning("operator store %s unusable (%s)", root, exc)

@@ -83,6 +83,7 @@ def exchange_operators(
     n_general: int = 2,
     ng: int = 8,
     enforce_closure: bool = False,
+    edge_crossings: bool = False,
 ) -> ExchangeOperators:
     """Assemble the exchange operators on a radiosity mesh (cached in-process; the symmetric
     ones also on disk, shared by processes and runs: :mod:`.operator_cache`).
@@ -106,6 +107,11 @@ def exchange_operators(
     enforce_closure : bool
         Pairwise assembly only: rescale the approximate obstructed view factors so that
         closure holds (symmetric Sinkhorn iteration).
+    edge_crossings : bool
+        Also split the split quadrature's outer axis where a kink line crosses an inner edge
+        of the emitter patch (regula falsi): the quadrature of ``lpf.force_block`` versions 1
+        and 2. Without it (default) the assembly is ~1.4x faster and the default gains move
+        by <= 4e-7 of their largest entry (docs/performance.md, session 8).
     """
     if solver not in ("symmetric", "full"):
         raise ValueError(f"solver must be 'symmetric' or 'full', got {solver!r}")
@@ -120,10 +126,11 @@ def exchange_operators(
                                  raw_closure_error=raw, solver="full",
                                  timings={"assembly": seconds})
     if solver == "full":
-        return _full_operators(mesh, n_prism, n_general, ng)
+        return _full_operators(mesh, n_prism, n_general, ng, edge_crossings)
     # shared with other processes and later runs through the verified on-disk store
     return operator_cache.fetch(mesh, n_prism, n_general, ng,
-                                lambda: _symmetric_operators(mesh, n_prism, n_general, ng))
+                                lambda: _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings),
+                                edge_crossings=edge_crossings)
 
 
 def _reciprocal_average(P: np.ndarray, AE: np.ndarray, lower: np.ndarray, block: int = 256) -> np.ndarray:
@@ -150,12 +157,12 @@ def _reciprocal_average(P: np.ndarray, AE: np.ndarray, lower: np.ndarray, block:
     return P
 
 
-def _full_operators(mesh, n_prism, n_general, ng):
+def _full_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
     t0 = time.perf_counter()
     N = mesh.size
     F = np.zeros((N, N))
     for _, rows, _, cols, blk in _face_pair_blocks(mesh, [(k, False) for k in range(12)],
-                                                   n_prism, n_general):
+                                                   n_prism, n_general, edge_crossings=edge_crossings):
         F[np.ix_(rows, cols)] = blk
     t1 = time.perf_counter()
     eh = np.flatnonzero(~mesh.is_tm)
@@ -172,7 +179,7 @@ def _full_operators(mesh, n_prism, n_general, ng):
                              timings={"assembly": t1 - t0, "vector": time.perf_counter() - t1})
 
 
-def _symmetric_operators(mesh, n_prism, n_general, ng):
+def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
     t0 = time.perf_counter()
     grids = mesh.grids
     reps = mesh.reps
@@ -215,7 +222,7 @@ def _symmetric_operators(mesh, n_prism, n_general, ng):
         return is_eh, rpos, uq, accs
 
     for is_eh, rpos, uq, accs in _face_pair_blocks(mesh, emitters, n_prism, n_general, skip,
-                                                   post=reduce_block):
+                                                   post=reduce_block, edge_crossings=edge_crossings):
         target = PEE if is_eh else PET
         r0, r1 = int(rpos.min()), int(rpos.max()) + 1
         contiguous = np.array_equal(rpos, np.arange(r0, r1))

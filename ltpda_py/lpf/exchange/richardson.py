@@ -119,10 +119,12 @@ def _observed_order(g, k):
     return 0.5 * (lo + hi)
 
 
-def _level_gains(geometry, h, grading, levels, solver, params):
+def _level_gains(geometry, h, grading, levels, solver, params, edge_crossings=False):
     meshes = [build_mesh(geometry, h, grading, 0, k) for k in levels]
-    operator_cache.prefetch(meshes, solver)  # missing levels: shared out with concurrent processes
-    g = np.stack([exchange_gains(exchange_operators(m, solver), *params) for m in meshes])
+    # missing levels: shared out with concurrent processes
+    operator_cache.prefetch(meshes, solver, edge_crossings)
+    g = np.stack([exchange_gains(exchange_operators(m, solver, edge_crossings=edge_crossings), *params)
+                  for m in meshes])
     return g, np.array([m.size for m in meshes])
 
 
@@ -145,6 +147,7 @@ def gain_estimate(
     levels: tuple[int, ...] = DEFAULT_LEVELS,
     grading: str = DEFAULT_GRADING,
     solver: Literal["symmetric", "full"] = "symmetric",
+    edge_crossings: bool = False,
     **kwargs,
 ) -> GainEstimate:
     """Richardson-extrapolated gains of one effect with an error estimate.
@@ -158,7 +161,7 @@ def gain_estimate(
     levels : tuple of int
         Refinement multipliers (``refine`` of :func:`build_mesh`), increasing; default
         ``(2, 3, 4)``.  ``L`` levels remove the error terms ``M⁻², …, M^(−2(L−1))``.
-    grading, solver
+    grading, solver, edge_crossings
         As for :func:`build_mesh` / :func:`exchange_operators`.
     **kwargs
         Optics and parameters of :func:`radiation_pressure_gains` /
@@ -172,7 +175,7 @@ def gain_estimate(
     else:
         raise ValueError(f"effect must be 'radiation_pressure' or 'radiometer', got {effect!r}")
     t0 = time.perf_counter()
-    g, sizes = _level_gains(geometry, mesh, grading, levels, solver, params)
+    g, sizes = _level_gains(geometry, mesh, grading, levels, solver, params, edge_crossings)
     best, err, order = _estimate(g, levels)
     return GainEstimate(
         gains=best, levels=g, refine=levels, h=float(mesh), error=err,

@@ -54,6 +54,7 @@ def _obstructed_grid_view_factors(
     node_size: float = 4e-4,
     n_min: int = 2,
     n_max: int = 8,
+    edge_crossings: bool = True,
 ) -> np.ndarray:
     """View factors between two EH face grids around the opaque cube ``|x| < half``.
 
@@ -67,9 +68,17 @@ def _obstructed_grid_view_factors(
         Unobstructed view factors :func:`grid_view_factors` (computed if omitted).
     n_prism : int
         Gauss points per piece for prism pairs.
+    n_general : int
+        Gauss points per piece of the split quadrature of the other partially visible pairs.
+    split : bool
+        Split quadrature at the kinks of the integrand (default), else a plain Gauss rule:
     node_size, n_min, n_max : float, int, int
-        Gauss rule for the other partially visible pairs: ``ceil(size / node_size)`` points
-        per axis on the smaller rectangle, clipped to ``[n_min, n_max]``.
+        the plain rule's ``ceil(size / node_size)`` points per axis on the smaller rectangle,
+        clipped to ``[n_min, n_max]``.
+    edge_crossings : bool
+        Split quadrature: also split the outer axis where a kink line crosses an inner edge
+        of the emitter (regula falsi; the quadrature of ``lpf.force_block`` versions 1 and 2).
+        Without it the gains move by <= 4e-7 of their largest entry (docs/performance.md).
 
     Returns
     -------
@@ -142,11 +151,11 @@ def _obstructed_grid_view_factors(
         return np.clip(out, 0.0, None)
     if compiled and split and _USE_SPLIT_KERNEL and _kernel_ready():
         flat[rest] -= _split_shadow_kernel(rest, n2u * n2v, lo1, hi1, g1, lo2, hi2, g2, half,
-                                           n_general)
+                                           n_general, edge_crossings)
         return np.clip(out, 0.0, None)
     p1, p2 = np.divmod(rest, n2u * n2v)
     flat[rest] -= _partial_shadow(lo1[p1], hi1[p1], g1, lo2[p2], hi2[p2], g2, half, split, n_general,
-                                  node_size, n_min, n_max)
+                                  node_size, n_min, n_max, edge_crossings)
     return np.clip(out, 0.0, None)
 
 
@@ -200,7 +209,7 @@ def _kernel_ready() -> bool:
     return use_compiled("ltpda_py.lpf._split_kernel:_split_shadow")
 
 
-def _split_shadow_kernel(rest, n2, lo1, hi1, g1, lo2, hi2, g2, half, n):
+def _split_shadow_kernel(rest, n2, lo1, hi1, g1, lo2, hi2, g2, half, n, edge_crossings=True):
     """``_general_shadow_split`` of the flat pairs ``rest`` in one compiled pass."""
     A, B = g1.axis, g2.axis
     outer, inner = (B, 3 - A - B) if A != B else _IN_PLANE[A]
@@ -208,12 +217,13 @@ def _split_shadow_kernel(rest, n2, lo1, hi1, g1, lo2, hi2, g2, half, n):
     wmode = 0 if A == B else (1 if A == u else 2)
     x, w = _gauss01(n)
     return split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, g1.plane, g2.plane,
-                        half, u, v, wmode, x, w)
+                        half, u, v, wmode, x, w, edge_crossings)
 
 
-def _partial_shadow(L1, H1, g1, L2, H2, g2, half, split, n_general, node_size, n_min, n_max):
+def _partial_shadow(L1, H1, g1, L2, H2, g2, half, split, n_general, node_size, n_min, n_max,
+                    edge_crossings=True):
     if split:
-        return _general_shadow_split(L1, H1, g1, L2, H2, g2, half, n_general)
+        return _general_shadow_split(L1, H1, g1, L2, H2, g2, half, n_general, edge_crossings)
     return _general_shadow(L1, H1, g1, L2, H2, g2, half, node_size, n_min, n_max)
 
 

@@ -12,10 +12,19 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ...core.kernel_gate import use_compiled
 from ..geometry import IN_PLANE_AXES as _IN_PLANE
+from . import _grid_kernel
 from .rectangles import _phi
 
 __all__ = ["FaceGrid", "grid_view_factors"]
+
+#: Difference, sign, transpose-add, divide and clip with the compiled kernel
+#: (:mod:`._grid_kernel`: the same bits as the numpy code below, one pass over the block
+#: instead of about nine over a gathered 4-D table); False: numpy (also without numba, and
+#: while ``ltpda run`` defers the kernel's compilation).
+_USE_GRID_KERNEL: bool = True
+_GRID_KERNEL = "ltpda_py.lpf.viewfactors._grid_kernel:_accumulate"
 
 
 class FaceGrid(NamedTuple):
@@ -119,13 +128,22 @@ def grid_view_factors(g1: FaceGrid, g2: FaceGrid) -> np.ndarray:
     n2u, n2v = g2.shape
     span = max(np.ptp(np.concatenate([g1.bu, g1.bv, g2.bu, g2.bv])), abs(g1.plane - g2.plane))
     q1, q2 = 1e-13 * span, 1e-13 * span * span
-    acc = np.zeros((n1u, n1v, n2u, n2v))
+    area1 = np.outer(np.diff(g1.bu), np.diff(g1.bv)).reshape(-1, 1)
+    compiled = (_USE_GRID_KERNEL and _grid_kernel.HAVE_NUMBA
+                and use_compiled(_GRID_KERNEL))  # False while ltpda run defers its compilation
+    if compiled:
+        # every element is written by the first pair (acc is not read then); the last pair
+        # divides by the denominator computed as the numpy code does, and clips
+        acc = np.empty((n1u * n1v, n2u * n2v))
+        denom = (2.0 * np.pi * area1).ravel()
+    else:
+        acc = np.zeros((n1u, n1v, n2u, n2v))
     if a1 == a2:
         d2 = (g1.plane - g2.plane) ** 2
         pairs = [(u1, v1), (v1, u1)]
     else:
         pairs = [(3 - a1 - a2, None)]
-    for t, w in pairs:
+    for n, (t, w) in enumerate(pairs):
         b1t, b2t = g1.breaks(t), g2.breaks(t)
         st, it = _unique_values(b1t[:, None] - b2t[None, :], q1)
         if a1 == a2:
@@ -136,10 +154,16 @@ def grid_view_factors(g1: FaceGrid, g2: FaceGrid) -> np.ndarray:
             dw = (g1.breaks(w1)[:, None] - g2.plane) ** 2 + (g2.breaks(w2)[None, :] - g1.plane) ** 2
         sw, iw = _unique_values(dw, q2)
         tab = _phi(st[:, None], sw[None, :], np.sqrt(sw)[None, :])
+        sign = -_edge_sign(t, w1, a1, g1.nsign) * _edge_sign(t, w2, a2, g2.nsign)
+        if compiled:
+            _grid_kernel.accumulate(tab, it, iw, sign, u1 == t, u2 == t, n == 0, n == len(pairs) - 1,
+                                    denom, acc)
+            continue
         d = _diff4(tab[it[:, :, None, None], iw[None, None, :, :]])  # (t1, t2, w1, w2)
-        d *= -_edge_sign(t, w1, a1, g1.nsign) * _edge_sign(t, w2, a2, g2.nsign)
+        d *= sign
         o1 = (0, 2) if u1 == t else (2, 0)
         o2 = (1, 3) if u2 == t else (3, 1)
         acc += d.transpose(o1 + o2)
-    area1 = np.outer(np.diff(g1.bu), np.diff(g1.bv)).reshape(-1, 1)
+    if compiled:
+        return acc
     return np.clip(acc.reshape(n1u * n1v, n2u * n2v) / (2.0 * np.pi * area1), 0.0, None)

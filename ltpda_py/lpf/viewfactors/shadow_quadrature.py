@@ -265,7 +265,7 @@ def _edge_crossings(lo1, hi1, g1, lo2, hi2, g2, a, outer, inner, p_lo, p_hi, n_i
     return np.concatenate(found, 1)
 
 
-def _general_shadow_split(lo1, hi1, g1, lo2, hi2, g2, a, n):
+def _general_shadow_split(lo1, hi1, g1, lo2, hi2, g2, a, n, edge_crossings=True):
     """Shadowed view factors of partially visible pairs by Gauss–Legendre over the emitter
     rectangle split at the kinks of the integrand.
 
@@ -273,7 +273,8 @@ def _general_shadow_split(lo1, hi1, g1, lo2, hi2, g2, a, n):
     perpendicular walls, else the first in-plane axis) and an *inner* one.  Outer split
     points: the 2-D collinearity kinks (:func:`_collinear_kinks`), geometric points towards
     the cube faces (:func:`_pole_points`, perpendicular walls only) and the crossings of
-    kink lines with the inner edges (:func:`_edge_crossings`).  For every outer node the
+    kink lines with the inner edges (:func:`_edge_crossings`; only with ``edge_crossings``,
+    the quadrature of ``lpf.force_block`` versions 1 and 2).  For every outer node the
     inner interval is split at the zeros of the kink functions of :func:`_shadow_events`
     (box edges first, then cone lines within each piece), which are linear there.  Each
     piece then carries an analytic integrand: ``n`` points per piece and axis give
@@ -295,9 +296,10 @@ def _general_shadow_split(lo1, hi1, g1, lo2, hi2, g2, a, n):
     ell = abs(c1) - a  # the integrands vary on the scale of the wall–cube gap
     pts = np.concatenate([pts, _uniform_points(w_lo, w_hi, ell)], 1)
     p_lo, p_hi = _pieces(w_lo, w_hi, pts)
-    pts = np.concatenate([pts, _edge_crossings(lo1, hi1, g1, lo2, hi2, g2, a, outer, inner,
-                                               p_lo, p_hi)], 1)
-    p_lo, p_hi = _pieces(w_lo, w_hi, pts)
+    if edge_crossings:
+        pts = np.concatenate([pts, _edge_crossings(lo1, hi1, g1, lo2, hi2, g2, a, outer, inner,
+                                                   p_lo, p_hi)], 1)
+        p_lo, p_hi = _pieces(w_lo, w_hi, pts)
     x, w = _gauss01(n)
     tol = 1e-12 * a
     own, pc = np.nonzero(p_hi - p_lo > tol)
