@@ -111,8 +111,63 @@ def _silhouette_corners(qu, qv, a, cu, cv, ang):  # pragma: no cover - compiled
     return _nan_argext(ang, False), _nan_argext(ang, True)
 
 
+def _emitter_box(i, lo1, hi1, a, b, c2, eu, ev, u, v, box):  # pragma: no cover - compiled
+    """The emitter-only part of the shadow bounding-box test of :func:`_classify` for patch
+    ``i``: ``box`` = (has, lo_u, hi_u, lo_v, hi_v) (``has`` 1.0 if the slab is crossed)."""
+    tlo, thi = _slab(0.5 * (lo1[i, b] + hi1[i, b]), c2, a)
+    has = thi > tlo
+    inf = tlo <= 0.0
+    box[0] = 1.0 if has else 0.0
+    if not has:
+        return
+    mid_u = 0.5 * (lo1[i, u] + hi1[i, u])
+    mid_v = 0.5 * (lo1[i, v] + hi1[i, v])
+    lo_u = math.inf
+    hi_u = -math.inf
+    lo_v = math.inf
+    hi_v = -math.inf
+    for cu_sel in range(2):
+        for cv_sel in range(2):
+            p0 = lo1[i, 0]
+            p1 = lo1[i, 1]
+            p2 = lo1[i, 2]
+            cu = lo1[i, eu] if cu_sel == 0 else hi1[i, eu]
+            cv = lo1[i, ev] if cv_sel == 0 else hi1[i, ev]
+            if eu == 0:
+                p0 = cu
+            elif eu == 1:
+                p1 = cu
+            else:
+                p2 = cu
+            if ev == 0:
+                p0 = cv
+            elif ev == 1:
+                p1 = cv
+            else:
+                p2 = cv
+            smin, smax = _point_scales(p0 if b == 0 else (p1 if b == 1 else p2), c2, a)
+            for which in range(2):
+                ax = u if which == 0 else v
+                pc = p0 if ax == 0 else (p1 if ax == 1 else p2)
+                lo, hi = _bound(pc, mid_u if which == 0 else mid_v, a, inf, smin, smax)
+                if which == 0:
+                    lo_u = _npmin(lo_u, lo)
+                    hi_u = _npmax(hi_u, hi)
+                else:
+                    lo_v = _npmin(lo_v, lo)
+                    hi_v = _npmax(hi_v, hi)
+    box[1] = lo_u
+    box[2] = hi_u
+    box[3] = lo_v
+    box[4] = hi_v
+
+
 def _classify(rest, n2, lo1, hi1, lo2, hi2, a, b, c2, eu, ev, u, v, out):  # pragma: no cover - compiled
     m = rest.shape[0]
+    # the shadow box depends on the emitter patch only: computed once per emitter (``rest`` is
+    # sorted, so the pairs of one emitter are consecutive; the same values as per pair)
+    box = np.empty(5)
+    box_i = -1
     for k in range(m):
         i = rest[k] // n2
         j = rest[k] - i * n2
@@ -125,48 +180,16 @@ def _classify(rest, n2, lo1, hi1, lo2, hi2, a, b, c2, eu, ev, u, v, out):  # pra
             out[k] = 0
             continue
         # shadow bounding box over the emitter corners misses the receiver
-        tlo, thi = _slab(0.5 * (lo1[i, b] + hi1[i, b]), c2, a)
-        has = thi > tlo
-        inf = tlo <= 0.0
-        if not has:
+        if i != box_i:
+            _emitter_box(i, lo1, hi1, a, b, c2, eu, ev, u, v, box)
+            box_i = i
+        if box[0] == 0.0:
             out[k] = 0
             continue
-        mid_u = 0.5 * (lo1[i, u] + hi1[i, u])
-        mid_v = 0.5 * (lo1[i, v] + hi1[i, v])
-        lo_u = math.inf
-        hi_u = -math.inf
-        lo_v = math.inf
-        hi_v = -math.inf
-        for cu_sel in range(2):
-            for cv_sel in range(2):
-                p0 = lo1[i, 0]
-                p1 = lo1[i, 1]
-                p2 = lo1[i, 2]
-                cu = lo1[i, eu] if cu_sel == 0 else hi1[i, eu]
-                cv = lo1[i, ev] if cv_sel == 0 else hi1[i, ev]
-                if eu == 0:
-                    p0 = cu
-                elif eu == 1:
-                    p1 = cu
-                else:
-                    p2 = cu
-                if ev == 0:
-                    p0 = cv
-                elif ev == 1:
-                    p1 = cv
-                else:
-                    p2 = cv
-                smin, smax = _point_scales(p0 if b == 0 else (p1 if b == 1 else p2), c2, a)
-                for which in range(2):
-                    ax = u if which == 0 else v
-                    pc = p0 if ax == 0 else (p1 if ax == 1 else p2)
-                    lo, hi = _bound(pc, mid_u if which == 0 else mid_v, a, inf, smin, smax)
-                    if which == 0:
-                        lo_u = _npmin(lo_u, lo)
-                        hi_u = _npmax(hi_u, hi)
-                    else:
-                        lo_v = _npmin(lo_v, lo)
-                        hi_v = _npmax(hi_v, hi)
+        lo_u = box[1]
+        hi_u = box[2]
+        lo_v = box[3]
+        hi_v = box[4]
         if hi_u <= lo2[j, u] or lo_u >= hi2[j, u] or hi_v <= lo2[j, v] or lo_v >= hi2[j, v]:
             out[k] = 0
             continue
@@ -204,6 +227,7 @@ if HAVE_NUMBA:
     _point_scales = numba.njit(cache=True, error_model="numpy")(_point_scales)
     _bound = numba.njit(cache=True, error_model="numpy")(_bound)
     _silhouette_angles = numba.njit(cache=True, error_model="numpy")(_silhouette_angles)
+    _emitter_box = numba.njit(cache=True, error_model="numpy")(_emitter_box)
     _classify = numba.njit(cache=True, nogil=True, error_model="numpy")(_classify)
 
 

@@ -87,7 +87,8 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
         blk = grid_view_factors(e1, r2)
         if obstructed:
             blk = obstructed_grid_view_factors(e1, r2, a, blk, n_prism=n_prism,
-                                               n_general=n_general, edge_crossings=edge_crossings)
+                                               n_general=n_general, edge_crossings=edge_crossings,
+                                               overwrite_F=True)
         return (k1, rows, k2, cols, blk) if post is None else post(k1, rows, k2, cols, blk)
 
     # The face pairs are independent; numpy releases the GIL in the large array

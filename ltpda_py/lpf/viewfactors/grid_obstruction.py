@@ -55,6 +55,7 @@ def _obstructed_grid_view_factors(
     n_min: int = 2,
     n_max: int = 8,
     edge_crossings: bool = True,
+    overwrite_F: bool = False,
 ) -> np.ndarray:
     """View factors between two EH face grids around the opaque cube ``|x| < half``.
 
@@ -79,6 +80,8 @@ def _obstructed_grid_view_factors(
         Split quadrature: also split the outer axis where a kink line crosses an inner edge
         of the emitter (regula falsi; the quadrature of ``lpf.force_block`` versions 1 and 2).
         Without it the gains move by <= 4e-7 of their largest entry (docs/performance.md).
+    overwrite_F : bool
+        The result may be written into ``F`` (a C-ordered float64 array) instead of a copy.
 
     Returns
     -------
@@ -96,8 +99,11 @@ def _obstructed_grid_view_factors(
       :func:`_general_shadow` and subtracted from the unobstructed ``F``.
     """
     if F is None:
-        F = grid_view_factors(g1, g2)
-    out = np.array(F, dtype=float, copy=True)
+        F, overwrite_F = grid_view_factors(g1, g2), True
+    if overwrite_F and F.dtype == np.float64 and F.flags.c_contiguous and F.flags.writeable:
+        out = F  # the caller's block is not needed any more: no copy (fresh memory is slow here)
+    else:
+        out = np.array(F, dtype=float, copy=True)
     n1u, n1v = g1.shape
     n2u, n2v = g2.shape
     o4 = out.reshape(n1u, n1v, n2u, n2v)
@@ -111,26 +117,31 @@ def _obstructed_grid_view_factors(
         i2 = np.flatnonzero(np.abs(c2) < half)
         if i1.size == 0 or i2.size == 0:
             continue
+        if i1[-1] - i1[0] + 1 != i1.size or i2[-1] - i2[0] + 1 != i2.size:
+            raise ValueError("face grids need increasing break points")
         s1 = g1.with_breaks(t, g1.breaks(t)[i1[0] : i1[-1] + 2])
         s2 = g2.with_breaks(t, g2.breaks(t)[i2[0] : i2[-1] + 2])
         _vis, blk, part, shadow = _prism_shadow(s1, s2, t, half, n_prism)
         w1, w2 = 3 - g1.axis - t, 3 - g2.axis - t
-        # index grids of the 4-D block (u1, v1, u2, v2) for (w1, t1, w2, t2)
-        n_w1, n_w2 = blk.shape
-        W1, T1, W2, T2 = np.meshgrid(np.arange(n_w1), i1, np.arange(n_w2), i2, indexing="ij")
-        idx = [None] * 4
-        idx[0 if u1 == w1 else 1] = W1
-        idx[0 if u1 == t else 1] = T1
-        idx[2 if u2 == w2 else 3] = W2
-        idx[2 if u2 == t else 3] = T2
-        fresh = ~done[tuple(idx)]
-        zero = blk[:, None, :, None] & fresh
-        o4[tuple(i[zero] for i in idx)] = 0.0
-        pw1, pw2 = np.divmod(part, n_w2)
-        sub = tuple(i[pw1, :, pw2, :] for i in idx)  # (n_part, n_t1, n_t2) each
-        keep = fresh[pw1, :, pw2, :]
-        o4[tuple(i[keep] for i in sub)] -= shadow[keep]
-        done[tuple(idx)] = True
+        # the 4-D block (u1, v1, u2, v2) seen in the order (w1, t1, w2, t2): a transposed view
+        # of o4 and done (i1, i2 are ranges: the patch centres are sorted), which the
+        # assignments below change in place (the same values as index grids would give)
+        a_w1, a_t1 = (0, 1) if u1 == w1 else (1, 0)
+        a_w2, a_t2 = (2, 3) if u2 == w2 else (3, 2)
+        cut = [slice(None)] * 4
+        cut[a_t1] = slice(int(i1[0]), int(i1[-1]) + 1)
+        cut[a_t2] = slice(int(i2[0]), int(i2[-1]) + 1)
+        perm = (a_w1, a_t1, a_w2, a_t2)
+        view = o4[tuple(cut)].transpose(perm)
+        dview = done[tuple(cut)].transpose(perm)
+        fresh = ~dview
+        view[blk[:, None, :, None] & fresh] = 0.0
+        pw1, pw2 = np.divmod(part, blk.shape[1])
+        keep = fresh[pw1, :, pw2, :]  # (n_part, n_t1, n_t2); part holds distinct pairs
+        vals = view[pw1, :, pw2, :]
+        vals[keep] -= shadow[keep]
+        view[pw1, :, pw2, :] = vals
+        dview[...] = True
     rest = np.flatnonzero(~done.reshape(-1))
     if rest.size == 0:
         return np.clip(out, 0.0, None)
