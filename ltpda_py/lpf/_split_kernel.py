@@ -28,6 +28,7 @@ from ._vf_kernel import (
     _point_scales,
     _ref_state,
     _shadowed_row,
+    leaf_njit,
 )
 
 if HAVE_NUMBA:
@@ -164,6 +165,9 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
     ref = np.empty(3)
     fa = np.empty(_N_EVENTS)
     fb = np.empty(_N_EVENTS)
+    # the halves (box edges, cone lines) as views made once: a slice made in the loop costs a
+    # reference-count increment and decrement (atomic) each time, measured ~1/3 of the kernel
+    fa1, fa2, fb1, fb2 = fa[:8], fa[8:], fb[:8], fb[8:]
     ang = np.empty(4)
     st = np.zeros(5, dtype=np.int64)
     blo = np.empty(2)
@@ -202,9 +206,9 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
             for ve in range(2):
                 v_end = l1[inner] if ve == 0 else h1[inner]
                 _set_point(p, A, c1, outer, o0, inner, v_end)
-                _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fa[:8], fa[8:])
+                _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fa1, fa2)
                 _set_point(p, A, c1, outer, o1, inner, v_end)
-                _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fb[:8], fb[8:])
+                _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fb1, fb2)
                 for ce in range(_N_EVENTS):
                     if not (math.isfinite(fa[ce]) and math.isfinite(fb[ce]) and fa[ce] * fb[ce] < 0):
                         continue
@@ -254,10 +258,10 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
                     _set_point(ref, A, c1, outer, ov, inner, 0.5 * (s0 + s1))
                     _ref_state(ref, B, u, v, c2, a, cu, cv, ang, st)
                     _set_point(p, A, c1, outer, ov, inner, s0)
-                    _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fa[:8], fa[8:])
+                    _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fa1, fa2)
                     _set_point(p, A, c1, outer, ov, inner, s1)
-                    _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fb[:8], fb[8:])
-                    n0 = _sorted_pieces(s0, s1, s0pts, _linear_roots(fa[:8], fb[:8], s0, s1, s0pts))
+                    _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi, fb1, fb2)
+                    n0 = _sorted_pieces(s0, s1, s0pts, _linear_roots(fa1, fb1, s0, s1, s0pts))
                     for q0 in range(n0 - 1):
                         t0 = s0pts[q0]
                         t1 = s0pts[q0 + 1]
@@ -271,12 +275,12 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
                             _ref_state(ref, B, u, v, c2, a, cu, cv, ang, st)
                             _set_point(p, A, c1, outer, ov, inner, t0)
                             _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi,
-                                       fa[:8], fa[8:])
+                                       fa1, fa2)
                             _set_point(p, A, c1, outer, ov, inner, t1)
                             _event_row(p, ref, l2, h2, B, u, v, c2, a, cu, cv, st, blo, bhi,
-                                       fb[:8], fb[8:])
+                                       fb1, fb2)
                         n1 = _sorted_pieces(t0, t1, s1pts,
-                                            _linear_roots(fa[8:], fb[8:], t0, t1, s1pts))
+                                            _linear_roots(fa2, fb2, t0, t1, s1pts))
                         for q1 in range(n1 - 1):
                             r0 = s1pts[q1]
                             Li = s1pts[q1 + 1] - r0
@@ -292,12 +296,12 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
 
 
 if HAVE_NUMBA:
-    _sorted_pieces = numba.njit(cache=True, error_model="numpy")(_sorted_pieces)
-    _uniform_points = numba.njit(cache=True, error_model="numpy")(_uniform_points)
-    _outer_points = numba.njit(cache=True, error_model="numpy")(_outer_points)
-    _set_point = numba.njit(cache=True, error_model="numpy")(_set_point)
-    _linear_roots = numba.njit(cache=True, error_model="numpy")(_linear_roots)
-    _event_col = numba.njit(cache=True, error_model="numpy")(_event_col)
+    _sorted_pieces = leaf_njit(_sorted_pieces)
+    _uniform_points = leaf_njit(_uniform_points)
+    _outer_points = leaf_njit(_outer_points)
+    _set_point = leaf_njit(_set_point)
+    _linear_roots = leaf_njit(_linear_roots)
+    _event_col = leaf_njit(_event_col)
     _split_shadow = numba.njit(cache=True, nogil=True, error_model="numpy")(_split_shadow)
 
 

@@ -26,7 +26,21 @@ except ImportError:  # pragma: no cover - numba is a dependency; kept for robust
     numba = None
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "classify_pairs", "shadow_events", "shadowed_point_view_factors"]
+
+def leaf_njit(func):
+    """``numba.njit`` for a helper that only reads and writes the arrays it is given (no array
+    made, returned or kept): compiled without numba's reference counting (the CPU target's
+    ``_nrt=False`` option, in its default options since numba 0.18). With it, every call of
+    such a helper increments and decrements (atomically) the count of each array argument at
+    branches numba cannot prune: in the split shadow quadrature, 2.8 M event rows and 3.3 M
+    point view factors at M = 4, that was half of the kernel's time (measured with perf:
+    ``NRT_incref`` / ``NRT_decref``). The arithmetic is the same, so are the bits."""
+    try:
+        return numba.njit(cache=True, error_model="numpy", _nrt=False)(func)
+    except (KeyError, TypeError):  # pragma: no cover - a numba without the option
+        return numba.njit(cache=True, error_model="numpy")(func)
+
+__all__ = ["HAVE_NUMBA", "classify_pairs", "leaf_njit", "shadow_events", "shadowed_point_view_factors"]
 
 
 def _npmin(x: float, y: float) -> float:
@@ -221,13 +235,13 @@ if HAVE_NUMBA:
     # each of its ~40 call sites: the same machine arithmetic (the gains agree bit for bit)
     # and the same kernel speed, but 1.7-1.8x the compile time in a fresh environment
     # (docs/performance.md, "First run").
-    _npmin = numba.njit(cache=True, error_model="numpy")(_npmin)
-    _npmax = numba.njit(cache=True, error_model="numpy")(_npmax)
-    _slab = numba.njit(cache=True, error_model="numpy")(_slab)
-    _point_scales = numba.njit(cache=True, error_model="numpy")(_point_scales)
-    _bound = numba.njit(cache=True, error_model="numpy")(_bound)
-    _silhouette_angles = numba.njit(cache=True, error_model="numpy")(_silhouette_angles)
-    _emitter_box = numba.njit(cache=True, error_model="numpy")(_emitter_box)
+    _npmin = leaf_njit(_npmin)
+    _npmax = leaf_njit(_npmax)
+    _slab = leaf_njit(_slab)
+    _point_scales = leaf_njit(_point_scales)
+    _bound = leaf_njit(_bound)
+    _silhouette_angles = leaf_njit(_silhouette_angles)
+    _emitter_box = leaf_njit(_emitter_box)
     _classify = numba.njit(cache=True, nogil=True, error_model="numpy")(_classify)
 
 
@@ -346,10 +360,10 @@ def _events(p, ref, lo2, hi2, b, u, v, c2, a, cu, cv, e1, e2):  # pragma: no cov
 
 
 if HAVE_NUMBA:
-    _nan_argext = numba.njit(cache=True, error_model="numpy")(_nan_argext)
-    _silhouette_corners = numba.njit(cache=True, error_model="numpy")(_silhouette_corners)
-    _ref_state = numba.njit(cache=True, error_model="numpy")(_ref_state)
-    _event_row = numba.njit(cache=True, error_model="numpy")(_event_row)
+    _nan_argext = leaf_njit(_nan_argext)
+    _silhouette_corners = leaf_njit(_silhouette_corners)
+    _ref_state = leaf_njit(_ref_state)
+    _event_row = leaf_njit(_event_row)
     _events = numba.njit(cache=True, nogil=True, error_model="numpy")(_events)
 
 
@@ -467,7 +481,7 @@ def _shadowed(p, lo2, hi2, b, u, v, c2, a, cu, cv, wmode, out):  # pragma: no co
 
 
 if HAVE_NUMBA:
-    _shadowed_row = numba.njit(cache=True, error_model="numpy")(_shadowed_row)
+    _shadowed_row = leaf_njit(_shadowed_row)
     _shadowed = numba.njit(cache=True, nogil=True, error_model="numpy")(_shadowed)
 
 
