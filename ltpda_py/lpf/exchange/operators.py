@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 
 from ...core.kernel_gate import use_compiled
+from ...ssm._threads import max_workers, run_tasks, single_threaded_blas
 from ..viewfactors import rect_to_cube_vector_view_factors
 from . import _fold_kernel, operator_cache
 from .face_pairs import _face_pair_blocks
@@ -250,16 +251,25 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
     blocks = {"AE": AE, "AT": AT,
               "cT": np.concatenate([-(2.0 / 3.0) * nT,
                                     -(2.0 / 3.0) * np.cross(mesh.centre[tmr], nT)], axis=1)}
-    rowsum = None
-    for c in chis:
+    done: dict = {}
+
+    def product(c):
         M = _reciprocal_average(PEE[c], AE, lower)
         if c == 0:
-            rowsum = (M * AE[None, :]).sum(axis=1) + PET[c].sum(axis=1)
-            continue
+            done[c] = (M * AE[None, :]).sum(axis=1) + PET[c].sum(axis=1)  # the row sums
+            return
         X = PET[c] / np.sqrt(AT)[None, :]
-        blocks[c] = {"M": M, "Q": X @ X.T, "P": PET[c]}
-        for arr in blocks[c].values():
+        done[c] = {"M": M, "Q": X @ X.T, "P": PET[c]}
+        for arr in done[c].values():
             arr.flags.writeable = False
+
+    # one character per thread, each product on a one-thread BLAS: the same bits as a
+    # multi-threaded BLAS (syrk / gemm, measured), and no BLAS worker threads left spinning
+    # (busy-waiting) beside the next assembly's threads (perf: 9 % of the gains' CPU samples)
+    with single_threaded_blas():
+        run_tasks([functools.partial(product, c) for c in chis], max_workers())
+    rowsum = done.pop(0)
+    blocks.update((c, done[c]) for c in chis if c != 0)
     t3 = time.perf_counter()
     W.flags.writeable = False
     return ExchangeOperators(
