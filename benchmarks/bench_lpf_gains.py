@@ -149,6 +149,9 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         out.update(first_run())
 
     exchange.radiation_pressure_gains(g, mesh=0.024, extrapolate=False)  # compile / load kernels
+    # the first full run of the process (its first large allocations; "warm" is from the second)
+    (rp, rm), t_first, _ = _default_gains(g)
+    print(f"first full run in this process: {t_first:.2f} s wall")
     (rp, rm), t_def, c_def = _default_gains(g)
     sizes = [exchange.build_mesh(g, exchange.DEFAULT_H, refine=k).size for k in exchange.DEFAULT_LEVELS]
     if not args.no_peer:
@@ -156,7 +159,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
 
         walls, cpus = {True: [t_def], False: [], "v2": []}, {True: [c_def], False: [], "v2": []}
         v2 = None
-        for mode in (False, "v2", True, False, "v2", True):
+        for mode in (False, "v2", True, False, "v2", True, True):
             if mode == "v2":
                 v2, t, c = _default_gains(g, True, SCHEMES[2])
             else:
@@ -166,6 +169,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
             walls[mode].append(t)
             cpus[mode].append(c)
         t_def, c_def = min(walls[True]), min(cpus[True])
+        print(f"default runs (wall): {', '.join(f'{t:.2f}' for t in walls[True])} s; median "
+              f"{float(np.median(walls[True])):.2f} s")
         t_peer, c_peer = min(walls[False]), min(cpus[False])
         print(f"0.1.x array code (peer, same run): {t_peer:.1f} s wall, {c_peer:.1f} s CPU; the "
               f"same gains bit for bit")
