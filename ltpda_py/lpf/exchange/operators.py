@@ -111,8 +111,8 @@ def exchange_operators(
     edge_crossings : bool
         Also split the split quadrature's outer axis where a kink line crosses an inner edge
         of the emitter patch (regula falsi): the quadrature of ``lpf.force_block`` versions 1
-        and 2. Without it (default) the assembly is ~1.4x faster and the default gains move
-        by <= 4e-7 of their largest entry (docs/performance.md, session 8).
+        and 2. Without it (default) the default gains take ~10 % less time and move by
+        <= 4e-7 of their largest entry (docs/performance.md, session 8).
     """
     if solver not in ("symmetric", "full"):
         raise ValueError(f"solver must be 'symmetric' or 'full', got {solver!r}")

@@ -144,7 +144,7 @@ def _obstructed_grid_view_factors(
         dview[...] = True
     rest = np.flatnonzero(~done.reshape(-1))
     if rest.size == 0:
-        return np.clip(out, 0.0, None)
+        return np.clip(out, 0.0, None, out=out)
     lo1, hi1 = g1.boxes()
     lo2, hi2 = g2.boxes()
     flat = out.reshape(-1)
@@ -159,15 +159,15 @@ def _obstructed_grid_view_factors(
     flat[rest[cat == 1]] = 0.0
     rest = rest[cat == 2]
     if rest.size == 0:
-        return np.clip(out, 0.0, None)
+        return np.clip(out, 0.0, None, out=out)
     if compiled and split and _USE_SPLIT_KERNEL and _kernel_ready():
         flat[rest] -= _split_shadow_kernel(rest, n2u * n2v, lo1, hi1, g1, lo2, hi2, g2, half,
                                            n_general, edge_crossings)
-        return np.clip(out, 0.0, None)
+        return np.clip(out, 0.0, None, out=out)
     p1, p2 = np.divmod(rest, n2u * n2v)
     flat[rest] -= _partial_shadow(lo1[p1], hi1[p1], g1, lo2[p2], hi2[p2], g2, half, split, n_general,
                                   node_size, n_min, n_max, edge_crossings)
-    return np.clip(out, 0.0, None)
+    return np.clip(out, 0.0, None, out=out)
 
 
 def _numpy_categories(rest: np.ndarray, n2: int, lo1: np.ndarray, hi1: np.ndarray, g1: FaceGrid,
