@@ -108,7 +108,7 @@ def gain_matrix(effect: str = "total", geometry: dict[str, Any] | None = None, o
     facets in geometry order (EH facets, then TM facets). Cached in-process. ``version``: the
     gains of that version of ``lpf.force_block`` (:data:`SCHEMES`; default the current one).
     """
-    if version not in SCHEMES:
+    if isinstance(version, bool) or version not in SCHEMES:
         raise ShapeError(f"version: expected one of {sorted(SCHEMES)}, got {version!r}")
     if effect not in EFFECTS:
         raise ShapeError(f"effect: expected one of {sorted(EFFECTS)}, got {effect!r}")

@@ -94,6 +94,20 @@ def test_force_block_bad_inputs():
         force_block("radiation_pressure", optics={"eps_tm": 0.5, "rho_tm": 0.9}, mesh=COARSE)
 
 
+def test_gain_scheme_bad_inputs():
+    """A gain scheme that does not exist is refused by name (``version``, ``edge_crossings``)."""
+    from ltpda_py.lpf import exchange
+    from ltpda_py.lpf.forces import gain_matrix
+
+    for bad in (0, 4, "3", None, True):
+        with pytest.raises(lp.ShapeError, match="version: expected one of"):
+            gain_matrix("radiometer", mesh=COARSE, version=bad)
+    mesh = exchange.build_mesh(lp.lpf.Geometry(), 0.046)
+    for bad in ("yes", 1, None):
+        with pytest.raises(ValueError, match="edge_crossings must be True or False"):
+            exchange.exchange_operators(mesh, edge_crossings=bad)
+
+
 def test_requirement_closed_form():
     req = requirement_asd(f=[1e-3, 3e-3, 3e-2])
     np.testing.assert_allclose(req.y, [3e-14 * (1 + 1 / 9), 6e-14, 3e-14 * 101], rtol=1e-15)

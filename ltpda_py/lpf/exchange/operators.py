@@ -118,6 +118,8 @@ def exchange_operators(
         raise ValueError(f"solver must be 'symmetric' or 'full', got {solver!r}")
     if assembly not in ("grid", "pairwise"):
         raise ValueError(f"assembly must be 'grid' or 'pairwise', got {assembly!r}")
+    if not isinstance(edge_crossings, (bool, np.bool_)):
+        raise ValueError(f"edge_crossings must be True or False, got {edge_crossings!r}")
     if assembly == "pairwise":
         if solver != "full":
             raise ValueError("assembly='pairwise' requires solver='full'")
