@@ -166,7 +166,7 @@ def _split_shadow(rest, n2, lo1, hi1, lo2, hi2, A, B, outer, inner, c1, c2, a, u
     fa = np.empty(_N_EVENTS)
     fb = np.empty(_N_EVENTS)
     # the halves (box edges, cone lines) as views made once: a slice made in the loop costs a
-    # reference-count increment and decrement (atomic) each time, measured ~1/3 of the kernel
+    # reference-count increment and decrement (atomic) each time (6 % of the kernel, measured)
     fa1, fa2, fb1, fb2 = fa[:8], fa[8:], fb[:8], fb[8:]
     ang = np.empty(4)
     st = np.zeros(5, dtype=np.int64)
