@@ -64,7 +64,8 @@ GROUPS: dict[str, tuple[tuple[str, str, str, float], ...]] = {
          "float64[::1])",
          4.0),
         ("ltpda_py.lpf.exchange._fold_kernel", "_fold",
-         "(float64[:, ::1], int64[::1], int64[::1], int64[::1], float64[:, ::1], float64[:, :, ::1])", 0.6),
+         "(float64[:, ::1], int64[::1], int64[::1], int64[::1], float64[:, ::1], int64[::1], int64[::1], "
+         "UniTuple(float64[:, ::1], 7))", 0.6),
         ("ltpda_py.lpf.viewfactors._grid_kernel", "_accumulate",
          "(float64[:, ::1], int64[:, ::1], int64[:, ::1], float64, boolean, boolean, boolean, boolean, "
          "float64[::1], float64[:, ::1])", 0.7),
@@ -141,22 +142,25 @@ def format_signature(args: Sequence) -> str:
     Raises
     ------
     TypeError
-        For a type this notation cannot write (only scalars and aligned arrays).
+        For a type this notation cannot write (only scalars, aligned C or A arrays and
+        uniform tuples of them).
     """
     from numba.core import types
 
-    parts = []
-    for t in args:
+    def one(t) -> str:
         if isinstance(t, types.Array) and t.aligned and t.layout in "CA":
             dims = [":"] * t.ndim
             if t.layout == "C":
                 dims[-1] = "::1"
             a = f"{t.dtype}[{', '.join(dims)}]"
-            parts.append(a if t.mutable else f"ro({a})")
-        elif isinstance(t, (types.Integer, types.Float, types.Boolean)):
-            parts.append("boolean" if isinstance(t, types.Boolean) else str(t))
-        else:
-            raise TypeError(f"precompile: cannot write the numba type {t!r} as a signature string")
+            return a if t.mutable else f"ro({a})"
+        if isinstance(t, (types.Integer, types.Float, types.Boolean)):
+            return "boolean" if isinstance(t, types.Boolean) else str(t)
+        if isinstance(t, types.UniTuple):
+            return f"UniTuple({one(t.dtype)}, {t.count})"
+        raise TypeError(f"precompile: cannot write the numba type {t!r} as a signature string")
+
+    parts = [one(t) for t in args]
     text = ", ".join(parts)
     return f"({text},)" if len(parts) == 1 else f"({text})"
 

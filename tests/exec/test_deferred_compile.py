@@ -244,7 +244,7 @@ logging.basicConfig(level=logging.WARNING)
 from ltpda_py.exec import deferred as d, precompile as pc
 fold = d._kernels_of("ltpda_py.lpf.exchange._fold_kernel:_fold")[0]
 # a signature numba cannot type: the background compilation fails
-d._start_background([pc.Kernel(fold.module, fold.function, "(" + ", ".join(["int64"] * 6) + ")")])
+d._start_background([pc.Kernel(fold.module, fold.function, "(" + ", ".join(["int64"] * 8) + ")")])
 proc = d._handed[fold.name]
 waited = d.wait_background(timeout=300)
 proc.wait(timeout=60)

@@ -138,6 +138,8 @@ def test_montecarlo_group_is_what_the_ray_tracer_compiles(run_python):
     (types.float64[:, ::1], types.int8[::1], types.uint64[:, ::1]),
     (types.float64[::1].copy(readonly=True), types.float64[:, :]),
     (types.bool_[::1],),
+    (types.UniTuple(types.float64[:, ::1], 7), types.int64[::1]),
+    (types.UniTuple(types.int64, 2),),
 ])
 def test_signature_strings_round_trip(sig):
     assert pc.parse_signature(pc.format_signature(sig)) == sig
@@ -145,7 +147,9 @@ def test_signature_strings_round_trip(sig):
 
 def test_signature_string_refuses_what_it_cannot_write():
     with pytest.raises(TypeError, match="cannot write"):
-        pc.format_signature((types.UniTuple(types.int64, 2),))
+        pc.format_signature((types.Tuple((types.int64, types.float64)),))  # not uniform
+    with pytest.raises(TypeError, match="cannot write"):
+        pc.format_signature((types.UniTuple(types.float64[::1, :], 2),))
     with pytest.raises(TypeError, match="cannot write"):
         pc.format_signature((types.float64[::1, :],))  # Fortran order
 

@@ -312,15 +312,90 @@ def test_bad_inputs(call, match):
 
 
 def test_assembly_is_independent_of_the_thread_count(monkeypatch):
-    """The face pairs run on a thread pool; results are folded in task order, so one and two
-    threads give the same gains bit for bit."""
+    """The face pairs run on a thread pool; the folded blocks are added from the workers in
+    any order (no element gets more than two addends) or by the main thread in task order:
+    one and two threads, and either way of adding, give the same operators and gains bit for
+    bit (including the sign of zeros)."""
+    from ltpda_py.lpf.exchange import operators
+
     mesh = build_mesh(G0, 24e-3, refine=2)
     out = []
-    for threads in (1, 2):
+    for threads, in_workers in ((1, True), (2, True), (2, False), (4, True)):
         monkeypatch.setattr(face_pairs, "_ASSEMBLY_THREADS", threads)
+        if not in_workers:
+            monkeypatch.setattr(operators, "_addends_commute", lambda *a: False)
         ops = ex._symmetric_operators(mesh, 3, 2, 8)
-        out.append(ex.exchange_gains(ops, *ex._rp_params()))
-    np.testing.assert_array_equal(out[0], out[1])
+        out.append((ops, ex.exchange_gains(ops, *ex._rp_params())))
+        monkeypatch.undo()
+    ref_ops, ref_g = out[0]
+    for ops, g in out[1:]:
+        np.testing.assert_array_equal(g, ref_g)
+        for chi, blk in ref_ops.blocks.items():
+            if isinstance(blk, dict):
+                for name, arr in blk.items():
+                    assert np.array_equal(np.signbit(ops.blocks[chi][name]), np.signbit(arr))
+                    np.testing.assert_array_equal(ops.blocks[chi][name], arr)
+        assert ops.raw_closure_error == ref_ops.raw_closure_error
+
+
+def test_addends_commute_detects_three_blocks_on_one_element_and_shared_rows():
+    """The check that lets the workers add the folded blocks in any order: true for the face
+    pairs of a real mesh; false when three blocks reach one element (the order of three
+    additions changes the rounding) or when blocks of two emitter faces (two locks) reach
+    the same element."""
+    from ltpda_py.lpf.exchange import operators
+
+    mesh = build_mesh(G0, 24e-3, refine=2)
+    reps = mesh.reps
+    rep_pos = np.empty(mesh.size, dtype=np.int64)
+    for g in range(8):
+        rep_pos[mesh.mirror[g, reps]] = np.arange(len(reps))
+    grids = mesh.grids
+    emitters = [(k, True) for k in range(6) if grids[k].nsign < 0]
+    skip = {(a, b) for a in range(6) for b in range(6) if grids[a].axis > grids[b].axis}
+    tasks = face_pairs._face_pair_tasks(mesh, emitters, skip)
+    assert operators._addends_commute(tasks, rep_pos, mesh.n_rep_eh)
+    ident = np.arange(20)
+
+    def task(k1, rows, k2, cols):
+        return (k1, np.asarray(rows), k2, np.asarray(cols), None, None, True)
+
+    two = [task(0, range(5), 1, range(10)), task(0, range(3, 8), 1, range(5, 15))]
+    assert operators._addends_commute(two, ident, 0)
+    three = [*two, task(0, [4], 1, [7])]
+    assert not operators._addends_commute(three, ident, 0)
+    three_disjoint = [*two, task(0, [4], 1, [16])]  # (4, 16) is reached by one block only
+    assert operators._addends_commute(three_disjoint, ident, 0)
+    other_emitter = [two[0], task(2, [4], 1, [7])]
+    assert not operators._addends_commute(other_emitter, ident, 0)
+    # TM receivers (k2 >= 6) are another target: no overlap with the EH blocks
+    assert operators._addends_commute([*two, task(0, [4], 6, [7])], ident, 0)
+
+
+def test_fold_add_refuses_targets_that_do_not_fit():
+    """``fold_add`` names what is wrong instead of writing out of bounds."""
+    from ltpda_py.lpf import _vf_kernel
+    from ltpda_py.lpf.exchange._fold_kernel import fold_add
+
+    if not _vf_kernel.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    blk = np.ones((2, 4))
+    args = (blk, np.arange(4), np.array([0, 2]), np.zeros(4, int), np.ones((2, 8)))
+    good = (np.zeros((3, 3)), np.zeros((3, 3)))
+    fold_add(*args, np.array([0, 2]), np.array([1, 2]), good)
+    np.testing.assert_array_equal(good[0], [[0, 2, 2], [0, 0, 0], [0, 2, 2]])
+    with pytest.raises(ValueError, match="outside the targets"):
+        fold_add(*args, np.array([0, 3]), np.array([1, 2]), good)
+    with pytest.raises(ValueError, match="outside the targets"):
+        fold_add(*args, np.array([0, 1]), np.array([-1, 2]), good)
+    with pytest.raises(ValueError, match="one writeable C-contiguous"):
+        fold_add(*args, np.array([0, 1]), np.array([1, 2]), (good[0],))
+    with pytest.raises(ValueError, match="one writeable C-contiguous"):
+        fold_add(*args, np.array([0, 1]), np.array([1, 2]), (good[0], np.zeros((3, 3)).T))
+    with pytest.raises(ValueError, match="one target row per block row"):
+        fold_add(*args, np.array([0]), np.array([1, 2]), good)
+    with pytest.raises(ValueError, match="different shapes"):
+        fold_add(*args, np.array([0, 1]), np.array([1, 2]), (good[0], np.zeros((3, 4))))
 
 
 @pytest.mark.parametrize("n", [1, 7, 300])

@@ -39,15 +39,11 @@ def _in_front_part(grid: FaceGrid, iu: np.ndarray, iv: np.ndarray, axis: int, pl
     return clipped, iu, iv[sel]
 
 
-def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: int,
-                      skip=frozenset(), post=None, edge_crossings: bool = False):
-    """Yield ``(k1, rows, k2, cols, block)``: view factors from (a quadrant of) face ``k1``
-    to face ``k2`` for every pair of faces that see each other, except the ``(k1, k2)`` in
-    ``skip``; ``emitters`` lists ``(k1, quadrant)``.  With ``post``, yield
-    ``post(k1, rows, k2, cols, block)`` instead (computed in the worker threads).
-    ``edge_crossings``: as for
-    :func:`~ltpda_py.lpf.viewfactors.grid_obstruction._obstructed_grid_view_factors`."""
-    a = mesh.geometry.half
+def _face_pair_tasks(mesh: RadiosityMesh, emitters, skip=frozenset()) -> list[tuple]:
+    """The face pairs of :func:`_face_pair_blocks`: ``(k1, rows, k2, cols, emitter grid,
+    receiver grid, obstructed)`` for every pair of faces that see each other (``emitters``
+    lists ``(k1, quadrant)``; the ``(k1, k2)`` in ``skip`` are left out), ``rows`` and
+    ``cols`` the sub-patch indices of the block's rows and columns."""
     grids = mesh.grids
     tasks = []
     for k1, quadrant in emitters:
@@ -81,6 +77,22 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
             rows = (mesh.face_start[k1] + ju[:, None] * nv1 + jv[None, :]).ravel()
             cols = (mesh.face_start[k2] + ku[:, None] * g2.shape[1] + kv[None, :]).ravel()
             tasks.append((k1, rows, k2, cols, e1, r2, not tm1 and k2 < 6))
+    return tasks
+
+
+def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: int,
+                      skip=frozenset(), post=None, edge_crossings: bool = False, tasks=None):
+    """Yield ``(k1, rows, k2, cols, block)``: view factors from (a quadrant of) face ``k1``
+    to face ``k2`` for every pair of faces that see each other, except the ``(k1, k2)`` in
+    ``skip``; ``emitters`` lists ``(k1, quadrant)``.  With ``post``, yield
+    ``post(k1, rows, k2, cols, block)`` instead (computed in the worker threads).
+    ``edge_crossings``: as for
+    :func:`~ltpda_py.lpf.viewfactors.grid_obstruction._obstructed_grid_view_factors`.
+    ``tasks``: the list :func:`_face_pair_tasks` returns for these arguments, if the caller
+    has it already."""
+    a = mesh.geometry.half
+    if tasks is None:
+        tasks = _face_pair_tasks(mesh, emitters, skip)
 
     def block(task):
         k1, rows, k2, cols, e1, r2, obstructed = task

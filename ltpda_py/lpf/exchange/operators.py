@@ -12,6 +12,7 @@ pairwise assembly is :mod:`.pairwise`.
 from __future__ import annotations
 
 import functools
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Literal
@@ -22,7 +23,7 @@ from ...core.kernel_gate import use_compiled
 from ...ssm._threads import max_workers, run_tasks, single_threaded_blas
 from ..viewfactors import rect_to_cube_vector_view_factors
 from . import _fold_kernel, operator_cache
-from .face_pairs import _face_pair_blocks
+from .face_pairs import _face_pair_blocks, _face_pair_tasks
 from .mesh import RadiosityMesh
 from .pairwise import pairwise_operator_arrays
 from .symmetry import _CHI_OUT, _GROUP, _char
@@ -160,6 +161,50 @@ def _reciprocal_average(P: np.ndarray, AE: np.ndarray, lower: np.ndarray, block:
     return P
 
 
+def _addends_commute(tasks, rep_pos: np.ndarray, nre: int) -> bool:
+    """True if the compiled fold may add the face-pair blocks ``tasks``
+    (:func:`~.face_pairs._face_pair_tasks`) into ``PEE`` / ``PET`` from the worker threads,
+    in any order, under one lock per (target, emitter face): no element is reached by more
+    than two blocks once they are folded onto the representatives (rows ``rep_pos[rows]``,
+    columns ``rep_pos[cols]``), so its sum ``(0 + a) + b`` does not depend on the order, and
+    two blocks that reach a common element have the same emitter face (the same lock)."""
+    groups: dict = {}
+    for k1, rows, k2, cols, *_ in tasks:
+        cp = rep_pos[cols] - (0 if k2 < 6 else nre)
+        groups.setdefault(k2 < 6, []).append((k1, np.unique(rep_pos[rows]), np.unique(cp)))
+    for blocks in groups.values():
+        for i, (ki, ri, ci) in enumerate(blocks):
+            for j in range(i + 1, len(blocks)):
+                kj, rj, cj = blocks[j]
+                rij = np.intersect1d(ri, rj, assume_unique=True)
+                cij = np.intersect1d(ci, cj, assume_unique=True)
+                if rij.size == 0 or cij.size == 0:
+                    continue
+                if ki != kj:
+                    return False
+                for _, rk, ck in blocks[j + 1:]:
+                    if (np.intersect1d(rij, rk, assume_unique=True).size
+                            and np.intersect1d(cij, ck, assume_unique=True).size):
+                        return False
+    return True
+
+
+def _add_folded(target: dict, chis, rpos: np.ndarray, uq: np.ndarray, accs) -> None:
+    """Add the folded block ``accs`` (one array per character ``chis``) into ``target`` at
+    rows ``rpos`` and columns ``uq`` (in place on a view where both are ranges)."""
+    r0, r1 = int(rpos.min()), int(rpos.max()) + 1
+    contiguous = np.array_equal(rpos, np.arange(r0, r1))
+    u0, u1 = int(uq[0]), int(uq[-1]) + 1
+    # uq is sorted and unique: a range when its span is its length (every block of the
+    # default meshes), then the add is in place on a view, without a gather and a scatter
+    cols = slice(u0, u1) if u1 - u0 == len(uq) else uq
+    for c, acc in zip(chis, accs, strict=True):
+        if contiguous:
+            target[c][r0:r1, cols] += acc
+        else:
+            target[c][np.ix_(rpos, uq)] += acc
+
+
 def _full_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
     t0 = time.perf_counter()
     N = mesh.size
@@ -205,9 +250,19 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
     skip = {(k1, k2) for k1 in range(6) for k2 in range(6)
             if grids[k1].axis > grids[k2].axis}
     face_of_rep = np.searchsorted(mesh.face_start, reps, side="right") - 1
-    def reduce_block(_k1, rows, k2, cols, blk):
+    tasks = _face_pair_tasks(mesh, emitters, skip)
+    # the compiled fold adds each block into PEE / PET from the worker threads, under one
+    # lock per (target, emitter face) -- blocks of different emitters reach different rows --
+    # when no element is reached by more than two blocks: (0 + a) + b = (0 + b) + a, so the
+    # order in which the threads finish does not change the bits; otherwise the main thread
+    # adds the folded blocks in task order (as the numpy fold always does)
+    in_workers = _addends_commute(tasks, rep_pos, nre)
+    locks = {(k2 < 6, k1): threading.Lock() for k1, _, k2, *_ in tasks}
+    targets = {True: tuple(PEE[c] for c in chis), False: tuple(PET[c] for c in chis)}
+
+    def reduce_block(k1, rows, k2, cols, blk):
         """Fold one face-pair block onto the orbit representatives, per character (runs in
-        the worker threads; the main thread only adds the folded blocks)."""
+        the worker threads)."""
         rpos = rep_pos[rows]
         is_eh = k2 < 6
         cp = rep_pos[cols] - (0 if is_eh else nre)
@@ -219,25 +274,24 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
         if (_USE_FOLD_KERNEL and _fold_kernel.HAVE_NUMBA
                 and np.max(np.diff(np.r_[starts, len(order)])) <= _fold_kernel.MAX_GROUP
                 and use_compiled(_FOLD_KERNEL)):  # False while ltpda run defers its compilation
-            return is_eh, rpos, uq, _fold_kernel.fold_block(blk, order, starts, gsorted, char_chis)
+            lock = locks[is_eh, k1]
+            if in_workers and lock.acquire(blocking=False):  # else the main thread adds it
+                try:
+                    _fold_kernel.fold_add(blk, order, starts, gsorted, char_chis, rpos, uq, targets[is_eh])
+                finally:
+                    lock.release()
+                return None
+            return is_eh, rpos, uq, _fold_kernel.fold_block(blk, order, starts, gsorted, char_chis), lock
         sub = blk[:, order]
         accs = [np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1) for c in chis]
-        return is_eh, rpos, uq, accs
+        return is_eh, rpos, uq, accs, locks[is_eh, k1]
 
-    for is_eh, rpos, uq, accs in _face_pair_blocks(mesh, emitters, n_prism, n_general, skip,
-                                                   post=reduce_block, edge_crossings=edge_crossings):
-        target = PEE if is_eh else PET
-        r0, r1 = int(rpos.min()), int(rpos.max()) + 1
-        contiguous = np.array_equal(rpos, np.arange(r0, r1))
-        u0, u1 = int(uq[0]), int(uq[-1]) + 1
-        # uq is sorted and unique: a range when its span is its length (every block of the
-        # default meshes), then the add is in place on a view, without a gather and a scatter
-        cols = slice(u0, u1) if u1 - u0 == len(uq) else uq
-        for c, acc in zip(chis, accs, strict=True):
-            if contiguous:
-                target[c][r0:r1, cols] += acc
-            else:
-                target[c][np.ix_(rpos, uq)] += acc
+    for folded in _face_pair_blocks(mesh, emitters, n_prism, n_general, skip,
+                                    post=reduce_block, edge_crossings=edge_crossings, tasks=tasks):
+        if folded is not None:
+            is_eh, rpos, uq, accs, lock = folded
+            with lock:  # workers may be adding other blocks of this emitter face
+                _add_folded(PEE if is_eh else PET, chis, rpos, uq, accs)
     t1 = time.perf_counter()
     ehr = reps[:nre]
     tmr = reps[nre:]
