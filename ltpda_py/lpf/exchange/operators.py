@@ -62,7 +62,9 @@ class ExchangeOperators:
         Symmetric solver: per character ``χ``, the symmetric matrices ``M`` and ``Q`` and the
         coupling ``P`` (EH reps × TM reps) of the module notes.
     timings : dict
-        Seconds spent in assembly, obstruction, vector view factors and products.
+        Seconds spent in assembly, obstruction, vector view factors and products (the
+        symmetric solver computes the vector view factors in a thread beside the assembly:
+        its ``"vector"`` seconds are part of the ``"assembly"`` wall time).
     """
 
     mesh: RadiosityMesh
@@ -137,14 +139,16 @@ def exchange_operators(
                                 edge_crossings=edge_crossings)
 
 
-def _reciprocal_average(P: np.ndarray, AE: np.ndarray, lower: np.ndarray, block: int = 256) -> np.ndarray:
+def _reciprocal_average(P: np.ndarray, AE: np.ndarray, lower: np.ndarray, block: int = 64) -> np.ndarray:
     """``M = P / AE``, its ``lower`` entries taken from the transpose, then the average of the
     two reciprocal estimates ``(M + Mᵀ) / 2``, computed in place in ``P`` (returned).
 
     The same operations as ``M = P / AE[None, :]; M = np.where(lower, M.T, M);
     0.5 * (M + M.T)`` entry by entry, so the same bits; by pairs of blocks, without the three
     matrices of fresh memory those make (on the project machine fresh memory costs more than
-    the arithmetic: docs/performance.md, session 7).
+    the arithmetic: docs/performance.md, session 7).  Blocks of 64: a pair of them and their
+    transposes stay in the L1/L2 caches (n = 1728: 10.3 ms, against 15.7 ms with 256 and
+    22.5 ms with 512; measured in session 9).
     """
     np.divide(P, AE[None, :], out=P)
     n = P.shape[0]
@@ -187,6 +191,19 @@ def _addends_commute(tasks, rep_pos: np.ndarray, nre: int) -> bool:
                             and np.intersect1d(cij, ck, assume_unique=True).size):
                         return False
     return True
+
+
+def _vector_rows(mesh: RadiosityMesh, ehr: np.ndarray, ng: int, out: dict) -> None:
+    """``out["W"]``: momentum × c and moment × c on the TM per unit power leaving each EH
+    representative ``ehr`` (shape (len(ehr), 6)), or ``out["error"]`` (run in a thread)."""
+    t0 = time.perf_counter()
+    try:
+        u, m = rect_to_cube_vector_view_factors(mesh.lo[ehr], mesh.hi[ehr], mesh.normal[ehr],
+                                                mesh.geometry.half, ng)
+        out["W"] = np.concatenate([u, m], axis=1)
+        out["seconds"] = time.perf_counter() - t0
+    except BaseException as exc:  # re-raised by the caller
+        out["error"] = exc
 
 
 def _add_folded(target: dict, chis, rpos: np.ndarray, uq: np.ndarray, accs) -> None:
@@ -286,19 +303,25 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
         accs = [np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1) for c in chis]
         return is_eh, rpos, uq, accs, locks[is_eh, k1]
 
-    for folded in _face_pair_blocks(mesh, emitters, n_prism, n_general, skip,
-                                    post=reduce_block, edge_crossings=edge_crossings, tasks=tasks):
-        if folded is not None:
-            is_eh, rpos, uq, accs, lock = folded
-            with lock:  # workers may be adding other blocks of this emitter face
-                _add_folded(PEE if is_eh else PET, chis, rpos, uq, accs)
-    t1 = time.perf_counter()
     ehr = reps[:nre]
     tmr = reps[nre:]
-    u, m = rect_to_cube_vector_view_factors(mesh.lo[ehr], mesh.hi[ehr], mesh.normal[ehr],
-                                            mesh.geometry.half, ng)
-    W = np.concatenate([u, m], axis=1)
-    t2 = time.perf_counter()
+    # the TM momentum of the EH patches (numpy, one thread) beside the face-pair threads
+    vector: dict = {}
+    side = threading.Thread(target=_vector_rows, args=(mesh, ehr, ng, vector), name="ltpda-vector")
+    side.start()
+    try:
+        for folded in _face_pair_blocks(mesh, emitters, n_prism, n_general, skip,
+                                        post=reduce_block, edge_crossings=edge_crossings, tasks=tasks):
+            if folded is not None:
+                is_eh, rpos, uq, accs, lock = folded
+                with lock:  # workers may be adding other blocks of this emitter face
+                    _add_folded(PEE if is_eh else PET, chis, rpos, uq, accs)
+    finally:
+        side.join()
+    t1 = time.perf_counter()
+    if "error" in vector:
+        raise vector["error"]
+    W = vector["W"]
     AE = mesh.area[ehr]
     AT = mesh.area[tmr]
     nT = mesh.normal[tmr]
@@ -331,5 +354,5 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
     return ExchangeOperators(
         mesh=mesh, rows=ehr, F=None, W=W, raw_closure_error=float(np.max(np.abs(rowsum - 1))),
         solver="symmetric", blocks=blocks,
-        timings={"assembly": t1 - t0, "vector": t2 - t1, "products": t3 - t2},
+        timings={"assembly": t1 - t0, "vector": vector["seconds"], "products": t3 - t1},
     )
