@@ -372,6 +372,40 @@ def test_addends_commute_detects_three_blocks_on_one_element_and_shared_rows():
     assert operators._addends_commute([*two, task(0, [4], 6, [7])], ident, 0)
 
 
+@settings(max_examples=30, deadline=None)
+@given(nr=st.integers(1, 21), seed=st.integers(0, 2**32 - 1), spread=st.booleans())
+def test_fold_add_is_numpys_reduceat_added_at_the_rows_and_columns(nr, seed, spread):
+    """``fold_add`` adds ``np.add.reduceat`` of the character-weighted columns (numpy's own
+    sums) at target rows and columns that are scattered or a range, for tiles of rows that
+    are full or not (``nr`` not a multiple of 8), on targets that already hold values."""
+    from ltpda_py.lpf import _vf_kernel
+    from ltpda_py.lpf.exchange._fold_kernel import fold_add
+
+    if not _vf_kernel.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    rng = np.random.default_rng(seed)
+    sizes = rng.integers(1, 8, rng.integers(1, 12))  # groups of 1-7 columns
+    cp = rng.permutation(np.repeat(np.arange(len(sizes)), sizes))
+    nc = len(cp)
+    order = np.argsort(cp, kind="stable")
+    cs = cp[order]
+    starts = np.flatnonzero(np.r_[True, cs[1:] != cs[:-1]])
+    blk = rng.random((nr, nc)) * 10.0 ** rng.integers(-9, 0, (nr, nc))
+    blk[rng.random((nr, nc)) < 0.1] = 0.0
+    g = rng.integers(0, 8, nc)[order]
+    ch = np.where(rng.random((7, 8)) < 0.5, -1.0, 1.0)
+    shape = (nr + 5, len(starts) + 7)
+    rows = rng.permutation(shape[0])[:nr]
+    cols = np.sort(rng.permutation(shape[1])[:len(starts)]) if spread else np.arange(3, 3 + len(starts))
+    start = rng.random((7, *shape))
+    targets = tuple(start[k].copy() for k in range(7))
+    fold_add(blk, order, starts, g, ch, rows, cols, targets)
+    for k in range(7):
+        ref = start[k].copy()
+        ref[np.ix_(rows, cols)] += np.add.reduceat(blk[:, order] * ch[k, g][None, :], starts, axis=1)
+        np.testing.assert_array_equal(targets[k], ref)
+
+
 def test_fold_add_refuses_targets_that_do_not_fit():
     """``fold_add`` names what is wrong instead of writing out of bounds."""
     from ltpda_py.lpf import _vf_kernel

@@ -49,6 +49,11 @@ def _fold(blk, order, starts, gs, ch, rows, cols, targets):  # pragma: no cover 
             sg[j, c] = ch[c, gs[j]]
     vt = np.empty((n, _TILE))  # a tile of rows, transposed, in the sorted column order
     t = np.empty(_TILE)
+    ob = np.empty((_TILE, ng))  # the tile's sums for one character
+    # the target columns are a range in every block of the default meshes: then the tile's
+    # sums are added to the target rows as contiguous runs
+    c0 = cols[0] if ng > 0 else 0
+    run = ng > 0 and cols[ng - 1] - c0 == ng - 1
     for r0 in range(0, nr, _TILE):
         m = min(_TILE, nr - r0)
         for j in range(n):
@@ -70,9 +75,16 @@ def _fold(blk, order, starts, gs, ch, rows, cols, targets):  # pragma: no cover 
                     for q in range(_TILE):
                         t[q] = t[q] + vt[j, q] * s
                 s0 = sg[j0, c]
-                col = cols[k]
-                for q in range(m):
-                    tgt[rows[r0 + q], col] += vt[j0, q] * s0 + t[q]
+                for q in range(_TILE):
+                    ob[q, k] = vt[j0, q] * s0 + t[q]
+            for q in range(m):
+                i = rows[r0 + q]
+                if run:
+                    for k in range(ng):
+                        tgt[i, c0 + k] += ob[q, k]
+                else:
+                    for k in range(ng):
+                        tgt[i, cols[k]] += ob[q, k]
 
 
 if HAVE_NUMBA:
