@@ -406,6 +406,34 @@ def test_fold_add_is_numpys_reduceat_added_at_the_rows_and_columns(nr, seed, spr
         np.testing.assert_array_equal(targets[k], ref)
 
 
+@pytest.mark.parametrize("n", [1, 63, 64, 130])
+def test_packed_operators_give_the_whole_matrix_radiosity_system_bit_for_bit(n):
+    """``M`` and ``Q`` kept in one array (``operators._pack_upper``) and the lower triangle of
+    ``S = diag(1/AE) − ρ_EH (M + ρ_TM Q)`` formed from it (``solve._radiosity_lower``) equal
+    the whole-matrix numpy expression entry by entry, for sizes around the block of 64; above
+    the diagonal blocks ``S`` is not written (the factorisation reads the lower triangle)."""
+    from ltpda_py.lpf.exchange.operators import _pack_upper
+    from ltpda_py.lpf.exchange.solve import _radiosity_lower
+
+    rng = np.random.default_rng(n)
+    a, b = rng.normal(size=(2, n, n)) * 10.0 ** rng.integers(-6, 0, (2, n, n))
+    M, Q = a + a.T, b + b.T
+    AE = rng.uniform(1e-6, 1e-4, n)
+    rho = (0.95, 0.98)
+    MQ = M.copy()
+    _pack_upper(MQ, Q)
+    il, iu = np.tril_indices(n), np.triu_indices(n, 1)
+    np.testing.assert_array_equal(MQ[il], M[il])
+    np.testing.assert_array_equal(MQ[iu], Q[iu])
+    S = np.full((n, n), np.nan)
+    _radiosity_lower(S, MQ, np.diag(Q).copy(), rho, AE)
+    ref = -rho[0] * (M + rho[1] * Q)
+    ref[np.diag_indices(n)] += 1.0 / AE
+    np.testing.assert_array_equal(S[il], ref[il])
+    above = np.arange(n)[None, :] >= (np.arange(n)[:, None] // 64 + 1) * 64
+    assert np.isnan(S[above]).all()
+
+
 def test_fold_add_refuses_targets_that_do_not_fit():
     """``fold_add`` names what is wrong instead of writing out of bounds."""
     from ltpda_py.lpf import _vf_kernel

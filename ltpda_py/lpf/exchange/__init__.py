@@ -76,8 +76,9 @@ Operators and solution (numerical choices)
   partial pairs, kink functions, shadowed point view factors) runs in numba
   (:mod:`ltpda_py.lpf._vf_kernel`; the numpy code is the fallback and the tests compare
   the two); the face pairs are spread over threads (``_ASSEMBLY_THREADS``) and folded onto
-  the symmetry blocks there.  Measured: both effects' default gains in ≈ 7 s on 2 cores
-  (``benchmarks/bench_lpf_gains.py``).
+  the symmetry blocks there.  Measured: both effects' default gains in ≈ 1.6–2.4 s on 2
+  cores, warm, depending on the host's load (``benchmarks/bench_lpf_gains.py``,
+  docs/performance.md).
 * **Symmetry** (``solver="symmetric"``, default): the cavity is invariant under the three
   coordinate mirrors (group Z₂³).  Only the rows of the EH patches with all centre
   coordinates > 0 (one per orbit) are assembled, directly into the 8 symmetry-adapted
@@ -86,7 +87,9 @@ Operators and solution (numerical choices)
 * **Elimination of the TM**: TM patches only see the EH, so ``J_TM = E_TM + ρ_TM P J_EH``
   is substituted; the optics-free product ``P D⁻¹ Pᵀ`` is shared by both effects and cached.
   With reciprocity the remaining EH system is ``D_E (D_E⁻¹ − ρ_EH (M + ρ_TM Q))`` with ``M``,
-  ``Q`` symmetric, so each block is solved by one Cholesky factorisation.
+  ``Q`` symmetric, so each block is solved by one Cholesky factorisation, which reads one
+  triangle: ``M`` and ``Q`` are kept in one array (``M`` on and below the diagonal, ``Q``
+  above, ``Q``'s diagonal apart), a third less memory for the cached operators.
 * **Adjoint**: one solve per output gives the output's row of the gain matrix for all 48
   facets at once.
 * ``solver="full"`` assembles the whole dense ``F`` from the same face-pair blocks and

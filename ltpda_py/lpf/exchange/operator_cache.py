@@ -31,8 +31,9 @@ processes of a Dask sweep, a serial run and later runs. How it works, in order:
    that start together split the levels between them.
 5. **Bounded.** After each write the least recently used entries (by modification time, which
    a read refreshes) are deleted until the store holds at most ``LTPDA_OPERATOR_CACHE_BYTES``
-   (default 4 GiB). Sizes: 88 MB for the three levels of a 24 mm mesh, about 1.4 GB for the
-   default 12 mm mesh (the blocks grow as the square of the patch count).
+   (default 4 GiB). Sizes (format 2: ``M`` and ``Q`` of a block in one array): 49 MB for the
+   three levels of a 24 mm mesh, 286 MB for the default 12 mm mesh (the blocks grow as the
+   square of the patch count).
 
 Where: ``$LTPDA_OPERATOR_CACHE`` if set (``off``, ``0`` or ``none`` switch the store off),
 else ``$XDG_CACHE_HOME/ltpda_py/operators`` (``~/.cache/ltpda_py/operators``). Only
@@ -64,7 +65,7 @@ __all__ = ["cache_dir", "max_bytes", "operator_key", "fetch", "prefetch", "load"
 
 log = get_logger("lpf.operator_cache")
 
-FORMAT = "ltpda_py.exchange-operators/1"
+FORMAT = "ltpda_py.exchange-operators/2"
 _MAGIC = b"LTPDA-EXOPS/1 "
 ENV_DIR = "LTPDA_OPERATOR_CACHE"
 ENV_BYTES = "LTPDA_OPERATOR_CACHE_BYTES"
@@ -307,7 +308,7 @@ def load(root: Path, key: str, mesh: Any) -> Any:
     arrays["W"].flags.writeable = False
     blocks: dict[Any, Any] = {"AE": arrays["AE"], "AT": arrays["AT"], "cT": arrays["cT"]}
     for c in header["chis"]:
-        blocks[c] = {name: arrays[f"{name}{c}"] for name in ("M", "Q", "P")}
+        blocks[c] = {name: arrays[f"{name}{c}"] for name in ("MQ", "Qd", "P")}
         for arr in blocks[c].values():
             arr.flags.writeable = False
     timings = {**header["timings"], "load": time.perf_counter() - t0}

@@ -59,8 +59,11 @@ class ExchangeOperators:
         ``max_k |Σ_j F_kj − 1|`` over the assembled rows (no correction is applied by the
         face-grid assembly).
     blocks : dict
-        Symmetric solver: per character ``χ``, the symmetric matrices ``M`` and ``Q`` and the
-        coupling ``P`` (EH reps × TM reps) of the module notes.
+        Symmetric solver: per character ``χ``, the symmetric matrices ``M`` and ``Q`` of the
+        module notes in one array ``"MQ"`` (``M`` on and below the diagonal, ``Q`` above it)
+        with the diagonal of ``Q`` in ``"Qd"``, and the coupling ``"P"`` (EH reps × TM reps).
+        One array instead of two saves a third of the operators' memory (new memory is
+        costly on the project machine: docs/performance.md, session 9).
     timings : dict
         Seconds spent in assembly, obstruction, vector view factors and products (the
         symmetric solver computes the vector view factors in a thread beside the assembly:
@@ -191,6 +194,17 @@ def _addends_commute(tasks, rep_pos: np.ndarray, nre: int) -> bool:
                             and np.intersect1d(cij, ck, assume_unique=True).size):
                         return False
     return True
+
+
+def _pack_upper(MQ: np.ndarray, Q: np.ndarray, block: int = 64) -> None:
+    """Overwrite the strict upper triangle of the symmetric ``MQ`` (holding ``M``) with that of
+    the symmetric ``Q``: one array holds both (``M`` on and below the diagonal, ``Q`` above),
+    which is what the radiosity solve reads (:func:`~.solve._radiosity_lower`)."""
+    n = MQ.shape[0]
+    for i0 in range(0, n, block):
+        i1 = min(i0 + block, n)
+        MQ[i0:i1, i1:] = Q[i0:i1, i1:]
+        np.copyto(MQ[i0:i1, i0:i1], Q[i0:i1, i0:i1], where=np.triu(np.ones((i1 - i0,) * 2, dtype=bool), 1))
 
 
 def _vector_rows(mesh: RadiosityMesh, ehr: np.ndarray, ng: int, out: dict) -> None:
@@ -332,13 +346,21 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
                                     -(2.0 / 3.0) * np.cross(mesh.centre[tmr], nT)], axis=1)}
     done: dict = {}
 
+    qbuf = threading.local()  # one product buffer per thread, for this assembly
+
     def product(c):
         M = _reciprocal_average(PEE[c], AE, lower)
         if c == 0:
             done[c] = (M * AE[None, :]).sum(axis=1) + PET[c].sum(axis=1)  # the row sums
             return
         X = PET[c] / np.sqrt(AT)[None, :]
-        done[c] = {"M": M, "Q": X @ X.T, "P": PET[c]}
+        Q = getattr(qbuf, "Q", None)
+        if Q is None:
+            Q = qbuf.Q = np.empty((nre, nre))
+        np.matmul(X, X.T, out=Q)  # the same bits as X @ X.T (numpy's syrk), into reused memory
+        Qd = Q.diagonal().copy()
+        _pack_upper(M, Q)
+        done[c] = {"MQ": M, "Qd": Qd, "P": PET[c]}
         for arr in done[c].values():
             arr.flags.writeable = False
 

@@ -130,11 +130,7 @@ def _symmetric_gains(ops, emis, rho, workers=1):
         S = getattr(buffers, "S", None)
         if S is None:
             S = buffers.S = np.empty((nre, nre))
-        # S = -rho_EH (M + rho_TM Q), the operations of that expression in their order
-        np.multiply(rho[1], blk["Q"], out=S)
-        np.add(blk["M"], S, out=S)
-        np.multiply(-rho[0], S, out=S)
-        S[np.diag_indices_from(S)] += 1.0 / AE
+        _radiosity_lower(S, blk["MQ"], blk["Qd"], rho, AE)
         cE = ops.W[:, o] + rho[1] * (blk["P"] @ cT[:, o])
         y = _spd_solve(S, cE)
         # x_E = S^-1 D_E^-1 (b_E + rho_EH D_E P D_T^-1 b_T)
@@ -143,6 +139,31 @@ def _symmetric_gains(ops, emis, rho, workers=1):
 
     run_tasks([functools.partial(row, o, c) for o, c in enumerate(_CHI_OUT)], workers)
     return G
+
+
+def _radiosity_lower(S: np.ndarray, MQ: np.ndarray, Qd: np.ndarray, rho: tuple[float, float],
+                     AE: np.ndarray, block: int = 64) -> None:
+    """The lower triangle (with the diagonal) of ``S = diag(1/AE) − ρ_EH (M + ρ_TM Q)`` into
+    ``S``, from ``MQ`` (``M`` on and below the diagonal, ``Q`` above: :mod:`.operators`) and
+    the diagonal ``Qd`` of ``Q``. Above the diagonal ``S`` holds nothing of use (within the
+    diagonal blocks it is written with what is at hand, beyond them left as it is).
+
+    That triangle is all the factorisation reads (:func:`_spd_solve`: LAPACK ``potrf`` "U" on
+    the Fortran view ``S.T``). Entry by entry the operations of the whole-matrix expression
+    ``ρ_TM Q``, ``M + ·``, ``−ρ_EH ·``, ``· + 1/AE`` in that order, so the same bits; by
+    blocks of ``block`` rows, ``Q`` below the diagonal read as the transpose of the panel
+    above it.
+    """
+    n = S.shape[0]
+    for i0 in range(0, n, block):
+        i1 = min(i0 + block, n)
+        out = S[i0:i1, :i1]
+        np.multiply(rho[1], MQ[:i1, i0:i1].T, out=out)  # Q below the diagonal (and junk on it)
+        np.add(MQ[i0:i1, :i1], out, out=out)  # M on and below the diagonal
+        np.multiply(-rho[0], out, out=out)
+    d = np.multiply(-rho[0], np.add(np.diagonal(MQ), np.multiply(rho[1], Qd)))
+    d += 1.0 / AE
+    S[np.diag_indices_from(S)] = d
 
 
 _LAPACK_SIGNATURES = {
