@@ -158,7 +158,6 @@ def fold_block(blk: np.ndarray, order: np.ndarray, starts: np.ndarray, gsorted: 
     ndarray, shape (n_chi, nr, ng)
         The sums added to zero (``-0.0`` comes out as ``0.0``).
     """
-    _check_groups(starts, len(order))
     out = np.zeros((char.shape[0], blk.shape[0], len(starts)))
     fold_add(blk, order, starts, gsorted, char, np.arange(blk.shape[0]), np.arange(len(starts)),
              tuple(out))

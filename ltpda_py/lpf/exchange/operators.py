@@ -201,10 +201,11 @@ def _pack_upper(MQ: np.ndarray, Q: np.ndarray, block: int = 64) -> None:
     the symmetric ``Q``: one array holds both (``M`` on and below the diagonal, ``Q`` above),
     which is what the radiosity solve reads (:func:`~.solve._radiosity_lower`)."""
     n = MQ.shape[0]
+    above = np.triu(np.ones((block, block), dtype=bool), 1)  # a diagonal tile's upper part
     for i0 in range(0, n, block):
         i1 = min(i0 + block, n)
         MQ[i0:i1, i1:] = Q[i0:i1, i1:]
-        np.copyto(MQ[i0:i1, i0:i1], Q[i0:i1, i0:i1], where=np.triu(np.ones((i1 - i0,) * 2, dtype=bool), 1))
+        np.copyto(MQ[i0:i1, i0:i1], Q[i0:i1, i0:i1], where=above[: i1 - i0, : i1 - i0])
 
 
 def _vector_rows(mesh: RadiosityMesh, ehr: np.ndarray, ng: int, out: dict) -> None:
