@@ -8,6 +8,8 @@ of 1e7 rays per facet within its 4e-4 statistical error — the tests below chec
 cheaper parts of this.
 """
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -313,17 +315,21 @@ def test_bad_inputs(call, match):
 
 def test_assembly_is_independent_of_the_thread_count(monkeypatch):
     """The face pairs run on a thread pool; the folded blocks are added from the workers in
-    any order (no element gets more than two addends) or by the main thread in task order:
+    any order (no element gets more than two addends) or by the main thread in task order,
+    into targets zeroed row range by row range by the first adder or allocated as zeros:
     one and two threads, and either way of adding, give the same operators and gains bit for
     bit (including the sign of zeros)."""
     from ltpda_py.lpf.exchange import operators
 
     mesh = build_mesh(G0, 24e-3, refine=2)
     out = []
-    for threads, in_workers in ((1, True), (2, True), (2, False), (4, True)):
+    for threads, in_workers, lazy in ((1, True, True), (2, True, True), (2, False, True),
+                                      (4, True, True), (2, True, False)):
         monkeypatch.setattr(face_pairs, "_ASSEMBLY_THREADS", threads)
         if not in_workers:
             monkeypatch.setattr(operators, "_addends_commute", lambda *a: False)
+        if not lazy:  # targets from np.zeros instead of zeroed by the first adder
+            monkeypatch.setattr(operators, "_emitter_row_ranges", lambda *a: None)
         ops = ex._symmetric_operators(mesh, 3, 2, 8)
         out.append((ops, ex.exchange_gains(ops, *ex._rp_params())))
         monkeypatch.undo()
@@ -370,6 +376,60 @@ def test_addends_commute_detects_three_blocks_on_one_element_and_shared_rows():
     assert not operators._addends_commute(other_emitter, ident, 0)
     # TM receivers (k2 >= 6) are another target: no overlap with the EH blocks
     assert operators._addends_commute([*two, task(0, [4], 6, [7])], ident, 0)
+
+
+def test_lazily_zeroed_targets_zero_each_row_range_once_and_only_it():
+    """The fold's targets start as garbage (``alloc``): rows no key reaches are zeroed at
+    once; ``ready(key)`` zeroes the key's rows and nothing else, once (what was added after
+    it stays); ``finish`` zeroes the rest.  ``_emitter_row_ranges`` partitions the rows of a
+    real mesh among the emitter faces, and refuses (None) ranges that overlap."""
+    from ltpda_py.lpf.exchange import operators
+
+    ranges = {(True, 0): (0, 3), (True, 2): (5, 9), (False, 0): (0, 9)}
+    z = operators._LazyZeros({True: (9, 4), False: (9, 2)}, 2, ranges,
+                             alloc=lambda shape: np.full(shape, np.nan))
+    for a in z.targets[True]:
+        assert np.isnan(a[:3]).all() and np.isnan(a[5:]).all()
+        assert not np.signbit(a[3:5]).any() and (a[3:5] == 0).all()  # no key's rows: +0.0
+    z.ready((True, 2))
+    for a in z.targets[True]:
+        assert (a[5:9] == 0).all() and np.isnan(a[:3]).all()
+        a[5:9] += 1.5
+    z.ready((True, 2))  # once only
+    assert all((a[5:9] == 1.5).all() for a in z.targets[True])
+    z.finish()
+    for arrs in z.targets.values():
+        assert all(np.isfinite(a).all() for a in arrs)
+    assert all((a[:3] == 0).all() for a in z.targets[True])
+    assert all((a == 0).all() for a in operators._LazyZeros({True: (2, 2)}, 1, None).targets[True])
+
+    mesh = build_mesh(G0, 24e-3, refine=2)
+    reps = mesh.reps
+    rep_pos = np.empty(mesh.size, dtype=np.int64)
+    for g in range(8):
+        rep_pos[mesh.mirror[g, reps]] = np.arange(len(reps))
+    grids = mesh.grids
+    emitters = [(k, True) for k in range(6) if grids[k].nsign < 0]
+    skip = {(a, b) for a in range(6) for b in range(6) if grids[a].axis > grids[b].axis}
+    tasks = face_pairs._face_pair_tasks(mesh, emitters, skip)
+    got = operators._emitter_row_ranges(tasks, rep_pos)
+    for is_eh in (True, False):
+        spans = sorted(v for k, v in got.items() if k[0] == is_eh)
+        assert spans[0][0] == 0 and spans[-1][1] == mesh.n_rep_eh
+        assert all(a[1] == b[0] for a, b in itertools.pairwise(spans))
+        for (eh, k1), (r0, r1) in got.items():  # each key's rows are its tasks' rows
+            if eh == is_eh:
+                mine = np.concatenate([rep_pos[t[1]] for t in tasks if t[0] == k1 and (t[2] < 6) == eh])
+                assert mine.min() == r0 and mine.max() + 1 == r1
+
+    def task(k1, rows, k2):
+        return (k1, np.asarray(rows), k2, np.asarray([0]), None, None, True)
+
+    ident = np.arange(20)
+    assert operators._emitter_row_ranges([task(0, range(5), 1), task(2, range(5, 9), 1)], ident)
+    assert operators._emitter_row_ranges([task(0, range(5), 1), task(2, range(4, 9), 1)], ident) is None
+    # TM receivers are another target: the same rows do not overlap
+    assert operators._emitter_row_ranges([task(0, range(5), 1), task(2, range(4, 9), 6)], ident)
 
 
 @settings(max_examples=30, deadline=None)

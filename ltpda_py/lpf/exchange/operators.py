@@ -12,6 +12,7 @@ pairwise assembly is :mod:`.pairwise`.
 from __future__ import annotations
 
 import functools
+import itertools
 import threading
 import time
 from dataclasses import dataclass, field
@@ -196,6 +197,66 @@ def _addends_commute(tasks, rep_pos: np.ndarray, nre: int) -> bool:
     return True
 
 
+def _emitter_row_ranges(tasks, rep_pos: np.ndarray) -> dict | None:
+    """The rows ``[r0, r1)`` of ``PEE`` / ``PET`` that the blocks of each lock key
+    ``(receiver is EH, emitter face)`` reach (``rep_pos[rows]`` of its tasks), or None if
+    two keys' ranges of one target overlap (then the targets are zeroed before the assembly)."""
+    ranges: dict = {}
+    for k1, rows, k2, *_ in tasks:
+        r = rep_pos[rows]
+        lo, hi = ranges.get((k2 < 6, k1), (r.min(), r.max() + 1))
+        ranges[k2 < 6, k1] = (int(min(lo, r.min())), int(max(hi, r.max() + 1)))
+    for is_eh in (True, False):
+        spans = sorted(v for k, v in ranges.items() if k[0] == is_eh)
+        if any(a[1] > b[0] for a, b in itertools.pairwise(spans)):
+            return None
+    return ranges
+
+
+class _LazyZeros:
+    """The fold's targets, one tuple of ``n`` arrays per receiver kind (``targets[True]``:
+    the ``n`` characters' ``PEE``, ``targets[False]``: their ``PET``), zeroed row range by
+    row range by the thread that first adds to it.
+
+    ``ranges`` maps each lock key ``(receiver is EH, emitter face)`` to its row range
+    (:func:`_emitter_row_ranges`); :meth:`ready` is called holding the key's lock before any
+    add, :meth:`finish` after the assembly (rows no key reaches are zeroed at the start).
+    With ``ranges=None`` the targets are ``np.zeros``, else ``alloc(shape)`` (``np.empty``;
+    tests pass garbage).  Why: an add reads an element before
+    it writes it; on memory the process has not touched, the read maps the kernel's zero page
+    and the write then faults again, copies and flushes the TLB of every CPU the process runs
+    on (an inter-processor interrupt, a VM exit on the project machine: 6 % of the warm gains'
+    CPU samples in session 10); rows written first fault once."""
+
+    def __init__(self, shapes: dict, n: int, ranges: dict | None, alloc=np.empty):
+        alloc = np.zeros if ranges is None else alloc
+        self.targets = {k: tuple(alloc(shape) for _ in range(n)) for k, shape in shapes.items()}
+        self._ranges = ranges or {}
+        self._done: set = set()
+        for is_eh, arrs in self.targets.items():  # rows no key reaches
+            covered = np.zeros(arrs[0].shape[0], dtype=bool)
+            for key, (r0, r1) in self._ranges.items():
+                if key[0] == is_eh:
+                    covered[r0:r1] = True
+            if ranges is not None and not covered.all():
+                for a in arrs:
+                    a[~covered] = 0.0
+
+    def ready(self, key) -> None:
+        """Zero the rows of ``key`` if no thread has (call holding the key's lock)."""
+        if key in self._done or key not in self._ranges:
+            return
+        r0, r1 = self._ranges[key]
+        for a in self.targets[key[0]]:
+            a[r0:r1] = 0.0
+        self._done.add(key)
+
+    def finish(self) -> None:
+        """Zero the rows of every key no block was added to (after the assembly)."""
+        for key in self._ranges:
+            self.ready(key)
+
+
 def _pack_upper(MQ: np.ndarray, Q: np.ndarray, block: int = 64) -> None:
     """Overwrite the strict upper triangle of the symmetric ``MQ`` (holding ``M``) with that of
     the symmetric ``Q``: one array holds both (``M`` on and below the diagonal, ``Q`` above),
@@ -273,8 +334,6 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
     chis = [0, *sorted(set(_CHI_OUT))]  # χ = 0 only for the closure diagnostic
     char = np.array([[_char(c, g) for g in _GROUP] for c in range(8)])
     char_chis = np.ascontiguousarray(char[chis])
-    PEE = {c: np.zeros((nre, nre)) for c in chis}
-    PET = {c: np.zeros((nre, nrt)) for c in chis}
     # rows: the EH +X, +Y, +Z quadrants.  EH–EH blocks between perpendicular walls are
     # computed for one order only (X→Y, X→Z, Y→Z); the other follows from the symmetry of
     # P_EE D⁻¹ (reciprocity), which halves the obstruction work.
@@ -290,7 +349,14 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
     # adds the folded blocks in task order (as the numpy fold always does)
     in_workers = _addends_commute(tasks, rep_pos, nre)
     locks = {(k2 < 6, k1): threading.Lock() for k1, _, k2, *_ in tasks}
-    targets = {True: tuple(PEE[c] for c in chis), False: tuple(PET[c] for c in chis)}
+    # the targets start as zeros written by the thread that first adds to their rows (under
+    # the lock of those rows), not as np.zeros: an add reads first, and fresh zero pages read
+    # then written cost a second page fault and a TLB flush of both CPUs (docs/performance.md)
+    zero = _LazyZeros({True: (nre, nre), False: (nre, nrt)}, len(chis),
+                      _emitter_row_ranges(tasks, rep_pos))
+    PEE = dict(zip(chis, zero.targets[True], strict=True))
+    PET = dict(zip(chis, zero.targets[False], strict=True))
+    targets = zero.targets
 
     def reduce_block(k1, rows, k2, cols, blk):
         """Fold one face-pair block onto the orbit representatives, per character (runs in
@@ -309,14 +375,15 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
             lock = locks[is_eh, k1]
             if in_workers and lock.acquire(blocking=False):  # else the main thread adds it
                 try:
+                    zero.ready((is_eh, k1))
                     _fold_kernel.fold_add(blk, order, starts, gsorted, char_chis, rpos, uq, targets[is_eh])
                 finally:
                     lock.release()
                 return None
-            return is_eh, rpos, uq, _fold_kernel.fold_block(blk, order, starts, gsorted, char_chis), lock
+            return (is_eh, k1), rpos, uq, _fold_kernel.fold_block(blk, order, starts, gsorted, char_chis)
         sub = blk[:, order]
         accs = [np.add.reduceat(sub * char[c, gsorted][None, :], starts, axis=1) for c in chis]
-        return is_eh, rpos, uq, accs, locks[is_eh, k1]
+        return (is_eh, k1), rpos, uq, accs
 
     ehr = reps[:nre]
     tmr = reps[nre:]
@@ -328,11 +395,13 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
         for folded in _face_pair_blocks(mesh, emitters, n_prism, n_general, skip,
                                         post=reduce_block, edge_crossings=edge_crossings, tasks=tasks):
             if folded is not None:
-                is_eh, rpos, uq, accs, lock = folded
-                with lock:  # workers may be adding other blocks of this emitter face
-                    _add_folded(PEE if is_eh else PET, chis, rpos, uq, accs)
+                key, rpos, uq, accs = folded
+                with locks[key]:  # workers may be adding other blocks of this emitter face
+                    zero.ready(key)
+                    _add_folded(PEE if key[0] else PET, chis, rpos, uq, accs)
     finally:
         side.join()
+    zero.finish()
     t1 = time.perf_counter()
     if "error" in vector:
         raise vector["error"]
