@@ -344,13 +344,9 @@ def test_assembly_is_independent_of_the_thread_count(monkeypatch):
         assert ops.raw_closure_error == ref_ops.raw_closure_error
 
 
-def test_addends_commute_detects_three_blocks_on_one_element_and_shared_rows():
-    """The check that lets the workers add the folded blocks in any order: true for the face
-    pairs of a real mesh; false when three blocks reach one element (the order of three
-    additions changes the rounding) or when blocks of two emitter faces (two locks) reach
-    the same element."""
-    from ltpda_py.lpf.exchange import operators
-
+def _real_face_pair_tasks():
+    """A coarse real mesh, the representative of each sub-patch and the face pairs of the
+    symmetric assembly (as ``operators._symmetric_operators`` builds them)."""
     mesh = build_mesh(G0, 24e-3, refine=2)
     reps = mesh.reps
     rep_pos = np.empty(mesh.size, dtype=np.int64)
@@ -359,7 +355,17 @@ def test_addends_commute_detects_three_blocks_on_one_element_and_shared_rows():
     grids = mesh.grids
     emitters = [(k, True) for k in range(6) if grids[k].nsign < 0]
     skip = {(a, b) for a in range(6) for b in range(6) if grids[a].axis > grids[b].axis}
-    tasks = face_pairs._face_pair_tasks(mesh, emitters, skip)
+    return mesh, rep_pos, face_pairs._face_pair_tasks(mesh, emitters, skip)
+
+
+def test_addends_commute_detects_three_blocks_on_one_element_and_shared_rows():
+    """The check that lets the workers add the folded blocks in any order: true for the face
+    pairs of a real mesh; false when three blocks reach one element (the order of three
+    additions changes the rounding) or when blocks of two emitter faces (two locks) reach
+    the same element."""
+    from ltpda_py.lpf.exchange import operators
+
+    mesh, rep_pos, tasks = _real_face_pair_tasks()
     assert operators._addends_commute(tasks, rep_pos, mesh.n_rep_eh)
     ident = np.arange(20)
 
@@ -403,15 +409,7 @@ def test_lazily_zeroed_targets_zero_each_row_range_once_and_only_it():
     assert all((a[:3] == 0).all() for a in z.targets[True])
     assert all((a == 0).all() for a in operators._LazyZeros({True: (2, 2)}, 1, None).targets[True])
 
-    mesh = build_mesh(G0, 24e-3, refine=2)
-    reps = mesh.reps
-    rep_pos = np.empty(mesh.size, dtype=np.int64)
-    for g in range(8):
-        rep_pos[mesh.mirror[g, reps]] = np.arange(len(reps))
-    grids = mesh.grids
-    emitters = [(k, True) for k in range(6) if grids[k].nsign < 0]
-    skip = {(a, b) for a in range(6) for b in range(6) if grids[a].axis > grids[b].axis}
-    tasks = face_pairs._face_pair_tasks(mesh, emitters, skip)
+    mesh, rep_pos, tasks = _real_face_pair_tasks()
     got = operators._emitter_row_ranges(tasks, rep_pos)
     for is_eh in (True, False):
         spans = sorted(v for k, v in got.items() if k[0] == is_eh)
