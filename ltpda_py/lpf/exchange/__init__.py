@@ -76,7 +76,7 @@ Operators and solution (numerical choices)
   partial pairs, kink functions, shadowed point view factors) runs in numba
   (:mod:`ltpda_py.lpf._vf_kernel`; the numpy code is the fallback and the tests compare
   the two); the face pairs are spread over threads (``_ASSEMBLY_THREADS``) and folded onto
-  the symmetry blocks there.  Measured: both effects' default gains in ≈ 1.6–2.4 s on 2
+  the symmetry blocks there.  Measured: both effects' default gains in ≈ 1.5–2.2 s on 2
   cores, warm, depending on the host's load (``benchmarks/bench_lpf_gains.py``,
   docs/performance.md).
 * **Symmetry** (``solver="symmetric"``, default): the cavity is invariant under the three
