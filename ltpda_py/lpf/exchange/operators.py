@@ -204,8 +204,9 @@ def _emitter_row_ranges(tasks, rep_pos: np.ndarray) -> dict | None:
     ranges: dict = {}
     for k1, rows, k2, *_ in tasks:
         r = rep_pos[rows]
-        lo, hi = ranges.get((k2 < 6, k1), (r.min(), r.max() + 1))
-        ranges[k2 < 6, k1] = (int(min(lo, r.min())), int(max(hi, r.max() + 1)))
+        lo, hi = int(r.min()), int(r.max()) + 1
+        lo0, hi0 = ranges.get((k2 < 6, k1), (lo, hi))
+        ranges[k2 < 6, k1] = (min(lo0, lo), max(hi0, hi))
     for is_eh in (True, False):
         spans = sorted(v for k, v in ranges.items() if k[0] == is_eh)
         if any(a[1] > b[0] for a, b in itertools.pairwise(spans)):
@@ -233,14 +234,15 @@ class _LazyZeros:
         self.targets = {k: tuple(alloc(shape) for _ in range(n)) for k, shape in shapes.items()}
         self._ranges = ranges or {}
         self._done: set = set()
+        if ranges is None:
+            return
         for is_eh, arrs in self.targets.items():  # rows no key reaches
             covered = np.zeros(arrs[0].shape[0], dtype=bool)
-            for key, (r0, r1) in self._ranges.items():
+            for key, (r0, r1) in ranges.items():
                 if key[0] == is_eh:
                     covered[r0:r1] = True
-            if ranges is not None and not covered.all():
-                for a in arrs:
-                    a[~covered] = 0.0
+            for a in arrs:
+                a[~covered] = 0.0
 
     def ready(self, key) -> None:
         """Zero the rows of ``key`` if no thread has (call holding the key's lock)."""
