@@ -3,6 +3,15 @@
 Usage: ``python benchmarks/bench_lpf_gains.py [--no-reference] [--no-baseline] [--no-peer]
 [--first-run]``
 
+The BLAS kernels: it prints the OpenBLAS kernels it runs (threadpoolctl) and, where the
+environment forces them with ``OPENBLAS_CORETYPE`` (the project machine sets ``Haswell`` for
+older OpenBLAS builds, and its README says to unset it, with ``OPENBLAS_L2_SIZE``, in a
+benchmark command alone), the kernels this CPU gets without it. The figures of
+docs/performance.md are measured as a user's machine runs them:
+``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE python benchmarks/bench_lpf_gains.py …``
+(tests and CI keep the environment: the gains' last bits depend on the BLAS kernels, and the
+regression fingerprints were recorded with them).
+
 Prints, for the default 48-facet geometry, with a cold operator cache each time:
 
 1. **Default** (what ``radiation_pressure_gains`` / ``radiometer_gains`` / the pipeline use):
@@ -129,6 +138,27 @@ def first_run() -> dict[str, float]:
     return {"compile_cold": res[0]["compile"], "compile_warm": res[1]["compile"]}
 
 
+def _blas_kernels() -> str:
+    """The OpenBLAS kernels this process runs and, if ``OPENBLAS_CORETYPE`` forces them, those
+    the CPU gets without it (from a child process without the two variables)."""
+    from threadpoolctl import threadpool_info
+
+    def arch(info):
+        return sorted({str(i.get("architecture")) for i in info if i.get("internal_api") == "openblas"})
+
+    here = arch(threadpool_info())
+    forced = {k: os.environ[k] for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE") if k in os.environ}
+    if not forced:
+        return f"OpenBLAS kernels: {', '.join(here)} (this CPU's own choice)"
+    env = {k: v for k, v in os.environ.items() if k not in forced}
+    code = ("import json, numpy, scipy.linalg; from threadpoolctl import threadpool_info; "
+            "print(json.dumps(threadpool_info()))")
+    own = arch(json.loads(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                         capture_output=True, text=True).stdout))
+    return (f"OpenBLAS kernels: {', '.join(here)}, forced by {forced}; this CPU's own: {', '.join(own)} "
+            f"(a user's machine runs those: unset both variables in the benchmark command)")
+
+
 def _fmt(rel):
     return f"forces {rel[0]:.1e}, torques {rel[1]:.1e}"
 
@@ -144,6 +174,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     args = ap.parse_args(argv)
     g = Geometry()
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
+    print(_blas_kernels())
     out: dict[str, float] = {}
     if args.first_run:
         out.update(first_run())
