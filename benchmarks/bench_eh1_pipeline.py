@@ -24,6 +24,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+from _blas import blas_kernels  # benchmarks/_blas.py
 
 # the on-disk exchange-operator store (lpf/exchange/operator_cache.py) is off unless the caller
 # sets LTPDA_OPERATOR_CACHE: what is timed here is the computation, not a read of stored operators
@@ -87,6 +88,7 @@ def main() -> None:
     from ltpda_py.pipeline import run_pipeline
 
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
+    print(blas_kernels())
     pipeline = Path(__file__).resolve().parents[1] / "pipelines" / "eh1_heater_experiment.py"
     _clear_caches()
     with tempfile.TemporaryDirectory() as tmp:

@@ -54,6 +54,7 @@ import tempfile
 import time
 
 import numpy as np
+from _blas import blas_kernels  # benchmarks/_blas.py
 
 from ltpda_py.lpf import exchange
 from ltpda_py.lpf.geometry import Geometry
@@ -138,27 +139,6 @@ def first_run() -> dict[str, float]:
     return {"compile_cold": res[0]["compile"], "compile_warm": res[1]["compile"]}
 
 
-def _blas_kernels() -> str:
-    """The OpenBLAS kernels this process runs and, if ``OPENBLAS_CORETYPE`` forces them, those
-    the CPU gets without it (from a child process without the two variables)."""
-    from threadpoolctl import threadpool_info
-
-    def arch(info):
-        return sorted({str(i.get("architecture")) for i in info if i.get("internal_api") == "openblas"})
-
-    here = arch(threadpool_info())
-    forced = {k: os.environ[k] for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE") if k in os.environ}
-    if not forced:
-        return f"OpenBLAS kernels: {', '.join(here)} (this CPU's own choice)"
-    env = {k: v for k, v in os.environ.items() if k not in forced}
-    code = ("import json, numpy, scipy.linalg; from threadpoolctl import threadpool_info; "
-            "print(json.dumps(threadpool_info()))")
-    own = arch(json.loads(subprocess.run([sys.executable, "-c", code], env=env, check=True,
-                                         capture_output=True, text=True).stdout))
-    return (f"OpenBLAS kernels: {', '.join(here)}, forced by {forced}; this CPU's own: {', '.join(own)} "
-            f"(a user's machine runs those: unset both variables in the benchmark command)")
-
-
 def _fmt(rel):
     return f"forces {rel[0]:.1e}, torques {rel[1]:.1e}"
 
@@ -174,7 +154,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     args = ap.parse_args(argv)
     g = Geometry()
     print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (shared machine)")
-    print(_blas_kernels())
+    print(blas_kernels())
     out: dict[str, float] = {}
     if args.first_run:
         out.update(first_run())

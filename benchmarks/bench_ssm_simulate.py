@@ -35,6 +35,7 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy.signal as sig
+from _blas import blas_kernels  # benchmarks/_blas.py
 
 from ltpda_py.ssm._discretize import discretize
 from ltpda_py.ssm._simulate import simulate, simulate_detailed
@@ -172,6 +173,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     mems = {name: peak_memory(fn) for name, fn in runs.items()}
 
     out: dict[str, float] = {"max_rel_diff": diffs["ltpda_py simulate"]}
+    print(blas_kernels())
     for phase in args.phases.split(","):
         busy = start_busy_core() if phase == "loaded" else None
         try:
