@@ -76,9 +76,9 @@ Operators and solution (numerical choices)
   partial pairs, kink functions, shadowed point view factors) runs in numba
   (:mod:`ltpda_py.lpf._vf_kernel`; the numpy code is the fallback and the tests compare
   the two); the face pairs are spread over threads (``_ASSEMBLY_THREADS``) and folded onto
-  the symmetry blocks there.  Measured: both effects' default gains in ≈ 1.5–2.2 s on 2
-  cores, warm, depending on the host's load (``benchmarks/bench_lpf_gains.py``,
-  docs/performance.md).
+  the symmetry blocks there.  Measured: both effects' default gains in ≈ 1.3–2.0 s on 2
+  cores, warm, with the CPU's own OpenBLAS kernels, depending on the host's load
+  (``benchmarks/bench_lpf_gains.py``, docs/performance.md, session 11).
 * **Symmetry** (``solver="symmetric"``, default): the cavity is invariant under the three
   coordinate mirrors (group Z₂³).  Only the rows of the EH patches with all centre
   coordinates > 0 (one per orbit) are assembled, directly into the 8 symmetry-adapted
