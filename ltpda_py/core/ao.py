@@ -19,6 +19,7 @@ import numpy as np
 
 from .buffers import own
 from .errors import ShapeError, UnitError
+from .exact import to_float64
 from .history import History
 from .interop import PLAIN_TYPES, prepare
 from .units import unit_str
@@ -225,10 +226,9 @@ def as_data(value: Any, argument: str, *, ndim: int | None = 1, finite: bool = F
     if ndim is not None and arr.ndim != ndim:
         raise ShapeError(f"{argument}: expected a {ndim}-D array, got shape {arr.shape}")
     fresh = arr is not value and arr.base is None
-    target = np.complex128 if arr.dtype.kind == "c" else np.float64
-    if arr.dtype != target:
-        arr = arr.astype(target)
-        fresh = True
+    converted = to_float64(arr, argument)  # exactly, or refused (integers beyond 2**53, longdouble)
+    if converted is not arr:
+        arr, fresh = converted, True
     if finite and not np.all(np.isfinite(arr)):
         raise ShapeError(f"{argument}: data must be finite (found NaN or inf)")
     return own(arr, exclusive=fresh)

@@ -206,10 +206,11 @@ def _binary(name: str, a: _Operand, b: _Operand) -> tuple[Arr, Arr | None, Any]:
 
 
 def _power_units(a: _Operand, b: _Operand) -> Any:
-    _dimensionless_factor(b, "power")
+    factor = _dimensionless_factor(b, "power")
     if a.units == DIMENSIONLESS:
         return DIMENSIONLESS
-    exps = np.unique(np.asarray(b.y))
+    # the exponent's value, not its number in a scaled dimensionless unit (200 % is 2)
+    exps = np.unique(np.asarray(b.y) * factor if factor != 1.0 else np.asarray(b.y))
     if exps.size != 1 or np.iscomplexobj(exps):
         raise UnitError(f"power: a base with units [{unit_str(a.units)}] needs a single real exponent")
     p = float(exps[0])

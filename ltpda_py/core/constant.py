@@ -49,9 +49,20 @@ class Constant(AnalysisObject):
         return self._units
 
     def __float__(self) -> float:
+        """The scalar value in the Constant's own units (see :attr:`units`); a complex value
+        raises TypeError, as ``float(complex)`` does (its imaginary part would be lost)."""
         if self._value.size != 1:
             raise TypeError(f"Constant {self._name!r} of shape {self._value.shape} is not a scalar")
-        return float(self._value.reshape(()).real)
+        if self._value.dtype.kind == "c":
+            raise TypeError(f"Constant {self._name!r} is complex ({self._value.reshape(()).item()!r}); float() would "
+                            "drop its imaginary part: use complex(c) or c.value")
+        return float(self._value.reshape(()))
+
+    def __complex__(self) -> complex:
+        """The scalar value (real or complex) in the Constant's own units."""
+        if self._value.size != 1:
+            raise TypeError(f"Constant {self._name!r} of shape {self._value.shape} is not a scalar")
+        return complex(self._value.reshape(()).item())
 
     def _data_arrays(self) -> dict[str, np.ndarray]:
         out = {"value": self._value}

@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import ShapeError
 
-__all__ = ["epoch_arg", "canonical_epoch", "epoch_ns", "epoch_from_ns", "same_epoch"]
+__all__ = ["epoch_arg", "canonical_epoch", "datetime64_ns", "epoch_ns", "epoch_from_ns", "same_epoch"]
 
 _ISO = re.compile(
     r"^(\d{4})-(\d{2})-(\d{2})"
@@ -81,6 +81,55 @@ def _format(ns: int) -> str:
     return text + "Z"
 
 
+#: nanoseconds per step of each datetime64 unit coarser than 1 ns (years and months vary)
+_NS_PER = {"W": 7 * 86400 * 10**9, "D": 86400 * 10**9, "h": 3600 * 10**9, "m": 60 * 10**9, "s": 10**9,
+           "ms": 10**6, "us": 10**3, "ns": 1}
+#: steps per nanosecond of the finer units
+_PER_NS = {"ps": 10**3, "fs": 10**6, "as": 10**9}
+
+
+def _datetime64_scalar_ns(value: np.datetime64, argument: str) -> int:
+    """Exact integer nanoseconds since 1970 of one datetime64 of any unit (Python integers,
+    so dates outside numpy's nanosecond range, 1678-2262, are not wrapped around)."""
+    unit, count = np.datetime_data(value.dtype)
+    if unit in ("Y", "M"):  # calendar steps: numpy's own conversion to days is exact
+        value, unit, count = value.astype("datetime64[D]"), "D", 1
+    steps = int(value.astype(np.int64)) * count
+    if unit in _NS_PER:
+        return steps * _NS_PER[unit]
+    if unit in _PER_NS:
+        ns, rest = divmod(steps, _PER_NS[unit])
+        if rest:
+            raise _fail(argument, value, "precision below one nanosecond is not supported")
+        return ns
+    raise _fail(argument, value, f"a datetime64 without a time unit ({unit})")
+
+
+def datetime64_ns(values: np.ndarray, argument: str) -> np.ndarray:
+    """``values`` (datetime64 of any unit, no NaT) as int64 nanoseconds since 1970, exactly,
+    or :class:`ShapeError` naming ``argument`` where nanosecond integers cannot hold them
+    (numpy's ``astype("datetime64[ns]")`` wraps dates outside 1678-2262 around silently, and
+    truncates finer units)."""
+    unit, count = np.datetime_data(values.dtype)
+    if unit in ("Y", "M"):  # calendar steps: numpy's own conversion to days is exact
+        values = values.astype("datetime64[D]")
+        unit, count = "D", 1
+    steps = values.astype(np.int64)
+    if unit in _PER_NS:
+        per = _PER_NS[unit] // count if _PER_NS[unit] % count == 0 else 0
+        if not per or np.any(steps % per):
+            raise ShapeError(f"{argument}: times with precision below one nanosecond are not supported")
+        return steps // per
+    if unit not in _NS_PER:
+        raise ShapeError(f"{argument}: a datetime64 without a time unit ({unit})")
+    step = _NS_PER[unit] * count
+    limit = (2**63 - 1) // step
+    if steps.size and (steps.min() < -limit or steps.max() > limit):
+        raise ShapeError(f"{argument}: times from {values.min()} to {values.max()} are outside what integer "
+                         f"nanoseconds since 1970 can hold (1677-09-21 to 2262-04-11)")
+    return steps * step
+
+
 def epoch_ns(value: Any, argument: str = "epoch") -> int:
     """The epoch as integer nanoseconds since 1970-01-01T00:00:00Z (POSIX scale, no leap seconds)."""
     return _parse(canonical_epoch(value, argument), argument)[0]
@@ -102,12 +151,20 @@ def canonical_epoch(value: Any, argument: str = "epoch") -> str:
     if isinstance(value, str):
         return _parse(value, argument)[1]
     if isinstance(value, _dt.datetime):
+        if value != value:  # pandas.NaT is a datetime that equals nothing
+            raise _fail(argument, value, "NaT is not a time")
         when = value if value.tzinfo is None else value.astimezone(_dt.UTC).replace(tzinfo=None)
-        return _format(_seconds_ns(when.replace(tzinfo=_dt.UTC)))
+        # a pandas Timestamp also carries the nanoseconds below its microseconds
+        extra = getattr(value, "nanosecond", 0)
+        return _format(_seconds_ns(when.replace(tzinfo=_dt.UTC)) + (extra if isinstance(extra, int) else 0))
     if isinstance(value, np.datetime64):
         if np.isnat(value):
             raise _fail(argument, value, "NaT is not a time")
-        return _format(int(value.astype("datetime64[ns]").astype(np.int64)))
+        ns = _datetime64_scalar_ns(value, argument)
+        try:
+            return _format(ns)
+        except (OverflowError, ValueError) as exc:  # beyond the years 1-9999 of the canonical spelling
+            raise _fail(argument, value, f"outside the years 1-9999 ({exc})") from None
     if type(value).__name__ == "Time" and hasattr(value, "utc") and hasattr(value, "isscalar"):
         if not value.isscalar:
             raise _fail(argument, value, "expected a single time, not an array")

@@ -34,7 +34,7 @@ import numpy as np
 
 from .epoch import canonical_epoch
 from .errors import ShapeError, UnitError
-from .units import conversion_factor, parse_unit, unit_str
+from .units import conversion_factor, parse_unit, refuse_function_unit, unit_str
 
 __all__ = ["prepare", "is_gwpy_series", "looks_foreign"]
 
@@ -58,6 +58,7 @@ def is_gwpy_series(value: Any) -> bool:
 def _scalar_in(q: Any, unit: u.UnitBase, argument: str) -> Any:
     if not isinstance(q, u.Quantity):
         return q
+    refuse_function_unit(q.unit, argument)
     try:
         factor = conversion_factor(q.unit, unit)
     except UnitError:
@@ -69,6 +70,7 @@ def _scalar_in(q: Any, unit: u.UnitBase, argument: str) -> Any:
 
 def _data(q: Any, given: Any, argument: str, units_name: str) -> tuple[Any, Any]:
     """Values and units of data ``q`` (a Quantity) when ``units_name`` is ``given`` (None: not given)."""
+    refuse_function_unit(q.unit, argument)
     if given is None:
         return q.value, unit_str(q.unit)
     target = parse_unit(given, units_name)
@@ -85,6 +87,7 @@ def _data(q: Any, given: Any, argument: str, units_name: str) -> tuple[Any, Any]
 def _uncertainty(dy: Any, units: Any, argument: str = "dy") -> Any:
     if not isinstance(dy, u.Quantity):
         return dy
+    refuse_function_unit(dy.unit, argument)
     target = parse_unit(units if units is not None else "")
     try:
         factor = conversion_factor(dy.unit, target)

@@ -352,13 +352,32 @@ def _same_length(x: np.ndarray, y: np.ndarray, xa: str) -> None:
 
 
 def _opt_meta(value: Any, n: int, argument: str, kind: type) -> Any:
+    """``enbw`` (``kind=float``: finite, > 0, Hz) or ``navs`` (``kind=int``: whole numbers
+    >= 1), a scalar or one value per frequency; anything else is refused, naming ``argument``
+    (a fractional ``navs`` is not truncated)."""
     if value is None:
         return None
-    arr = np.asarray(value)
+    what = "finite numbers > 0 (Hz)" if kind is float else "whole numbers >= 1"
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ShapeError(f"{argument}: expected {what}, a scalar or one per frequency ({exc})") from None
+    if arr.dtype.kind not in "iuf":
+        raise ShapeError(f"{argument}: expected {what}, got dtype {arr.dtype}")
+    if arr.ndim != 0 and arr.shape != (n,):
+        raise ShapeError(f"{argument}: expected a scalar or an array of length {n}, got shape {arr.shape}")
+    if kind is int and arr.dtype.kind in "iu":  # exact integers: compared as they are
+        bad = (arr < 1) | (arr > np.iinfo(np.int64).max) if arr.dtype.kind == "u" else arr < 1
+    else:
+        vals = arr.astype(np.float64)
+        bad = ~np.isfinite(vals) | (vals <= 0)
+        if kind is int:
+            bad |= (vals < 1) | (vals != np.floor(vals)) | (vals >= 2.0**63)
+    if np.any(bad):
+        first = arr.reshape(-1)[int(np.flatnonzero(np.reshape(bad, -1))[0])]
+        raise ShapeError(f"{argument}: expected {what}, got {first!r}")
     if arr.ndim == 0:
         return kind(arr)
-    if arr.shape != (n,):
-        raise ShapeError(f"{argument}: expected a scalar or an array of length {n}, got shape {arr.shape}")
     out = arr.astype(np.float64 if kind is float else np.int64)
     out.setflags(write=False)
     return out

@@ -14,6 +14,7 @@ from fractions import Fraction
 from functools import lru_cache
 
 import astropy.units as u
+from astropy.units.function.core import FunctionUnitBase
 
 from .errors import UnitError
 
@@ -25,9 +26,21 @@ __all__ = [
     "unit_div",
     "unit_pow",
     "conversion_factor",
+    "refuse_function_unit",
 ]
 
 DIMENSIONLESS = u.dimensionless_unscaled
+
+
+def refuse_function_unit(unit: object, argument: str) -> None:
+    """Raise :class:`UnitError` if ``unit`` is an astropy *function* unit (``dex(K)``,
+    ``dB(mW)``, ``ABmag``): its values are logarithms of the physical quantity, so no factor
+    converts them, and arithmetic on them is not that of the quantity. (The plain ``dex``,
+    ``dB`` and ``mag`` are ordinary units: they convert into each other by factors.)"""
+    if isinstance(unit, FunctionUnitBase):
+        raise UnitError(f"{argument}: [{unit}] is a logarithmic (function) unit, whose values are not "
+                        "proportional to the quantity; ltpda_py neither stores nor converts such values: "
+                        "convert them to a linear unit first (for a Quantity q: q.physical)")
 
 
 @lru_cache(maxsize=4096)
@@ -38,6 +51,7 @@ def _parse_str(text: str) -> u.UnitBase:
         unit = u.Unit(text, parse_strict="raise")
     except ValueError as exc:
         raise UnitError(f"cannot parse unit {text!r}: {exc}") from None
+    refuse_function_unit(unit, f"unit {text!r}")
     return unit
 
 
@@ -61,6 +75,7 @@ def parse_unit(value: str | u.UnitBase | None, argument: str = "units") -> u.Uni
         return DIMENSIONLESS
     if isinstance(value, u.UnitBase):
         return value
+    refuse_function_unit(value, argument)
     if isinstance(value, str):
         try:
             return _parse_str(value)
@@ -106,8 +121,10 @@ def conversion_factor(src: u.UnitBase, dst: u.UnitBase) -> float:
     Raises
     ------
     UnitError
-        If the units are not convertible.
+        If the units are not convertible, or one is a logarithmic (function) unit.
     """
+    refuse_function_unit(src, "units")
+    refuse_function_unit(dst, "units")
     try:
         return float(src.to(dst))
     except u.UnitConversionError:

@@ -19,6 +19,10 @@ its sampling is known without guessing:
    precision); the attributes' exact values are then used. Disagreement is refused.
 5. Units: the data's ``units`` attribute is read; ``units=`` converts from it (or is used when
    there is none); units that cannot be converted are refused.
+6. Packed or masked values (CF ``scale_factor``, ``add_offset``, ``_FillValue``,
+   ``missing_value`` among the attributes of the data, its uncertainty or its coordinate:
+   xarray left them undecoded, ``decode_cf=False`` or ``mask_and_scale=False``) are refused:
+   the stored numbers are not the values. Decode them with xarray first.
 """
 
 from __future__ import annotations
@@ -31,11 +35,24 @@ from typing import Any
 import astropy.units as u
 import numpy as np
 
-from .epoch import canonical_epoch, epoch_from_ns, epoch_ns
+from .epoch import canonical_epoch, datetime64_ns, epoch_from_ns, epoch_ns
 from .errors import ShapeError, UnitError
 from .units import conversion_factor, parse_unit
 
-__all__ = ["timeseries_fields", "data_units", "frequency_axis"]
+__all__ = ["timeseries_fields", "data_units", "frequency_axis", "refuse_packed"]
+
+#: CF attributes that make the stored numbers differ from the values (packing and masking)
+_PACKING = ("scale_factor", "add_offset", "_FillValue", "missing_value")
+
+
+def refuse_packed(attrs: Any, what: str) -> None:
+    """ShapeError if ``attrs`` hold CF packing or masking attributes (rule 6 above)."""
+    found = [k for k in _PACKING if k in attrs]
+    if found:
+        raise ShapeError(f"{what}: the attributes {', '.join(found)} say the stored numbers are packed or masked "
+                         "(CF); decode them with xarray first (open_dataset(..., decode_cf=True, "
+                         "mask_and_scale=True), or xarray.decode_cf(ds))")
+
 
 _SINCE = re.compile(r"^\s*(\w+)\s+since\s+(.+?)\s*$")
 
@@ -108,6 +125,7 @@ def _shortest(fs_est: float, residual: Any, tol: float) -> float | None:
 
 
 def _coord_units(coord: Any) -> str | None:
+    refuse_packed(coord.attrs, f"da: the coordinate {coord.name!r}")
     for source in (coord.attrs, getattr(coord, "encoding", {})):
         value = source.get("units")
         if isinstance(value, str) and value.strip():
@@ -140,9 +158,9 @@ def _numeric_axis(t: np.ndarray, units: str | None, attrs: dict[str, Any]) -> di
 
 
 def _datetime_axis(values: np.ndarray, coord: Any, attrs: dict[str, Any]) -> dict[str, Any]:
-    ns = values.astype("datetime64[ns]").astype(np.int64)
     if np.any(values != values):  # NaT
         raise ShapeError("da: the time coordinate contains NaT")
+    ns = datetime64_ns(values, "da: the time coordinate")
     ref = None
     units = _coord_units(coord)
     m = _SINCE.match(units) if units else None
@@ -167,6 +185,7 @@ def _datetime_axis(values: np.ndarray, coord: Any, attrs: dict[str, Any]) -> dic
 
 def data_units(attrs: dict[str, Any], values: np.ndarray, units: Any) -> tuple[np.ndarray, Any]:
     """Values and units from the ``units`` attribute, converted to ``units=`` when given."""
+    refuse_packed(attrs, "da")
     stored = attrs.get("units")
     if units is None:
         return values, stored if stored is not None else ""
@@ -209,6 +228,7 @@ def timeseries_fields(obj: Any, units: Any = None, name: str | None = None) -> d
     values, unit_text = data_units(attrs, np.asarray(da.values), units)
     dy = None
     if dy_var is not None:
+        refuse_packed(dy_var.attrs, "da: the uncertainty dy")
         stored = dy_var.attrs.get("units", attrs.get("units"))
         dy, _ = data_units({"units": stored}, np.asarray(dy_var.values), unit_text)
     the_name = name if name is not None else (da.name if isinstance(da.name, str) and da.name != "y"
