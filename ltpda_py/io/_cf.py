@@ -23,7 +23,6 @@ prefers.
 
 from __future__ import annotations
 
-import datetime as _dt
 from fractions import Fraction
 from functools import lru_cache
 from typing import Any
@@ -31,6 +30,7 @@ from typing import Any
 import astropy.units as u
 import numpy as np
 
+from ..core.epoch import canonical_epoch
 from ..core.units import DIMENSIONLESS
 
 __all__ = ["cf_units_string", "cf_time_attrs", "cf_epoch", "write_time_index", "TIME_CHUNK"]
@@ -104,15 +104,10 @@ def cf_units_string(unit: u.UnitBase) -> str:
 
 
 def cf_epoch(epoch: str) -> str:
-    """An ISO 8601 epoch as a CF/UDUNITS reference time (UTC, ``YYYY-MM-DD hh:mm:ss``)."""
-    text = epoch.strip()
-    if text.endswith(("Z", "z")):
-        text = text[:-1] + "+00:00"
-    when = _dt.datetime.fromisoformat(text)
-    if when.tzinfo is not None:
-        when = when.astimezone(_dt.UTC).replace(tzinfo=None)
-    frac = f".{when.microsecond:06d}".rstrip("0") if when.microsecond else ""
-    return when.strftime("%Y-%m-%d %H:%M:%S") + frac
+    """An ISO 8601 epoch as a CF/UDUNITS reference time (UTC, ``YYYY-MM-DD hh:mm:ss[.f]``),
+    with every digit of the epoch down to the nanosecond (xarray decodes them exactly; a
+    ``datetime`` would keep only microseconds)."""
+    return canonical_epoch(epoch).removesuffix("Z").replace("T", " ")
 
 
 def cf_time_attrs(fs: float, t0: float, epoch: str | None, n: int) -> tuple[np.ndarray, dict[str, Any]]:
@@ -135,7 +130,9 @@ def cf_time_attrs(fs: float, t0: float, epoch: str | None, n: int) -> tuple[np.n
         "comment": "t = t0 + k / fs; the series' exact fs and t0 are the group attributes",
     }
     if epoch:
-        attrs["calendar"] = "standard"
+        # the epoch is an ISO 8601 (proleptic Gregorian) instant; CF's "standard" calendar is
+        # Julian before 1582-10-15, so an early epoch would be read about 10 days off
+        attrs["calendar"] = "proleptic_gregorian"
     return index, attrs
 
 

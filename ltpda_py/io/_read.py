@@ -84,7 +84,8 @@ def _read(handle: Any, path: Path) -> Any:
         nodes = _read_nodes(root["history"], blobs, path)
     finally:  # the data arrays were checked meanwhile (worker thread); their errors come first
         reader.verify()
-    return _build(objects_raw, nodes, str(path))
+    # absolute: an exported script that reads its large arrays from this file runs from anywhere
+    return _build(objects_raw, nodes, str(path.absolute()))
 
 
 class _H5Var:

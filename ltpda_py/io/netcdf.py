@@ -442,7 +442,8 @@ def load(path: str | os.PathLike[str]) -> Any:
     Returns
     -------
     The saved object (a :class:`~ltpda_py.Collection` if a collection was saved), with its
-    history; its ``history.source`` is the file path.
+    history; its ``history.source`` is the file's absolute path (exported scripts read large
+    literal arrays from it, from any working directory).
 
     Raises
     ------
