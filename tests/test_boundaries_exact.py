@@ -219,3 +219,46 @@ def test_frequency_series_keeps_good_enbw_and_navs():
     fs = lp.FrequencySeries([1.0, 2.0], [1.0, 2.0], navs=[2, 3], enbw=0.5)
     assert fs.navs.tolist() == [2, 3] and fs.enbw == 0.5
     assert lp.FrequencySeries([1.0, 2.0], [1.0, 2.0], navs=3.0).navs == 3
+
+
+# ------------------------------------------------------------------- axes and their units
+@pytest.mark.parametrize("xunits", ["m", "ms"])
+def test_xydata_arithmetic_refuses_x_axes_in_other_units(xunits):
+    """The same numbers in [m] or [ms] are not the x axis in [s]; they were merged into [s]."""
+    a = lp.XYData([1.0, 2.0], [1.0, 2.0], xunits="s")
+    b = lp.XYData([1.0, 2.0], [1.0, 2.0], xunits=xunits)
+    with pytest.raises(ShapeError, match="x axes differ"):
+        a + b
+    assert (a + a).y.tolist() == [2.0, 4.0] and (a + a).xunits == u.s
+
+
+@pytest.mark.parametrize("calendar, ref, ok", [("noleap", "2000-01-01", False), ("360_day", "2000-01-01", False),
+                                               ("julian", "2000-01-01", False), ("standard", "2000-01-01", True),
+                                               ("standard", "1500-01-01", False),
+                                               ("proleptic_gregorian", "1500-01-01", True)])
+def test_a_numeric_time_coordinate_on_another_calendar_is_refused(calendar, ref, ok):
+    """On a 360-day or Julian calendar "seconds since <date>" is not the ISO date of that name."""
+    coord_attrs = {"units": f"seconds since {ref}", "calendar": calendar}
+    da = xr.DataArray([1.0, 2.0, 3.0], dims="time", coords={"time": ("time", np.arange(3.0), coord_attrs)})
+    if ok:
+        assert lp.TimeSeries.from_xarray(da).epoch == canonical_epoch(ref)
+    else:
+        with pytest.raises(ShapeError, match="calendar"):
+            lp.TimeSeries.from_xarray(da)
+
+
+def test_frequency_series_from_xarray_reads_dy_and_metadata_and_refuses_non_real_axes():
+    da = xr.DataArray([1.0, 2.0], dims="f", name="P",
+                      coords={"f": ("f", [1.0, 2.0], {"units": "Hz"}), "dy": ("f", [100.0, 200.0], {"units": "mK"})},
+                      attrs={"units": "K", "enbw": 0.5, "navs": 4, "fs": 10.0, "description": "d"})
+    fs = lp.FrequencySeries.from_xarray(da)
+    assert fs.dy.tolist() == [0.1, 0.2] and fs.enbw == 0.5 and fs.navs == 4 and fs.fs == 10.0
+    assert fs.description == "d" and fs.name == "P" and fs.units == u.K
+    for f in ([1 + 5j, 2 + 7j], np.array(["2020-01-01", "2020-01-02"], dtype="datetime64[ns]")):
+        with pytest.raises(ShapeError, match="frequency coordinate"):
+            lp.FrequencySeries.from_xarray(xr.DataArray([1.0, 2.0], dims="f", coords={"f": ("f", f, {"units": "Hz"})}))
+    hz = {"f": ("f", [1.0, 2.0], {"units": "Hz"})}
+    with pytest.raises(ShapeError, match="navs"):
+        lp.FrequencySeries.from_xarray(xr.DataArray([1.0, 2.0], dims="f", coords=hz, attrs={"navs": 2.5}))
+    with pytest.raises(ShapeError, match="DataArray"):
+        lp.FrequencySeries.from_xarray(xr.Dataset({"a": ("f", [1.0, 2.0])}))

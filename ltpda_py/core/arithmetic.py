@@ -137,8 +137,9 @@ def _template(ops: list[_Operand]) -> Any:
                              "simultaneous, so they are not combined sample by sample")
         if isinstance(first, FrequencySeries) and not np.array_equal(other.f, first.f):
             raise ShapeError(f"frequency axes differ between {first.name!r} and {other.name!r}")
-        if isinstance(first, XYData) and not np.array_equal(other.x, first.x):
-            raise ShapeError(f"x axes differ between {first.name!r} and {other.name!r}")
+        if isinstance(first, XYData) and (not np.array_equal(other.x, first.x) or other.xunits != first.xunits):
+            raise ShapeError(f"x axes differ between {first.name!r} (x in [{unit_str(first.xunits) or '1'}]) and "
+                             f"{other.name!r} (x in [{unit_str(other.xunits) or '1'}])")
     n = len(first)
     for o in ops:
         if o.ao is None and o.y.ndim > 0 and o.y.shape not in ((n,), (1,)):
@@ -348,6 +349,8 @@ def _same_axis(first: Any, other: Any) -> bool:
         return ea is None or eb is None or ea == eb
     if type(first) is FrequencySeries:
         return first._f is other._f or bool(np.array_equal(first._f, other._f))
+    if first._xunits is not other._xunits and first._xunits != other._xunits:
+        return False
     return first._x is other._x or bool(np.array_equal(first._x, other._x))
 
 

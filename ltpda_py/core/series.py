@@ -327,14 +327,31 @@ class FrequencySeries(Series):
         """A FrequencySeries (literal leaf) from a 1-D DataArray with a frequency coordinate.
 
         The coordinate's ``units`` must be a frequency (converted to Hz); ``units=`` converts
-        the data from their ``units`` attribute (incompatible units are refused).
+        the data from their ``units`` attribute (incompatible units are refused). A ``dy``
+        coordinate along the frequency axis is the uncertainty (in the data's units, or its
+        own ``units``); the attributes ``enbw`` (Hz), ``navs``, ``fs`` (Hz) and
+        ``description`` are read as the constructor's arguments (and validated by it).
         """
-        from .xarray_interop import data_units, frequency_axis
+        from .xarray_interop import data_units, frequency_axis, refuse_packed
 
-        if da.ndim != 1:
-            raise ShapeError(f"da: expected a 1-D DataArray, got dims {da.dims}")
-        values, unit_text = data_units(dict(da.attrs), np.asarray(da.values), units)
-        return cls(frequency_axis(da), values, units=unit_text, name=name if name is not None else (da.name or ""))
+        if getattr(da, "ndim", None) != 1 or not hasattr(da, "coords"):
+            raise ShapeError(f"da: expected a 1-D xarray DataArray, got {type(da).__name__}")
+        attrs = dict(da.attrs)
+        values, unit_text = data_units(attrs, np.asarray(da.values), units)
+        dy = None
+        if "dy" in da.coords and da.coords["dy"].dims == da.dims:
+            dyc = da.coords["dy"]
+            refuse_packed(dyc.attrs, "da: the uncertainty dy")
+            dy, _ = data_units({"units": dyc.attrs.get("units", attrs.get("units"))}, np.asarray(dyc.values),
+                               unit_text)
+        if name is None:
+            if da.name is not None and not isinstance(da.name, str):
+                raise ShapeError(f"da: the DataArray's name {da.name!r} is not a string; pass name=")
+            name = da.name or ""
+        description = attrs.get("description")
+        return cls(frequency_axis(da), values, units=unit_text, dy=dy, enbw=attrs.get("enbw"),
+                   navs=attrs.get("navs"), fs=attrs.get("fs"), name=name,
+                   description=description if isinstance(description, str) else "")
 
 
 def _check_axis(x: np.ndarray, argument: str, *, nonneg: bool) -> None:

@@ -133,6 +133,29 @@ def _coord_units(coord: Any) -> str | None:
     return None
 
 
+#: CF calendars on which an ISO 8601 date names the same instant (for "standard" and
+#: "gregorian" only from 1582-10-15 on; before it they are Julian)
+_ISO_CALENDARS = ("proleptic_gregorian", "standard", "gregorian")
+_REFORM_NS = -12219292800 * 10**9  # 1582-10-15T00:00:00Z
+
+
+def _check_calendar(coord: Any, epoch: str | None) -> None:
+    """ShapeError unless the coordinate's CF ``calendar`` reads dates as ISO 8601 does."""
+    calendar = None
+    for source in (coord.attrs, getattr(coord, "encoding", {})):
+        if isinstance(source.get("calendar"), str):
+            calendar = source["calendar"].strip().lower()
+            break
+    if calendar is None or calendar == "proleptic_gregorian":
+        return
+    if calendar not in _ISO_CALENDARS:
+        raise ShapeError(f"da: the time coordinate's calendar is {calendar!r}; only ISO 8601 (proleptic "
+                         "Gregorian) dates are read, decode the times with xarray (use_cftime) and convert them")
+    if epoch is not None and epoch_ns(epoch) < _REFORM_NS:
+        raise ShapeError(f"da: the time coordinate's calendar {calendar!r} is Julian before 1582-10-15, and its "
+                         f"reference {epoch} is earlier: that date is not the ISO 8601 date of the same name")
+
+
 def _numeric_axis(t: np.ndarray, units: str | None, attrs: dict[str, Any]) -> dict[str, Any]:
     epoch = None
     if units is not None:
@@ -213,6 +236,7 @@ def timeseries_fields(obj: Any, units: Any = None, name: str | None = None) -> d
             axis = _datetime_axis(values, coord, attrs)
         elif values.dtype.kind in "iuf":
             axis = _numeric_axis(values.astype(np.float64), _coord_units(coord), attrs)
+            _check_calendar(coord, axis["epoch"])
         else:
             raise ShapeError(f"da: the coordinate {dim!r} has dtype {values.dtype}, not a time")
     if axis is None:
@@ -254,7 +278,10 @@ def frequency_axis(da: Any) -> np.ndarray:
         factor = conversion_factor(parse_unit(units, "frequency coordinate units"), u.Hz)
     except UnitError:
         raise UnitError(f"da: the frequency coordinate's units {units!r} are not a frequency") from None
-    f = np.asarray(coord.values, dtype=np.float64)
+    raw = np.asarray(coord.values)
+    if raw.dtype.kind not in "iuf":
+        raise ShapeError(f"da: the frequency coordinate {dim!r} has dtype {raw.dtype}; expected real numbers")
+    f = raw.astype(np.float64)
     return f * factor if factor != 1.0 else f
 
 
