@@ -262,3 +262,33 @@ def test_frequency_series_from_xarray_reads_dy_and_metadata_and_refuses_non_real
         lp.FrequencySeries.from_xarray(xr.DataArray([1.0, 2.0], dims="f", coords=hz, attrs={"navs": 2.5}))
     with pytest.raises(ShapeError, match="DataArray"):
         lp.FrequencySeries.from_xarray(xr.Dataset({"a": ("f", [1.0, 2.0])}))
+
+
+# ------------------------------------------------ the library's own errors, naming the argument
+def test_inputs_that_crashed_with_raw_errors_get_the_librarys_own():
+    from astropy.time import Time
+
+    from ltpda_py.core.errors import LtpdaError
+
+    T = lp.TimeSeries([1.0, 2.0, 3.0], fs=1.0, name="T")
+
+    def on_axis(t):
+        return lambda: lp.TimeSeries.from_xarray(xr.DataArray(np.ones(len(t)), dims="time",
+                                                              coords={"time": ("time", t, {"units": "s"})}))
+
+    cases = {
+        "da: the time coordinate 'time' is not strictly increasing": on_axis([5.0, 5.0, 5.0]),
+        "is not strictly increasing": on_axis([2.0, 1.0]),
+        "NaN": on_axis([0.0, np.nan]),
+        "fs: ": lambda: lp.TimeSeries([1.0, 2.0], fs=10**400),
+        "t0": lambda: lp.TimeSeries([1.0, 2.0], fs=1.0, t0=np.timedelta64(5, "s")),
+        "epoch: ": lambda: lp.TimeSeries([1.0, 2.0], epoch=Time("2020-01-01T00:00:00", scale="local")),
+        "da: expected an xarray": lambda: lp.TimeSeries.from_xarray(np.array([1.0, 2.0])),
+        "path: ": lambda: lp.save(T, b"x.nc"),
+    }
+    for expect, make in cases.items():
+        with pytest.raises(LtpdaError, match=expect.replace("(", r"\(")):
+            make()
+    # and what is fine stays fine: a TAI epoch is converted to UTC (astropy: 37 s in 2020)
+    tai = lp.TimeSeries([1.0], epoch=Time("2020-01-01T00:00:00", scale="tai")).epoch
+    assert tai == canonical_epoch(Time("2020-01-01T00:00:00", scale="tai").utc.isot + "Z")

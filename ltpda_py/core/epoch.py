@@ -165,10 +165,13 @@ def canonical_epoch(value: Any, argument: str = "epoch") -> str:
             return _format(ns)
         except (OverflowError, ValueError) as exc:  # beyond the years 1-9999 of the canonical spelling
             raise _fail(argument, value, f"outside the years 1-9999 ({exc})") from None
-    if type(value).__name__ == "Time" and hasattr(value, "utc") and hasattr(value, "isscalar"):
+    if type(value).__name__ == "Time" and hasattr(value, "isscalar") and hasattr(value, "scale"):
         if not value.isscalar:
             raise _fail(argument, value, "expected a single time, not an array")
-        t = value.utc.copy()
+        try:
+            t = value.utc.copy()
+        except Exception as exc:  # astropy's scale errors ("local" has no UTC)
+            raise _fail(argument, value, f"its scale {value.scale!r} has no UTC equivalent ({exc})") from None
         t.precision = 9
         return _parse(t.isot, argument)[1]
     raise _fail(argument, value, f"{type(value).__name__} is not a date-time")

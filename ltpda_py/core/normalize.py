@@ -19,9 +19,14 @@ def units_arg(value: Any) -> str:
 
 
 def _float(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+    # np.timedelta64 is a numpy integer type, but its number depends on its unit: not a number here
+    if (isinstance(value, (bool, np.bool_, np.timedelta64, np.datetime64))
+            or not isinstance(value, (int, float, np.integer, np.floating))):
         raise ShapeError(f"expected a real number for {what}, got {value!r}")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:
+        raise ShapeError(f"{what}: {value!r} is too large for a float") from None
 
 
 def positive_float(argument: str):

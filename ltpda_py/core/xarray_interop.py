@@ -59,6 +59,8 @@ _SINCE = re.compile(r"^\s*(\w+)\s+since\s+(.+?)\s*$")
 
 def _select(obj: Any) -> tuple[Any, dict[str, Any], Any]:
     """The data variable, the merged attributes and the optional uncertainty variable."""
+    if not (hasattr(obj, "data_vars") or (hasattr(obj, "coords") and hasattr(obj, "dims"))):
+        raise ShapeError(f"da: expected an xarray DataArray or Dataset, got {type(obj).__name__}")
     if hasattr(obj, "data_vars"):  # a Dataset
         names = list(obj.data_vars)
         if "y" in names or "y_real" in names:
@@ -122,6 +124,14 @@ def _shortest(fs_est: float, residual: Any, tol: float) -> float | None:
                 return None
             return cand
     return None
+
+
+def _check_increasing(values: np.ndarray, dim: Any) -> None:
+    """ShapeError unless the time coordinate's values are finite and strictly increasing."""
+    if values.dtype.kind in "iuf" and not np.all(np.isfinite(values)):
+        raise ShapeError(f"da: the time coordinate {dim!r} contains NaN or inf")
+    if values.dtype.kind in "iufM" and values.size > 1 and not np.all(values[1:] > values[:-1]):
+        raise ShapeError(f"da: the time coordinate {dim!r} is not strictly increasing")
 
 
 def _coord_units(coord: Any) -> str | None:
@@ -232,6 +242,7 @@ def timeseries_fields(obj: Any, units: Any = None, name: str | None = None) -> d
     if dim in da.coords:
         coord = da.coords[dim]
         values = np.asarray(coord.values)
+        _check_increasing(values, dim)
         if values.dtype.kind == "M":
             axis = _datetime_axis(values, coord, attrs)
         elif values.dtype.kind in "iuf":

@@ -43,7 +43,7 @@ from astropy.units import UnitBase
 
 from ..core.canonical import blob_id, dumps
 from ..core.collection import Collection
-from ..core.errors import FileInUseError, LtpdaError, ShapeError, TamperError
+from ..core.errors import FileInUseError, LtpdaError, ShapeError, TamperError, UnsupportedError
 from ..core.history import Node, provenance_json
 from ..core.series import FrequencySeries, TimeSeries, XYData
 from ..core.units import parse_unit, unit_div, unit_mul, unit_str
@@ -63,6 +63,13 @@ _ROOT = ROOT
 # ------------------------------------------------------------------------------------------
 # save
 # ------------------------------------------------------------------------------------------
+def _as_path(path: Any) -> Path:
+    """``path`` as a Path; anything but a str or a str path-like is refused, naming ``path``."""
+    if isinstance(path, str) or (isinstance(path, os.PathLike) and isinstance(os.fspath(path), str)):
+        return Path(path)
+    raise UnsupportedError(f"path: expected a str or os.PathLike file name, got {type(path).__name__} {path!r}")
+
+
 def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = True) -> Path:
     """Save an analysis object (or a Collection) with its full history to a netCDF4 file.
 
@@ -92,7 +99,7 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = True) -> P
     """
     if not getattr(type(obj), "_ltpda_ao", False):
         raise TypeError(f"obj: expected an analysis object or Collection, got {type(obj).__name__}")
-    path = Path(path)
+    path = _as_path(path)
     target = resolve_target(path)
     if target.exists():
         if not overwrite:
@@ -457,7 +464,7 @@ def load(path: str | os.PathLike[str]) -> Any:
     """
     from ._read import read_file
 
-    return read_file(Path(path))
+    return read_file(_as_path(path))
 
 
 def read_blob(path: str | os.PathLike[str], blob: str) -> np.ndarray:
