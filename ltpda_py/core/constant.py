@@ -116,9 +116,9 @@ class Constant(AnalysisObject):
         """An :class:`xarray.DataArray` of the value."""
         import xarray as xr
 
-        from .units import unit_str
+        from .cf_units import unit_attrs
 
-        return xr.DataArray(np.array(self._value), name=self._name or None, attrs={"units": unit_str(self._units)})
+        return xr.DataArray(np.array(self._value), name=self._name or None, attrs=unit_attrs(self._units))
 
 
 @operation("Constant", 1, public_path="lp.Constant", normalize={"units": units_arg, "name": name_arg})

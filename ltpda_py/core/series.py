@@ -8,6 +8,7 @@ import astropy.units as u
 import numpy as np
 
 from .ao import AnalysisObject, as_data, as_uncertainty
+from .cf_units import unit_attrs
 from .epoch import epoch_arg
 from .errors import ShapeError
 from .fusion import Pending, materialize
@@ -175,11 +176,11 @@ class TimeSeries(Series):
         """
         import xarray as xr
 
-        units = unit_str(self._units)
+        units = unit_attrs(self._units)  # CF spelling in "units", astropy's exact string in "ltpda_units"
         coords: dict[str, Any] = {"time": ("time", self.t, {"units": "s", "standard_name": "time", "axis": "T"})}
         if self._dy is not None:
-            coords["dy"] = ("time", np.array(self._dy), {"units": units, "long_name": "standard uncertainty"})
-        attrs = {"units": units, "long_name": self._description or self._name, "fs": self._fs, "t0": self._t0}
+            coords["dy"] = ("time", np.array(self._dy), {**units, "long_name": "standard uncertainty"})
+        attrs = {**units, "long_name": self._description or self._name, "fs": self._fs, "t0": self._t0}
         if self._epoch is not None:
             attrs["epoch"] = self._epoch
         return xr.DataArray(np.array(self._y), dims=("time",), coords=coords, name=self._name or None, attrs=attrs)
@@ -320,7 +321,7 @@ class FrequencySeries(Series):
 
         return xr.DataArray(np.array(self._y), dims=("f",), coords={"f": ("f", np.array(self._f), {"units": "Hz"})},
                             name=self._name or None,
-                            attrs={"units": unit_str(self._units), "long_name": self._description or self._name})
+                            attrs={**unit_attrs(self._units), "long_name": self._description or self._name})
 
     @classmethod
     def from_xarray(cls, da: Any, *, units: str | None = None, name: str | None = None) -> FrequencySeries:
@@ -332,7 +333,7 @@ class FrequencySeries(Series):
         own ``units``); the attributes ``enbw`` (Hz), ``navs``, ``fs`` (Hz) and
         ``description`` are read as the constructor's arguments (and validated by it).
         """
-        from .xarray_interop import data_units, frequency_axis, refuse_packed
+        from .xarray_interop import data_units, exact_units, frequency_axis, refuse_packed
 
         if getattr(da, "ndim", None) != 1 or not hasattr(da, "coords"):
             raise ShapeError(f"da: expected a 1-D xarray DataArray, got {type(da).__name__}")
@@ -342,8 +343,8 @@ class FrequencySeries(Series):
         if "dy" in da.coords and da.coords["dy"].dims == da.dims:
             dyc = da.coords["dy"]
             refuse_packed(dyc.attrs, "da: the uncertainty dy")
-            dy, _ = data_units({"units": dyc.attrs.get("units", attrs.get("units"))}, np.asarray(dyc.values),
-                               unit_text)
+            own = dyc.attrs if ("units" in dyc.attrs or "ltpda_units" in dyc.attrs) else attrs
+            dy, _ = data_units({"units": exact_units(own)}, np.asarray(dyc.values), unit_text)
         if name is None:
             if da.name is not None and not isinstance(da.name, str):
                 raise ShapeError(f"da: the DataArray's name {da.name!r} is not a string; pass name=")
@@ -461,8 +462,8 @@ class XYData(Series):
         import xarray as xr
 
         return xr.DataArray(np.array(self._y), dims=("x",),
-                            coords={"x": ("x", np.array(self._x), {"units": unit_str(self._xunits)})},
-                            name=self._name or None, attrs={"units": unit_str(self._units)})
+                            coords={"x": ("x", np.array(self._x), unit_attrs(self._xunits))},
+                            name=self._name or None, attrs=unit_attrs(self._units))
 
 
 @operation("XYData", 1, public_path="lp.XYData",

@@ -39,10 +39,17 @@ from .epoch import canonical_epoch, datetime64_ns, epoch_from_ns, epoch_ns
 from .errors import ShapeError, UnitError
 from .units import conversion_factor, parse_unit
 
-__all__ = ["timeseries_fields", "data_units", "frequency_axis", "refuse_packed"]
+__all__ = ["timeseries_fields", "data_units", "exact_units", "frequency_axis", "refuse_packed"]
 
 #: CF attributes that make the stored numbers differ from the values (packing and masking)
 _PACKING = ("scale_factor", "add_offset", "_FillValue", "missing_value")
+
+
+def exact_units(attrs: Any) -> Any:
+    """The units of ``attrs``: astropy's exact string in ``ltpda_units`` (what ``to_xarray`` and
+    ``lp.save`` write beside the CF spelling in ``units``) when there, else ``units``."""
+    exact = attrs.get("ltpda_units")
+    return exact if isinstance(exact, str) else attrs.get("units")
 
 
 def refuse_packed(attrs: Any, what: str) -> None:
@@ -219,7 +226,7 @@ def _datetime_axis(values: np.ndarray, coord: Any, attrs: dict[str, Any]) -> dic
 def data_units(attrs: dict[str, Any], values: np.ndarray, units: Any) -> tuple[np.ndarray, Any]:
     """Values and units from the ``units`` attribute, converted to ``units=`` when given."""
     refuse_packed(attrs, "da")
-    stored = attrs.get("units")
+    stored = exact_units(attrs)
     if units is None:
         return values, stored if stored is not None else ""
     if stored is None or parse_unit(stored, "da.attrs['units']") == parse_unit(units):
@@ -264,7 +271,8 @@ def timeseries_fields(obj: Any, units: Any = None, name: str | None = None) -> d
     dy = None
     if dy_var is not None:
         refuse_packed(dy_var.attrs, "da: the uncertainty dy")
-        stored = dy_var.attrs.get("units", attrs.get("units"))
+        stored = exact_units(dy_var.attrs) if "units" in dy_var.attrs or "ltpda_units" in dy_var.attrs \
+            else exact_units(attrs)
         dy, _ = data_units({"units": stored}, np.asarray(dy_var.values), unit_text)
     the_name = name if name is not None else (da.name if isinstance(da.name, str) and da.name != "y"
                                               else attrs.get("name", "") or "")

@@ -89,3 +89,31 @@ def test_an_early_epoch_is_on_the_iso_calendar_in_the_cf_coordinate(tmp_path):
         first = ds.time.values[0]
     assert first == cftime.DatetimeProlepticGregorian(1500, 3, 1)
     assert ds.time.encoding.get("calendar") == "proleptic_gregorian"
+
+
+@pytest.mark.parametrize("units", ["m / (Hz(1/2) s2)", "ct", "Jy", "mK", ""])
+def test_to_xarray_writes_the_cf_spelling_and_reads_back_the_exact_units(units):
+    """``to_xarray`` wrote astropy's text into ``units``, which UDUNITS tools misread
+    (``m / (Hz(1/2) s2)`` as ``0.5 m.s-1``, ``ct`` as carats). Oracle: cf_units (UDUNITS-2)
+    reads the CF spelling as the same unit or refuses it; never a different unit."""
+    from ltpda_py.core.cf_units import cf_units_string
+
+    T = lp.TimeSeries([1.0, 2.0], fs=1.0, units=units, name="T", dy=[0.1, 0.1])
+    unit = T.units
+    for attrs in (T.to_xarray().attrs, T.to_xarray().coords["dy"].attrs,
+                  lp.FrequencySeries([1.0], [1.0], units=units).to_xarray().attrs,
+                  lp.Constant(1.0, units=units).to_xarray().attrs,
+                  lp.XYData([1.0], [1.0], xunits=units).to_xarray().coords["x"].attrs):
+        assert attrs["units"] == cf_units_string(unit) and attrs["ltpda_units"] == (str(unit) if units else "")
+    back = lp.TimeSeries.from_xarray(T.to_xarray())
+    assert back.units == unit and back.dy.tolist() == [0.1, 0.1]
+    assert lp.FrequencySeries.from_xarray(lp.FrequencySeries([1.0], [1.0], units=units).to_xarray()).units == unit
+    cf_units = pytest.importorskip("cf_units")
+    written = T.to_xarray().attrs["units"]
+    try:
+        parsed = cf_units.Unit(written)
+    except ValueError:
+        return  # refused (a rational power, an astropy-only unit): never misread
+    assert not written.startswith("astropy:"), f"UDUNITS accepted {written!r}"
+    si = (1.0 * unit).decompose()  # astropy's value of one unit in SI base units
+    assert parsed.convert(1.0, cf_units.Unit(cf_units_string(si.unit))) == pytest.approx(si.value, rel=1e-12)
