@@ -292,3 +292,31 @@ def test_inputs_that_crashed_with_raw_errors_get_the_librarys_own():
     # and what is fine stays fine: a TAI epoch is converted to UTC (astropy: 37 s in 2020)
     tai = lp.TimeSeries([1.0], epoch=Time("2020-01-01T00:00:00", scale="tai")).epoch
     assert tai == canonical_epoch(Time("2020-01-01T00:00:00", scale="tai").utc.isot + "Z")
+
+
+def test_names_are_kept_or_refused_not_dropped():
+    da = xr.DataArray([1.0, 2.0], dims="time", coords={"time": ("time", [0.0, 1.0], {"units": "s"})}, name=5)
+    with pytest.raises(ShapeError, match="name 5 is not a string"):
+        lp.TimeSeries.from_xarray(da)
+    assert lp.TimeSeries.from_xarray(da, name="given").name == "given"
+    gt = pytest.importorskip("gwpy.timeseries")
+    g = gt.TimeSeries([1.0, 2.0, 3.0], sample_rate=1.0, t0=0, channel="L1:Y")
+    assert lp.TimeSeries(g).name == "L1:Y"  # GWpy's own name for it: the channel
+    with pytest.raises(ShapeError, match="value: a GWpy series"):
+        lp.Constant(g)
+
+
+@pytest.mark.parametrize("units, values, fs", [("milliseconds since 2020-01-01", [0.0, 250.0, 500.0], 4.0),
+                                               ("hours since 2020-01-01", [0.0, 1.0, 2.0], None),
+                                               ("msec", [0.0, 100.0, 200.0], 10.0)])
+def test_cf_time_units_other_than_seconds_are_read(units, values, fs):
+    """Oracle: the same axis spelt in seconds."""
+    def axis(u_, v):
+        return xr.DataArray(np.ones(3), dims="time", coords={"time": ("time", v, {"units": u_})})
+    ts = lp.TimeSeries.from_xarray(axis(units, values))
+    factor = {"milliseconds": 1e-3, "hours": 3600.0, "msec": 1e-3}[units.split()[0]]
+    ref = lp.TimeSeries.from_xarray(axis(units.replace(units.split()[0], "seconds") if "since" in units else "s",
+                                         [v * factor for v in values]))
+    assert ts.fs == ref.fs and ts.t0 == ref.t0 and ts.epoch == ref.epoch
+    if fs is not None:
+        assert ts.fs == fs

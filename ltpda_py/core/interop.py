@@ -116,6 +116,9 @@ def _gwpy_axis(y: Any, given: dict[str, Any]) -> dict[str, Any]:
     epoch = canonical_epoch(Time(whole, format="gps"), "y.t0")
     out = {"fs": fs, "t0": gps - whole, "epoch": epoch}
     name = getattr(y, "name", None)
+    if name is None:  # GWpy names a series after its channel when it has one
+        channel = getattr(y, "channel", None)
+        name = getattr(channel, "name", None) if channel is not None else None
     if "name" not in given and name is not None:
         out["name"] = str(name)
     return out
@@ -163,6 +166,9 @@ def _xydata(a: dict[str, Any]) -> None:
 
 
 def _constant(a: dict[str, Any]) -> None:
+    if is_gwpy_series(a.get("value")):
+        raise ShapeError("value: a GWpy series carries a time or frequency axis, which a Constant would drop; "
+                         "use lp.TimeSeries(series) (or pass series.value with units)")
     if isinstance(a.get("value"), u.Quantity):
         a["value"], a["units"] = _data(a["value"], a.get("units"), "value", "units")
     if "dy" in a:

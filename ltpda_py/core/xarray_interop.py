@@ -173,6 +173,15 @@ def _check_calendar(coord: Any, epoch: str | None) -> None:
                          f"reference {epoch} is earlier: that date is not the ISO 8601 date of the same name")
 
 
+#: the UDUNITS-2 spellings of time units that CF ("<unit> since <date>") uses, as astropy's
+_CF_TIME_UNITS = {name: unit for unit, names in {
+    "s": ("seconds", "second", "secs", "sec", "s"), "min": ("minutes", "minute", "mins", "min"),
+    "h": ("hours", "hour", "hrs", "hr", "h"), "d": ("days", "day", "d"),
+    "ms": ("milliseconds", "millisecond", "msecs", "msec", "ms"),
+    "us": ("microseconds", "microsecond", "usecs", "usec", "us"),
+}.items() for name in names}
+
+
 def _numeric_axis(t: np.ndarray, units: str | None, attrs: dict[str, Any]) -> dict[str, Any]:
     epoch = None
     if units is not None:
@@ -180,9 +189,10 @@ def _numeric_axis(t: np.ndarray, units: str | None, attrs: dict[str, Any]) -> di
         unit_text = m.group(1) if m else units
         if m:
             epoch = canonical_epoch(m.group(2), "da time coordinate units")
+        unit_text = _CF_TIME_UNITS.get(unit_text.strip().lower(), unit_text.replace("seconds", "s")
+                                       .replace("second", "s"))
         try:
-            factor = conversion_factor(parse_unit(unit_text.replace("seconds", "s").replace("second", "s"),
-                                                  "time coordinate units"), u.s)
+            factor = conversion_factor(parse_unit(unit_text, "time coordinate units"), u.s)
         except UnitError:
             raise UnitError(f"da: the time coordinate's units {units!r} are not a time") from None
         t = t * factor if factor != 1.0 else t
@@ -274,6 +284,8 @@ def timeseries_fields(obj: Any, units: Any = None, name: str | None = None) -> d
         stored = exact_units(dy_var.attrs) if "units" in dy_var.attrs or "ltpda_units" in dy_var.attrs \
             else exact_units(attrs)
         dy, _ = data_units({"units": stored}, np.asarray(dy_var.values), unit_text)
+    if name is None and da.name is not None and not isinstance(da.name, str):
+        raise ShapeError(f"da: the DataArray's name {da.name!r} is not a string; pass name=")
     the_name = name if name is not None else (da.name if isinstance(da.name, str) and da.name != "y"
                                               else attrs.get("name", "") or "")
     description = attrs.get("description")
