@@ -47,11 +47,15 @@ class SparseImage(io.RawIOBase):
     the large arrays, only allocates their space; reading back an unwritten byte gives zero.
     """
 
+    #: page size of the read index: reads cost O(bytes read / page), not O(pieces written)
+    PAGE = 4096
+
     def __init__(self) -> None:
         super().__init__()
         self._pos = 0
         self.size = 0
-        self.pieces: list[tuple[int, bytes]] = []
+        self.pieces: list[tuple[int, bytes]] = []  # in write order: what segments() lays out
+        self._pages: dict[int, bytearray] = {}  # the same bytes by page, for reads
 
     def readable(self) -> bool:
         return True
@@ -73,25 +77,41 @@ class SparseImage(io.RawIOBase):
     def write(self, data: Any) -> int:
         chunk = bytes(data)
         self.pieces.append((self._pos, chunk))
+        page, pos, done = self.PAGE, self._pos, 0
+        while done < len(chunk):  # later writes overwrite earlier ones, as in a file
+            k, off = divmod(pos + done, page)
+            take = min(page - off, len(chunk) - done)
+            buf = self._pages.get(k)
+            if buf is None:
+                buf = self._pages[k] = bytearray(page)
+            buf[off : off + take] = chunk[done : done + take]
+            done += take
         self._pos += len(chunk)
-        self.size = max(self.size, self._pos)
+        if chunk:  # as a file: an empty write past the end does not extend it
+            self.size = max(self.size, self._pos)
         return len(chunk)
 
     def readinto(self, buffer: Any) -> int:
         view = memoryview(buffer).cast("B")
         n = max(0, min(view.nbytes, self.size - self._pos))
-        out = bytearray(n)
-        for start, chunk in self.pieces:  # later pieces overwrite earlier ones, as in a file
-            lo, hi = max(start, self._pos), min(start + len(chunk), self._pos + n)
-            if lo < hi:
-                out[lo - self._pos : hi - self._pos] = chunk[lo - start : hi - start]
-        view[:n] = out
+        page, done = self.PAGE, 0
+        while done < n:  # unwritten bytes read as zero
+            k, off = divmod(self._pos + done, page)
+            take = min(page - off, n - done)
+            buf = self._pages.get(k)
+            view[done : done + take] = buf[off : off + take] if buf is not None else bytes(take)
+            done += take
         self._pos += n
         return n
 
     def truncate(self, size: int | None = None) -> int:
         self.size = self._pos if size is None else int(size)
         self.pieces = [(s, c[: max(0, self.size - s)]) for s, c in self.pieces if s < self.size]
+        page = self.PAGE
+        last, cut = divmod(self.size, page)
+        self._pages = {k: b for k, b in self._pages.items() if k <= last}
+        if last in self._pages:
+            self._pages[last][cut:] = bytes(page - cut)
         return self.size
 
     def flush(self) -> None:

@@ -211,6 +211,34 @@ def test_sparse_image_reads_back_what_was_written_and_zeros_elsewhere():
     assert img.read(100) == bytes(10) + b"abX"
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["write", "read", "shrink"]), st.integers(0, 3 * SparseImage.PAGE),
+                          st.integers(0, 2 * SparseImage.PAGE)), max_size=40))
+def test_sparse_image_behaves_as_a_file_across_pages(ops):
+    """Oracle: io.BytesIO, a real file object (truncates only shrink: BytesIO does not extend).
+    The image reads through its page index (reads were a scan of every write: saving a
+    Collection of n members took O(n²), 30 s for 1000 one-sample members)."""
+    import io
+
+    img, ref = SparseImage(), io.BytesIO()
+    for op, off, n in ops:
+        for f in (img, ref):
+            f.seek(off)
+        if op == "write":
+            data = bytes((off + i) % 251 for i in range(n))
+            assert img.write(data) == ref.write(data)
+        elif op == "read":
+            assert img.read(n) == ref.read(n)
+        else:
+            size = min(off, img.size)
+            for f in (img, ref):
+                f.seek(size)
+                f.truncate()
+    for f in (img, ref):
+        f.seek(0)
+    assert img.read() == ref.read() and img.size == len(ref.getvalue())
+
+
 def test_checksums_are_remembered_only_for_arrays_nobody_can_write():
     pytest.importorskip("blake3")
     ts = lp.TimeSeries(np.arange(50.0), fs=1.0, name="c")
