@@ -80,8 +80,11 @@ def to_gwpy(obj: TimeSeries | FrequencySeries) -> Any:
     Raises
     ------
     ShapeError
-        For a FrequencySeries whose frequencies are not evenly spaced (GWpy needs ``f0, df``;
-        use ``to_pandas`` or ``to_xarray`` for LPSD estimates).
+        For a FrequencySeries whose frequencies are not evenly spaced: GWpy holds the axis as
+        ``f0, df`` and rebuilds ``f0 + k·df``, which must match the frequencies to within a few
+        units of their rounding (4 ε max|f|), else the series is refused (use ``to_pandas``
+        or ``to_xarray`` for LPSD estimates). The start time of a TimeSeries becomes GWpy's
+        float64 GPS ``t0``: about 0.2 µs of resolution at present-day GPS times.
     LtpdaError
         If GWpy is not installed (``pip install ltpda_py[gwpy]``).
     """
@@ -95,15 +98,17 @@ def to_gwpy(obj: TimeSeries | FrequencySeries) -> Any:
                                           unit=obj.units, name=obj.name or None)
     if isinstance(obj, FrequencySeries):
         f = np.asarray(obj.f)
-        if f.size > 1:
-            df = (f[-1] - f[0]) / (f.size - 1)
-            if not np.allclose(np.diff(f), df, rtol=1e-9, atol=0):
-                raise ShapeError("obj: GWpy FrequencySeries needs evenly spaced frequencies; these are not "
-                                 "(use to_pandas() or to_xarray())")
-        else:
-            df = 1.0
-        return gwpy.frequencyseries.FrequencySeries(np.array(obj.y), f0=float(f[0]) if f.size else 0.0, df=df,
-                                                    unit=obj.units, name=obj.name or None)
+        f0 = float(f[0]) if f.size else 0.0
+        df = (float(f[-1]) - f0) / (f.size - 1) if f.size > 1 else 1.0
+        out = gwpy.frequencyseries.FrequencySeries(np.array(obj.y), f0=f0, df=df, unit=obj.units,
+                                                   name=obj.name or None)
+        rebuilt = np.asarray(out.frequencies.value)  # GWpy's axis: f0 + k * df
+        worst = float(np.max(np.abs(rebuilt - f))) if f.size else 0.0
+        if worst > 4 * np.finfo(float).eps * float(np.max(np.abs(f))):  # more than the rounding of f
+            raise ShapeError(f"obj: the frequencies are not evenly spaced to their rounding: GWpy rebuilds them as "
+                             f"f0 + k*df, which differs from these by up to {worst:.3g} Hz; use to_pandas() or "
+                             "to_xarray(), which keep them exactly")
+        return out
     raise ShapeError(f"obj: expected a TimeSeries or FrequencySeries, got {type(obj).__name__}")
 
 

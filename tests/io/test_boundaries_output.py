@@ -117,3 +117,15 @@ def test_to_xarray_writes_the_cf_spelling_and_reads_back_the_exact_units(units):
     assert not written.startswith("astropy:"), f"UDUNITS accepted {written!r}"
     si = (1.0 * unit).decompose()  # astropy's value of one unit in SI base units
     assert parsed.convert(1.0, cf_units.Unit(cf_units_string(si.unit))) == pytest.approx(si.value, rel=1e-12)
+
+
+def test_to_gwpy_frequency_axes_are_rebuilt_to_their_rounding_or_refused():
+    """The old check allowed 1e-9 relative per step, so GWpy's rebuilt axis could differ by
+    far more than rounding. Oracle: GWpy's own ``frequencies``."""
+    pytest.importorskip("gwpy.frequencyseries")
+    ts = lp.TimeSeries(np.random.default_rng(0).standard_normal(4096), fs=10.0)
+    for fs in (ts.psd(), ts.psd(nfft=1000), lp.FrequencySeries([0.1, 0.2, 0.3], [1.0, 1.0, 1.0])):
+        rebuilt = fs.to_gwpy().frequencies.value
+        assert np.max(np.abs(rebuilt - fs.f)) <= 4 * np.finfo(float).eps * np.max(fs.f)
+    with pytest.raises(lp.ShapeError, match="not evenly spaced"):
+        lp.FrequencySeries([1.0, 2.0, 3.0 + 1e-10], [1.0, 1.0, 1.0]).to_gwpy()  # 5e-11 Hz off: was accepted
