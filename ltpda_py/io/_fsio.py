@@ -8,7 +8,9 @@ would leave it in a state that crashes the process at its next garbage collectio
 previous file stays as it was.
 
 * Permissions: the new file gets ``0o666 & ~umask``, like any file a program creates.
-* Symlinks: saving to a symlink writes through to the file it points to (the link stays).
+* Symlinks: saving to a symlink writes through to the file it points to (the link stays); a
+  link chain that loops is refused.
+* Folders: missing parent folders of the target are created (as ``mkdir -p``).
 * Stale temporaries: a write killed mid-way leaves its temporary file behind. The next save to
   the same target removes such files: only names of exactly that pattern for that target,
   only regular files, and only those no live writer holds (each writer keeps an exclusive
@@ -41,9 +43,17 @@ __all__ = ["resolve_target", "atomic_file", "write_atomic", "stale_temporaries",
 
 
 def resolve_target(path: Path) -> Path:
-    """The file a save to ``path`` replaces: ``path`` itself, or the end of its symlink chain."""
+    """The file a save to ``path`` replaces: ``path`` itself, or the end of its symlink chain
+    (which may not exist yet). A chain that loops is refused: there is no file to write
+    through to, and replacing the link would break the promise that a link stays a link."""
     if path.is_symlink():
-        return Path(os.path.realpath(path))
+        try:
+            return Path(os.path.realpath(path, strict=True))
+        except FileNotFoundError:  # a dangling link: the save creates the file it points to
+            return Path(os.path.realpath(path))
+        except OSError as exc:  # ELOOP
+            raise FileWriteError(f"path: {path} is a symbolic link that does not resolve to a file "
+                                 f"({exc.strerror or exc})") from None
     return path
 
 

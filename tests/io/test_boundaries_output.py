@@ -129,3 +129,18 @@ def test_to_gwpy_frequency_axes_are_rebuilt_to_their_rounding_or_refused():
         assert np.max(np.abs(rebuilt - fs.f)) <= 4 * np.finfo(float).eps * np.max(fs.f)
     with pytest.raises(lp.ShapeError, match="not evenly spaced"):
         lp.FrequencySeries([1.0, 2.0, 3.0 + 1e-10], [1.0, 1.0, 1.0]).to_gwpy()  # 5e-11 Hz off: was accepted
+
+
+def test_a_symlink_loop_is_refused_and_stays_a_link(tmp_path, monkeypatch):
+    import os
+
+    monkeypatch.chdir(tmp_path)
+    os.symlink("loopB", "loopA")
+    os.symlink("loopA", "loopB")
+    T = lp.TimeSeries([1.0, 2.0], fs=1.0, name="T")
+    with pytest.raises(lp.core.errors.FileWriteError, match="path: loopA is a symbolic link"):
+        lp.save(T, "loopA")
+    assert os.path.islink("loopA") and os.path.islink("loopB")
+    os.symlink("target.nc", "dangling")  # a dangling link still writes through, creating its target
+    lp.save(T, "dangling")
+    assert os.path.islink("dangling") and lp.load("target.nc").y.tobytes() == T.y.tobytes()
