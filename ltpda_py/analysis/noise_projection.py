@@ -1,8 +1,14 @@
 """Noise projection: output PSDs of a state-space model from input noise PSDs (LTPDA
 ``ssm/psd`` and ``ssm/cpsd``).
 
-For inputs with cross-spectral matrix :math:`S_u(f)`, :math:`[S_u]_{ab} =
-\\langle \\overline{U_a} U_b \\rangle` (the convention of :func:`ltpda_py.dsp.spectral.cpsd`),
+Version 2 (the default) takes and returns cross spectra in the convention of
+:func:`ltpda_py.dsp.spectral.cpsd` version 2 and LTPDA, :math:`[S]_{ab} = \\langle U_a
+\\overline{U_b} \\rangle`, so ``cpsd(a, b)`` goes straight in and ``"y,z"`` is what ``cpsd(y, z)``
+of the simulated outputs estimates. Version 1 (kept so that its histories replay) used
+:math:`\\langle \\overline{U_a} U_b \\rangle`, the convention of ``cpsd`` version 1 and
+scipy; given version 2's ``cpsd`` it gave wrong PSDs (the conjugated cross terms).
+Internally (both versions) with
+:math:`[S_u]_{ab} = \\langle \\overline{U_a} U_b \\rangle`,
 and the model's frequency response :math:`H(f)` (outputs × inputs; continuous
 :math:`\\sigma = 2\\pi i f`, discrete :math:`\\sigma = e^{2\\pi i f\\,dt}`), the outputs have
 
@@ -79,7 +85,7 @@ def _spectrum(spec: Any, want: u.UnitBase, f: np.ndarray | None, argument: str, 
     return y * factor
 
 
-@operation("analysis.noise_projection", 1, public_path="lp.analysis.estimators.noise_projection",
+@operation("analysis.noise_projection", 2, public_path="lp.analysis.estimators.noise_projection",
            multi_output=True, normalize={"name": name_arg})
 def noise_projection(model: StateSpaceModel, inputs: Any, cross: Any = None, outputs: list[str] | None = None,
                      output_cross: bool = False, name: str = "") -> Collection:
@@ -93,9 +99,9 @@ def noise_projection(model: StateSpaceModel, inputs: Any, cross: Any = None, out
         ``{input port: one-sided PSD}``, each a real FrequencySeries in (port unit)²/Hz (or
         convertible), all on one frequency grid (Hz). Ports not given carry no noise.
     cross : dict, optional
-        ``{"a,b": CPSD}``: complex cross spectra ``⟨conj(U_a) U_b⟩`` in
-        [a][b]/Hz between two given inputs (``"b,a"`` is the conjugate and must not be given
-        too). Pairs not given are uncorrelated.
+        ``{"a,b": CPSD}``: complex cross spectra ``⟨U_a conj(U_b)⟩`` in [a][b]/Hz between
+        two given inputs, the convention of ``lp.dsp.spectral.cpsd(a, b)`` (and LTPDA's);
+        ``"b,a"`` is the conjugate and must not be given too. Pairs not given are uncorrelated.
     outputs : list of str, optional
         Output ports to project (default all).
     output_cross : bool
@@ -107,7 +113,8 @@ def noise_projection(model: StateSpaceModel, inputs: Any, cross: Any = None, out
     -------
     Collection
         One real FrequencySeries per output, named by the port, in (output unit)²/Hz; with
-        ``output_cross`` also complex ``"<o1>,<o2>"`` for each pair of outputs.
+        ``output_cross`` also complex ``"<o1>,<o2>"`` (``⟨Y_o1 conj(Y_o2)⟩``, what ``cpsd`` of
+        the two outputs estimates) for each pair of outputs.
 
     Raises
     ------
@@ -119,6 +126,22 @@ def noise_projection(model: StateSpaceModel, inputs: Any, cross: Any = None, out
         Different frequency grids, negative or non-finite PSDs, a cross spectrum for an input
         without a PSD, a cross-spectral matrix that is not positive semi-definite.
     """
+    return _project(model, inputs, cross, outputs, output_cross, name, ltpda_convention=True)
+
+
+@operation("analysis.noise_projection", 1, public_path="lp.analysis.estimators.noise_projection_v1",
+           multi_output=True, normalize={"name": name_arg})
+def noise_projection_v1(model: StateSpaceModel, inputs: Any, cross: Any = None, outputs: list[str] | None = None,
+                        output_cross: bool = False, name: str = "") -> Collection:
+    """Version 1 of :func:`noise_projection` (replay only): cross spectra ``⟨conj(U_a) U_b⟩``,
+    the convention of ``cpsd`` version 1 and scipy, in and out."""
+    return _project(model, inputs, cross, outputs, output_cross, name, ltpda_convention=False)
+
+
+def _project(model, inputs, cross, outputs, output_cross, name, *, ltpda_convention):
+    """Both versions; internally ``[S_u]_ab = ⟨conj(U_a) U_b⟩``. With ``ltpda_convention`` the
+    given cross spectra and the returned output cross spectra are conjugated (exactly: a
+    sign flip of the imaginary part), so they are ``⟨U_a conj(U_b)⟩``."""
     if not isinstance(model, StateSpaceModel):
         raise TypeError(f"model: expected a StateSpaceModel, got {type(model).__name__}")
     pairs = _pairs(inputs, "inputs")
@@ -149,6 +172,8 @@ def noise_projection(model: StateSpaceModel, inputs: Any, cross: Any = None, out
             raise ShapeError(f"cross[{key!r}]: the pair is given twice")
         want = unit_div(unit_mul(model.input_units[a], model.input_units[b]), _HZ)
         y = _spectrum(spec, want, f, f"cross[{key!r}]", real=False)
+        if ltpda_convention:
+            y = np.conj(y)
         su[:, a, b] = y
         su[:, b, a] = np.conj(y)
     if len(given) > 1:
@@ -184,7 +209,9 @@ def noise_projection(model: StateSpaceModel, inputs: Any, cross: Any = None, out
             for b in range(a + 1, len(oi)):
                 key = f"{outs[a]},{outs[b]}"
                 units = unit_div(unit_mul(model.output_units[oi[a]], model.output_units[oi[b]]), _HZ)
+                y = np.conj(sy[:, a, b]) if ltpda_convention else sy[:, a, b]
+                what = f"{outs[a]} conj({outs[b]})" if ltpda_convention else f"conj({outs[a]}) {outs[b]}"
                 members[key] = FrequencySeries._make(
-                    f=ff, y=frozen(np.ascontiguousarray(sy[:, a, b])), dy=None, units=units, enbw=None, navs=None,
-                    fs=fs, name=key, description=f"projected cross spectrum conj({outs[a]}) {outs[b]}")
+                    f=ff, y=frozen(np.ascontiguousarray(y)), dy=None, units=units, enbw=None, navs=None,
+                    fs=fs, name=key, description=f"projected cross spectrum {what}")
     return make_collection(members, name=name or f"noise_projection({model.name})")

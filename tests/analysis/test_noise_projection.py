@@ -115,3 +115,35 @@ def test_bad_input() -> None:
         noise_projection(_lowpass(), {"P": s}, outputs=["X"])
     with pytest.raises(ShapeError, match="list of output names"):
         noise_projection(_lowpass(), {"P": s}, outputs="T")
+
+
+def test_complex_cross_spectra_from_cpsd_go_straight_in_and_out() -> None:
+    """Version 2 takes ``cpsd(a, b)`` as it comes (⟨A conj(B)⟩, LTPDA's convention) and its
+    ``"y,z"`` is what ``cpsd(y, z)`` of the simulated outputs estimates. Oracle: simulation of
+    the model with b = a delayed by 3 samples (a complex cross spectrum) and Welch on the
+    outputs. Version 1 read the cross spectrum conjugated: PSD errors of 95 % (median)."""
+    from ltpda_py.analysis.estimators import noise_projection_v1
+    from ltpda_py.dsp.spectral import cpsd, psd
+
+    rng = np.random.default_rng(5)
+    w = rng.normal(size=200_003)
+    a = lp.TimeSeries(w[3:], fs=1.0, units="N", name="a")
+    b = lp.TimeSeries(w[:-3], fs=1.0, units="N", name="b")  # a delayed by 3 samples
+    m = lp.StateSpaceModel([[0.5]], [[0.0, 1.0]], [[1.0], [1.0]], [[1.0, 0.0], [0.0, 2.0]], dt=1.0,
+                           inputs=["a", "b"], outputs=["y", "z"], states=["x"], input_units="N",
+                           output_units="m", state_units="m", name="mix")
+    out = m.simulate({"a": a, "b": b})
+    kw = {"nfft": 1000, "window": "hanning"}
+    spectra = {"a": psd(a, **kw), "b": psd(b, **kw)}
+    cross = {"a,b": cpsd(a, b, **kw)}
+    proj = noise_projection(m, spectra, cross=cross, output_cross=True)
+    for o in ("y", "z"):
+        est = psd(out[o], **kw).y
+        assert np.median(np.abs(proj[o].y / est - 1)) < 0.02
+    est_yz = cpsd(out["y"], out["z"], **kw).y
+    assert np.median(np.abs(proj["y,z"].y - est_yz) / np.abs(est_yz)) < 0.02
+    # version 1 (replay only) is the conjugate convention: given cpsd's output it is wrong
+    old = noise_projection_v1(m, spectra, cross=cross)
+    assert np.median(np.abs(old["y"].y / psd(out["y"], **kw).y - 1)) > 0.2
+    assert lp.replay(proj["y"]).y.tobytes() == proj["y"].y.tobytes()
+    assert lp.replay(old["y"]).y.tobytes() == old["y"].y.tobytes()
