@@ -23,6 +23,7 @@ from ..core.errors import ShapeError
 from ..core.registry import operation
 from ..core.series import TimeSeries, XYData
 from ..core.units import DIMENSIONLESS, unit_mul
+from ._axes import check_epochs
 
 __all__ = ["xcorr"]
 
@@ -68,6 +69,10 @@ def xcorr(x: TimeSeries, y: TimeSeries | None = None, maxlag: int | None = None,
     if x.fs != y_.fs or len(x) != len(y_):
         raise ShapeError(f"xcorr: x {x.name!r} and y {y_.name!r} need the same fs and length "
                          f"({x.fs} Hz/{len(x)} vs {y_.fs} Hz/{len(y_)})")
+    if abs(x.t0 - y_.t0) * x.fs > 1e-6:  # the lags (s) count from a common start
+        raise ShapeError(f"xcorr: start times differ: x {x.name!r} starts at t0={x.t0} s, y {y_.name!r} at "
+                         f"t0={y_.t0} s (the lags would count from different origins)")
+    check_epochs([x, y_], "xcorr")
     n = len(x)
     if n < 1 or not (np.all(np.isfinite(x.y)) and np.all(np.isfinite(y_.y))):
         raise ShapeError("xcorr: the series must be non-empty and finite")

@@ -11,6 +11,7 @@ from ..core.collection import make_collection
 from ..core.errors import ShapeError, UnitError
 from ..core.registry import operation
 from ..core.series import TimeSeries
+from ._axes import check_epochs
 
 __all__ = ["split", "join"]
 
@@ -112,6 +113,7 @@ def join(series: list[TimeSeries], name: str | None = None) -> TimeSeries:
     for i, s in enumerate(series):
         if not isinstance(s, TimeSeries):
             raise TypeError(f"series[{i}]: expected a TimeSeries, got {type(s).__name__}")
+    check_epochs(series, "join")  # t0 counts from each series' epoch: different epochs do not order
     ordered = sorted(series, key=lambda s: s.t0)
     first = ordered[0]
     for s in ordered[1:]:

@@ -49,6 +49,7 @@ from ..core.registry import operation
 from ..core.series import FrequencySeries, TimeSeries
 from ..core.units import DIMENSIONLESS, unit_div, unit_mul, unit_pow
 from . import _lpsd, _welch
+from ._axes import check_epochs
 from ._spectral_args import _bool, _choice, _int, _opt_float, _opt_int, _overlap_arg, _window_arg, _window_name
 from ._welch import MAX_ORDER
 from .windows import recommended_overlap
@@ -85,9 +86,13 @@ def _series(value: Any, argument: str) -> TimeSeries:
     return value
 
 
-def _pair(x: Any, y: Any, op: str) -> tuple[TimeSeries, TimeSeries]:
+def _pair(x: Any, y: Any, op: str, *, epochs: bool = True) -> tuple[TimeSeries, TimeSeries]:
+    """The two series of a cross estimate, checked: same fs, length, t0 and (``epochs``) epoch.
+    Version 1 of the estimators (replay only) did not check the epochs and passes False."""
     x = _series(x, "x")
     y = _series(y, "y")
+    if epochs:
+        check_epochs([x, y], op)
     if x.fs != y.fs:
         raise ShapeError(f"{op}: sampling frequencies differ: x {x.name!r} has {x.fs} Hz, y {y.name!r} has "
                          f"{y.fs} Hz (resample one of them first)")

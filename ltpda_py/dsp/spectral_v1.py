@@ -100,7 +100,7 @@ def cpsd_v1(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | N
             scaling: str = "density") -> FrequencySeries:
     """Version 1 of :func:`ltpda_py.dsp.spectral.cpsd` (replay only): ``⟨conj(X) Y⟩`` as scipy's csd,
     the complex conjugate of version 2."""
-    x, y = _pair(x, y, "cpsd")
+    x, y = _pair(x, y, "cpsd", epochs=False)
     nfft, psll = _welch_setup(x, nfft, navs, window, overlap, psll, v1=True)
     res = _call(_welch.cpsd, _XY(x, y), x.y, y.y, x.fs, nfft, window=window, overlap=overlap,
                 detrend_order=detrend_order, average=average, scaling=scaling, psll=psll, convention="scipy")
@@ -112,7 +112,7 @@ def tfe_v1(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int | No
            psll: float | None = None, overlap: float | None = None, detrend_order: int = 0,
            average: str = "mean") -> FrequencySeries:
     """Version 1 of :func:`ltpda_py.dsp.spectral.tfe` (replay only): old navs rule, every bin."""
-    x, y = _pair(x, y, "tfe")
+    x, y = _pair(x, y, "tfe", epochs=False)
     nfft, psll = _welch_setup(x, nfft, navs, window, overlap, psll, v1=True)
     res = _call(_welch.tfe, _XY(x, y), x.y, y.y, x.fs, nfft, window=window, overlap=overlap,
                 detrend_order=detrend_order, average=average, psll=psll)
@@ -125,7 +125,7 @@ def cohere_v1(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int |
               window: Any = "bh92", psll: float | None = None, overlap: float | None = None, detrend_order: int = 0,
               average: str = "mean", kind: str = "ms") -> FrequencySeries:
     """Version 1 of :func:`ltpda_py.dsp.spectral.cohere` (replay only): old navs rule, every bin."""
-    x, y = _pair(x, y, "cohere")
+    x, y = _pair(x, y, "cohere", epochs=False)
     nfft, psll = _welch_setup(x, nfft, navs, window, overlap, psll, v1=True)
     kernel = _welch.mscohere if kind == "ms" else _welch.coherency
     res = _call(kernel, _XY(x, y), x.y, y.y, x.fs, nfft, window=window, overlap=overlap, detrend_order=detrend_order,
@@ -138,7 +138,7 @@ def mscohere_v1(x: TimeSeries, y: TimeSeries, nfft: int | None = None, navs: int
                 window: Any = "bh92", psll: float | None = None, overlap: float | None = None,
                 detrend_order: int = 0, average: str = "mean") -> FrequencySeries:
     """Version 1 of :func:`ltpda_py.dsp.spectral.mscohere` (replay only): old navs rule, every bin."""
-    x, y = _pair(x, y, "mscohere")
+    x, y = _pair(x, y, "mscohere", epochs=False)
     nfft, psll = _welch_setup(x, nfft, navs, window, overlap, psll, v1=True)
     res = _call(_welch.mscohere, _XY(x, y), x.y, y.y, x.fs, nfft, window=window, overlap=overlap,
                 detrend_order=detrend_order, average=average, psll=psll)
@@ -176,7 +176,7 @@ def lcpsd_v1(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lm
              scaling: str = "density", grid: str = "ltpda", bmin: float = 1.0, Kmin: int = 1,
              fmin: float | None = None, fmax: float | None = None) -> FrequencySeries:
     """Version 1 of :func:`ltpda_py.dsp.spectral.lcpsd` (replay only): ``⟨conj(X) Y⟩``, old segment starts."""
-    x, y = _pair(x, y, "lcpsd")
+    x, y = _pair(x, y, "lcpsd", epochs=False)
     res = _call(_lpsd.lcpsd, _XY(x, y), x.y, y.y, x.fs, scaling=scaling, convention="scipy", v1_starts=True,
                 **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
     return _result(res, res.values, _cross_units(x, y, scaling), x.fs, f"lcpsd({x.name},{y.name})")
@@ -188,7 +188,7 @@ def ltfe_v1(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmi
             grid: str = "ltpda", bmin: float = 1.0, Kmin: int = 1, fmin: float | None = None,
             fmax: float | None = None) -> FrequencySeries:
     """Version 1 of :func:`ltpda_py.dsp.spectral.ltfe` (replay only): old segment starts."""
-    x, y = _pair(x, y, "ltfe")
+    x, y = _pair(x, y, "ltfe", epochs=False)
     res = _call(_lpsd.ltfe, _XY(x, y), x.y, y.y, x.fs, v1_starts=True,
                 **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
     return _result(res, res.values, unit_div(y.units, x.units), x.fs, f"ltfe({x.name},{y.name})")
@@ -200,7 +200,7 @@ def lcohere_v1(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, 
                grid: str = "ltpda", bmin: float = 1.0, Kmin: int = 1, fmin: float | None = None,
                fmax: float | None = None) -> FrequencySeries:
     """Version 1 of :func:`ltpda_py.dsp.spectral.lcohere` (replay only): old segment starts."""
-    x, y = _pair(x, y, "lcohere")
+    x, y = _pair(x, y, "lcohere", epochs=False)
     res = _call(_lpsd.lcohere, _XY(x, y), x.y, y.y, x.fs, v1_starts=True,
                 **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
     return _result(res, res.values, DIMENSIONLESS, x.fs, f"lcohere({x.name},{y.name})")

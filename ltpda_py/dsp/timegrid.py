@@ -23,6 +23,7 @@ from ..core.normalize import finite_float, positive_float
 from ..core.registry import operation
 from ..core.series import TimeSeries
 from ..core.units import DIMENSIONLESS, conversion_factor, unit_mul
+from ._axes import check_epochs
 from .timeops import _METHODS, _interp, _series
 
 __all__ = ["downsample", "upsample", "zeropad", "fixfs", "consolidate", "lincom", "heterodyne"]
@@ -226,6 +227,7 @@ def lincom(series: list[TimeSeries], coefficients: list[Any]) -> TimeSeries:
     if not isinstance(coefficients, (list, tuple)) or len(coefficients) != len(series):
         raise ShapeError(f"coefficients: expected one per series ({len(series)}), got {coefficients!r}")
     first = _series(series[0], "series[0]")
+    check_epochs(series, "lincom")
     y = None
     var = np.zeros(len(first))
     units = None

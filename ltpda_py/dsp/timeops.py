@@ -29,6 +29,7 @@ from ..core.normalize import finite_float, positive_float
 from ..core.registry import operation
 from ..core.series import TimeSeries, XYData
 from ..core.units import unit_div, unit_mul, unit_pow
+from ._axes import check_epochs
 from .windows import canonical_name, get_window
 
 __all__ = ["detrend", "resample", "interpolate", "window", "differentiate", "diff", "integrate", "delay",
@@ -212,6 +213,7 @@ def interpolate(ts: TimeSeries, fs_new: float | None = None, t: Any = None, meth
         xn[-1] = min(xn[-1], last)
         return ts._replace(y=_fresh(_interp(x, ts.y, xn, method)), dy=None, fs=fs_new, t0=first, name=name)
     if isinstance(t, TimeSeries):
+        check_epochs([ts, t], "interpolate")  # t's times count from its epoch
         xn = t.t
     else:
         try:
