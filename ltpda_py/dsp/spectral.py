@@ -460,7 +460,16 @@ _LPSD_DOC = """
 
 def _lpsd_args(Kdes: int, Jdes: int, Lmin: int, olap: float | None, detrend_order: int, window: str,
                psll: float | None, grid: str, bmin: float | None, Kmin: int, fmin: float | None,
-               fmax: float | None) -> dict[str, Any]:
+               fmax: float | None, *, strict: bool = True) -> dict[str, Any]:
+    """The kernel's arguments. ``strict`` (version 2): a parameter of the other ``grid`` is
+    refused, not ignored (version 1, replay only, ignored them and passes False)."""
+    if strict:
+        unused = ([k for k, v, d in (("Kmin", Kmin, 1), ("fmin", fmin, None), ("fmax", fmax, None)) if v != d]
+                  if grid == "ltpda" else (["bmin"] if bmin not in (None, 1.0) else []))
+        if unused:
+            need = "paper" if grid == "ltpda" else "ltpda"
+            raise ShapeError(f"{', '.join(unused)}: used only with grid={need!r}; with grid={grid!r} "
+                             f"{'it is' if len(unused) == 1 else 'they are'} not applied")
     return dict(window=window, psll=_psll(window, psll), olap=olap, detrend_order=detrend_order, Kdes=Kdes,
                 Jdes=Jdes, Lmin=Lmin, bmin=1.0 if bmin is None else bmin, grid=grid, Kmin=Kmin, fmin=fmin,
                 fmax=fmax)

@@ -154,7 +154,8 @@ def lpsd_v1(ts: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: int = 0, ol
     """Version 1 of :func:`ltpda_py.dsp.spectral.lpsd` (replay only): old segment starts, no dy."""
     ts = _series(ts, "ts")
     res = _call(_lpsd.lpsd, _X(ts), ts.y, ts.fs, scaling=scaling, uncertainty=False, v1_starts=True,
-                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
+                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax,
+                             strict=False))
     return _result(res, res.values, _psd_units(ts.units, scaling), ts.fs, f"lpsd({ts.name})")
 
 
@@ -166,7 +167,8 @@ def lasd_v1(ts: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmin: int = 0, ol
     """Version 1 of :func:`ltpda_py.dsp.spectral.lasd` (replay only): the square root of :func:`lpsd_v1`."""
     ts = _series(ts, "ts")
     res = _call(_lpsd.lpsd, _X(ts), ts.y, ts.fs, scaling=scaling, uncertainty=False, v1_starts=True,
-                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
+                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax,
+                             strict=False))
     return _result(res, np.sqrt(res.values), _asd_units(ts.units, scaling), ts.fs, f"lasd({ts.name})")
 
 
@@ -178,7 +180,8 @@ def lcpsd_v1(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lm
     """Version 1 of :func:`ltpda_py.dsp.spectral.lcpsd` (replay only): ``⟨conj(X) Y⟩``, old segment starts."""
     x, y = _pair(x, y, "lcpsd", epochs=False)
     res = _call(_lpsd.lcpsd, _XY(x, y), x.y, y.y, x.fs, scaling=scaling, convention="scipy", v1_starts=True,
-                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
+                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax,
+                             strict=False))
     return _result(res, res.values, _cross_units(x, y, scaling), x.fs, f"lcpsd({x.name},{y.name})")
 
 
@@ -190,7 +193,8 @@ def ltfe_v1(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, Lmi
     """Version 1 of :func:`ltpda_py.dsp.spectral.ltfe` (replay only): old segment starts."""
     x, y = _pair(x, y, "ltfe", epochs=False)
     res = _call(_lpsd.ltfe, _XY(x, y), x.y, y.y, x.fs, v1_starts=True,
-                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
+                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax,
+                             strict=False))
     return _result(res, res.values, unit_div(y.units, x.units), x.fs, f"ltfe({x.name},{y.name})")
 
 
@@ -202,7 +206,8 @@ def lcohere_v1(x: TimeSeries, y: TimeSeries, Kdes: int = 100, Jdes: int = 1000, 
     """Version 1 of :func:`ltpda_py.dsp.spectral.lcohere` (replay only): old segment starts."""
     x, y = _pair(x, y, "lcohere", epochs=False)
     res = _call(_lpsd.lcohere, _XY(x, y), x.y, y.y, x.fs, v1_starts=True,
-                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax))
+                **_lpsd_args(Kdes, Jdes, Lmin, olap, detrend_order, window, psll, grid, bmin, Kmin, fmin, fmax,
+                             strict=False))
     return _result(res, res.values, DIMENSIONLESS, x.fs, f"lcohere({x.name},{y.name})")
 
 

@@ -64,3 +64,17 @@ def test_xcorr_refuses_different_start_times():
 
 def test_version_1_estimators_are_unchanged_for_replay():
     cpsd_v1(A, B, nfft=100)  # replay of old histories: not refused
+
+
+@pytest.mark.parametrize("kw, name", [({"fmin": 0.1, "fmax": 1.0}, "fmin, fmax"), ({"Kmin": 50}, "Kmin"),
+                                      ({"grid": "paper", "bmin": 5.0}, "bmin")])
+def test_lpsd_refuses_a_parameter_of_the_other_grid(kw, name):
+    """They were ignored: lpsd(n, fmin=0.1, fmax=1.0) returned the full band, bit for bit the
+    default (the probe's finding); the library refuses unused parameters elsewhere (psll)."""
+    n = _ts(X, name="n")
+    for op in (spectral.lpsd, spectral.lasd):
+        with pytest.raises(ShapeError, match=f"^{name}: used only with grid="):
+            op(n, **kw)
+    with pytest.raises(ShapeError, match=f"^{name}: used only"):
+        spectral.lcpsd(n, _ts(Y, name="m"), **kw)
+    assert len(spectral.lpsd(n, grid="paper", fmin=0.1, fmax=1.0, Kmin=5).f) > 0  # where they apply
