@@ -189,7 +189,7 @@ def _numeric_axis(t: np.ndarray, units: str | None, attrs: dict[str, Any]) -> di
         unit_text = m.group(1) if m else units
         if m:
             epoch = canonical_epoch(m.group(2), "da time coordinate units")
-        unit_text = _CF_TIME_UNITS.get(unit_text.strip().lower(), unit_text.replace("seconds", "s")
+        unit_text = _CF_TIME_UNITS.get(unit_text.strip(), unit_text.replace("seconds", "s")
                                        .replace("second", "s"))
         try:
             factor = conversion_factor(parse_unit(unit_text, "time coordinate units"), u.s)
