@@ -51,7 +51,10 @@ def to_float64(arr: np.ndarray, argument: str) -> np.ndarray:
 
 
 def exact_scalar(value: np.generic, argument: str) -> Any:
-    """A numpy scalar as a Python int, float or complex, exactly (ShapeError if that rounds)."""
+    """A numpy scalar as a Python int, float or complex, exactly (ShapeError if that rounds);
+    anything else (the element of a 0-d object array) is returned as it is."""
+    if not isinstance(value, np.generic):
+        return value
     if value.dtype.kind in "fc" and _lossy(value.dtype):
         return to_float64(np.asarray(value), argument).item()
     return value.item()
