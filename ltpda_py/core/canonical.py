@@ -29,7 +29,7 @@ import numpy as np
 
 from .buffers import is_locked, locked_copy
 from .errors import HistoryError, ShapeError, UnitError
-from .exact import exact_scalar, to_float64
+from .exact import exact_scalar, is_extended, to_float64
 from .units import unit_str
 
 __all__ = ["ArgumentLayout", "Encoder", "blob_id", "dumps", "decode", "freeze_array"]
@@ -267,7 +267,7 @@ class Encoder:
                 return self.encode(exact_scalar(value[()], where), where)
             if value.dtype.kind not in "biufc":
                 raise HistoryError(f"{where}: arrays must be numeric, got dtype {value.dtype}")
-            if value.dtype.kind in "fc" and value.dtype.itemsize > (8 if value.dtype.kind == "f" else 16):
+            if is_extended(value.dtype):
                 value = to_float64(value, where)  # extended precision: exactly as float64, or refused
             plain = type(value) is np.ndarray and value.flags.c_contiguous
             frozen = value if (plain and is_locked(value)) else freeze_array(value)

@@ -16,14 +16,19 @@ import numpy as np
 
 from .errors import ShapeError
 
-__all__ = ["to_float64", "exact_scalar"]
+__all__ = ["to_float64", "exact_scalar", "is_extended"]
+
+
+def is_extended(dtype: np.dtype) -> bool:
+    """True for numpy's extended precision (``longdouble``, ``clongdouble``)."""
+    return dtype.kind in "fc" and dtype.itemsize > (8 if dtype.kind == "f" else 16)
 
 
 def _lossy(dtype: np.dtype) -> bool:
     """True for the dtypes whose conversion to float64/complex128 may round."""
     if dtype.kind in "iu":
         return dtype.itemsize >= 8
-    return dtype.kind in "fc" and dtype.itemsize > (8 if dtype.kind == "f" else 16)
+    return is_extended(dtype)
 
 
 def to_float64(arr: np.ndarray, argument: str) -> np.ndarray:
@@ -55,6 +60,6 @@ def exact_scalar(value: np.generic, argument: str) -> Any:
     anything else (the element of a 0-d object array) is returned as it is."""
     if not isinstance(value, np.generic):
         return value
-    if value.dtype.kind in "fc" and _lossy(value.dtype):
+    if is_extended(value.dtype):
         return to_float64(np.asarray(value), argument).item()
     return value.item()

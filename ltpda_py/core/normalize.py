@@ -20,7 +20,7 @@ def units_arg(value: Any) -> str:
 
 def _float(value: Any, what: str) -> float:
     # np.timedelta64 is a numpy integer type, but its number depends on its unit: not a number here
-    if (isinstance(value, (bool, np.bool_, np.timedelta64, np.datetime64))
+    if (isinstance(value, (bool, np.timedelta64, np.datetime64))
             or not isinstance(value, (int, float, np.integer, np.floating))):
         raise ShapeError(f"expected a real number for {what}, got {value!r}")
     try:

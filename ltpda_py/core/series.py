@@ -333,7 +333,7 @@ class FrequencySeries(Series):
         own ``units``); the attributes ``enbw`` (Hz), ``navs``, ``fs`` (Hz) and
         ``description`` are read as the constructor's arguments (and validated by it).
         """
-        from .xarray_interop import data_units, exact_units, frequency_axis, refuse_packed
+        from .xarray_interop import check_name, data_units, frequency_axis, uncertainty_values
 
         if getattr(da, "ndim", None) != 1 or not hasattr(da, "coords"):
             raise ShapeError(f"da: expected a 1-D xarray DataArray, got {type(da).__name__}")
@@ -341,13 +341,9 @@ class FrequencySeries(Series):
         values, unit_text = data_units(attrs, np.asarray(da.values), units)
         dy = None
         if "dy" in da.coords and da.coords["dy"].dims == da.dims:
-            dyc = da.coords["dy"]
-            refuse_packed(dyc.attrs, "da: the uncertainty dy")
-            own = dyc.attrs if ("units" in dyc.attrs or "ltpda_units" in dyc.attrs) else attrs
-            dy, _ = data_units({"units": exact_units(own)}, np.asarray(dyc.values), unit_text)
+            dy = uncertainty_values(da.coords["dy"], attrs, unit_text)
+        check_name(da, name)
         if name is None:
-            if da.name is not None and not isinstance(da.name, str):
-                raise ShapeError(f"da: the DataArray's name {da.name!r} is not a string; pass name=")
             name = da.name or ""
         description = attrs.get("description")
         return cls(frequency_axis(da), values, units=unit_text, dy=dy, enbw=attrs.get("enbw"),

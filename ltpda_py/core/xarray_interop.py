@@ -39,7 +39,8 @@ from .epoch import canonical_epoch, datetime64_ns, epoch_from_ns, epoch_ns
 from .errors import ShapeError, UnitError
 from .units import conversion_factor, parse_unit
 
-__all__ = ["timeseries_fields", "data_units", "exact_units", "frequency_axis", "refuse_packed"]
+__all__ = ["timeseries_fields", "data_units", "exact_units", "frequency_axis", "refuse_packed", "uncertainty_values",
+           "check_name"]
 
 #: CF attributes that make the stored numbers differ from the values (packing and masking)
 _PACKING = ("scale_factor", "add_offset", "_FillValue", "missing_value")
@@ -50,6 +51,20 @@ def exact_units(attrs: Any) -> Any:
     ``lp.save`` write beside the CF spelling in ``units``) when there, else ``units``."""
     exact = attrs.get("ltpda_units")
     return exact if isinstance(exact, str) else attrs.get("units")
+
+
+def uncertainty_values(dy: Any, data_attrs: Any, unit_text: Any) -> np.ndarray:
+    """The values of the uncertainty variable or coordinate ``dy`` in the data's units
+    ``unit_text``: from its own units attributes, else the data's (packing refused)."""
+    refuse_packed(dy.attrs, "da: the uncertainty dy")
+    own = dy.attrs if ("units" in dy.attrs or "ltpda_units" in dy.attrs) else data_attrs
+    return data_units({"units": exact_units(own)}, np.asarray(dy.values), unit_text)[0]
+
+
+def check_name(da: Any, name: Any) -> None:
+    """ShapeError if the name would come from a DataArray name that is not a string."""
+    if name is None and da.name is not None and not isinstance(da.name, str):
+        raise ShapeError(f"da: the DataArray's name {da.name!r} is not a string; pass name=")
 
 
 def refuse_packed(attrs: Any, what: str) -> None:
@@ -280,12 +295,8 @@ def timeseries_fields(obj: Any, units: Any = None, name: str | None = None) -> d
     values, unit_text = data_units(attrs, np.asarray(da.values), units)
     dy = None
     if dy_var is not None:
-        refuse_packed(dy_var.attrs, "da: the uncertainty dy")
-        stored = exact_units(dy_var.attrs) if "units" in dy_var.attrs or "ltpda_units" in dy_var.attrs \
-            else exact_units(attrs)
-        dy, _ = data_units({"units": stored}, np.asarray(dy_var.values), unit_text)
-    if name is None and da.name is not None and not isinstance(da.name, str):
-        raise ShapeError(f"da: the DataArray's name {da.name!r} is not a string; pass name=")
+        dy = uncertainty_values(dy_var, attrs, unit_text)
+    check_name(da, name)
     the_name = name if name is not None else (da.name if isinstance(da.name, str) and da.name != "y"
                                               else attrs.get("name", "") or "")
     description = attrs.get("description")
