@@ -1,7 +1,9 @@
 """The file-system side of saving: atomic replace, permissions, symlinks, stale temporaries.
 
 :func:`write_atomic` puts a complete file image on disk under a temporary name
-``.<name>.XXXXXXXX.tmp`` in the target's folder and renames it over the target. Only Python
+``.<name>.XXXXXXXX.tmp`` in the target's folder and renames it over the target (for a target
+name too long for that, within 14 bytes of the folder's ``NAME_MAX``, the temporary name keeps
+the name's start and a digest of the whole name instead: ``.<start>~<16 hex>.XXXXXXXX.tmp``). Only Python
 file I/O touches the disk, so a full disk or a file-size limit is an ordinary
 :class:`~ltpda_py.core.errors.FileWriteError` (the HDF5 library never sees the failure, which
 would leave it in a state that crashes the process at its next garbage collection), and the
@@ -27,6 +29,7 @@ previous file stays as it was.
 from __future__ import annotations
 
 import errno
+import hashlib
 import os
 import re
 import stat
@@ -46,7 +49,11 @@ def resolve_target(path: Path) -> Path:
     """The file a save to ``path`` replaces: ``path`` itself, or the end of its symlink chain
     (which may not exist yet). A chain that loops is refused: there is no file to write
     through to, and replacing the link would break the promise that a link stays a link."""
-    if path.is_symlink():
+    try:
+        is_link = path.is_symlink()
+    except OSError as exc:  # e.g. ENAMETOOLONG: a name longer than the file system takes
+        raise FileWriteError(f"path: cannot write {path} ({exc.strerror or exc})") from None
+    if is_link:
         try:
             return Path(os.path.realpath(path, strict=True))
         except FileNotFoundError:  # a dangling link: the save creates the file it points to
@@ -71,9 +78,35 @@ def current_umask() -> int:
     return mask  # pragma: no cover
 
 
+def _name_max(folder: Path) -> int:
+    """The longest file name (bytes) the file system of ``folder`` takes (255 if unknown)."""
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError):
+        return 255
+
+
+def _temp_prefix(target: Path) -> str:
+    """The start of the temporary names of saves to ``target``: ``.<name>.``, or, where that
+    would leave no room for tempfile's 8 characters and ``.tmp`` within ``NAME_MAX``,
+    ``.<start of name>~<16 hex of the name's SHA-256>.`` (still one prefix per target, so the
+    stale temporaries of that target alone are found)."""
+    name = target.name
+    room = _name_max(target.parent) - 8 - len(".tmp")
+    full = f".{name}."
+    if len(os.fsencode(full)) <= room:
+        return full
+    digest = hashlib.sha256(os.fsencode(name)).hexdigest()[:16]
+    budget = room - len(os.fsencode(f".~{digest}."))
+    head = name
+    while len(os.fsencode(head)) > budget:  # cut on a character boundary
+        head = head[:-1]
+    return f".{head}~{digest}."
+
+
 def _temp_pattern(target: Path) -> re.Pattern[str]:
     # tempfile.mkstemp names: prefix + 8 characters of [a-z0-9_] + suffix
-    return re.compile(rf"^\.{re.escape(target.name)}\.[a-z0-9_]{{8}}\.tmp$")
+    return re.compile(rf"^{re.escape(_temp_prefix(target))}[a-z0-9_]{{8}}\.tmp$")
 
 
 def stale_temporaries(target: Path) -> list[Path]:
@@ -109,7 +142,7 @@ def stale_temporaries(target: Path) -> list[Path]:
 def atomic_file(target: Path) -> Iterator[Callable[[int, Any], None]]:
     """Write ``target`` atomically: yields ``write_at(offset, buffer)``; renamed over it on exit.
 
-    The temporary file ``.<name>.XXXXXXXX.tmp`` is created (and held with ``flock``) on entry,
+    The temporary file ``.<name>.XXXXXXXX.tmp`` (:func:`_temp_prefix`) is created (and held with ``flock``) on entry,
     stale temporaries of the same target are removed, and on a normal exit the file gets the
     umask's permissions and replaces ``target``. On any error the temporary file is removed and
     ``target`` is unchanged. See the module docstring.
@@ -124,7 +157,7 @@ def atomic_file(target: Path) -> Iterator[Callable[[int, Any], None]]:
 
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(target), suffix=".tmp", dir=target.parent)
     except OSError as exc:
         raise FileWriteError(f"path: cannot create a file in {target.parent}: {exc.strerror or exc}") from None
 

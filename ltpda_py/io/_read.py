@@ -44,7 +44,11 @@ def read_file(path: Path) -> Any:
     """Open, verify and rebuild the object saved in ``path`` (see :func:`ltpda_py.load`)."""
     import h5py
 
-    if not path.exists():
+    try:
+        exists = path.exists()
+    except OSError as exc:  # e.g. ENAMETOOLONG: no such file can exist
+        raise FileNotFoundError(f"path: {path} cannot name a file ({exc.strerror or exc})") from None
+    if not exists:
         raise FileNotFoundError(f"path: {path} does not exist")
     try:
         intact = verify_userblock(path)

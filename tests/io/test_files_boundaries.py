@@ -287,6 +287,41 @@ def test_stale_temporaries_of_that_target_are_removed(tmp_path):
     assert left == sorted([*keep, ".r.nc.dir00000.tmp", "r.nc"])
 
 
+@pytest.mark.parametrize("name", ["n" * 247 + ".nc", "µ" * 125 + ".nc", "x" * 251 + ".nc"])
+def test_names_up_to_name_max_save_and_load(tmp_path, name):
+    """A target name within 14 bytes of NAME_MAX (255 bytes here) used to fail: the temporary
+    name ``.<name>.XXXXXXXX.tmp`` was too long. Oracle: os.pathconf and the bytes of the name."""
+    assert len(os.fsencode(name)) <= os.pathconf(tmp_path, "PC_NAME_MAX")
+    assert len(os.fsencode(name)) + 14 > os.pathconf(tmp_path, "PC_NAME_MAX")
+    lp.save(_ts([1.0, 2.0], "x"), tmp_path / name)
+    lp.save(_ts([3.0], "y"), tmp_path / name)  # replacing it as well
+    np.testing.assert_array_equal(lp.load(tmp_path / name).y, [3.0])
+    assert [p.name for p in tmp_path.iterdir()] == [name]
+
+
+def test_stale_temporary_of_a_long_target_is_removed_and_others_kept(tmp_path):
+    from ltpda_py.io._fsio import _temp_prefix
+
+    name, other = "a" * 246 + ".nc", "a" * 245 + "b.nc"
+    prefix = _temp_prefix(tmp_path / name)
+    assert prefix != f".{name}." and len(os.fsencode(prefix)) + 12 <= 255
+    assert _temp_prefix(tmp_path / other) != prefix  # the digest tells the two targets apart
+    stale = tmp_path / f"{prefix}abcd1234.tmp"
+    keep = tmp_path / f"{_temp_prefix(tmp_path / other)}abcd1234.tmp"
+    stale.write_bytes(b"\x89HDF half-written")
+    keep.write_bytes(b"\x89HDF half-written")
+    lp.save(_ts([1.0], "x"), tmp_path / name)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([name, keep.name])
+
+
+def test_name_longer_than_name_max_is_refused_by_name(tmp_path):
+    """Both used to raise pathlib's raw OSError (ENAMETOOLONG from is_symlink / exists)."""
+    with pytest.raises(lp.FileWriteError, match=r"path: cannot write .* \(File name too long\)"):
+        lp.save(_ts([1.0], "x"), tmp_path / ("z" * 256 + ".nc"))
+    with pytest.raises(FileNotFoundError, match="path: .* cannot name a file .File name too long"):
+        lp.load(tmp_path / ("z" * 256 + ".nc"))
+
+
 def test_save_through_symlink_replaces_target_and_keeps_link(tmp_path):
     target = tmp_path / "store" / "real.nc"
     target.parent.mkdir()
