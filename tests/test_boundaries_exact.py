@@ -320,3 +320,24 @@ def test_cf_time_units_other_than_seconds_are_read(units, values, fs):
     assert ts.fs == ref.fs and ts.t0 == ref.t0 and ts.epoch == ref.epoch
     if fs is not None:
         assert ts.fs == fs
+
+
+@pytest.mark.parametrize("units, step, seconds", [("days since 2020-01-01", 1, 86400), ("minutes since 2020-01-01", 1, 60),
+                                                  ("hours since 2020-01-01", 3, 10800), ("days since 2020-01-01", 0.25, 21600)])
+def test_daily_hourly_minutely_coordinates_give_fs_one_over_the_period(units, step, seconds):
+    """Used to be refused ("does not determine fs"): 1/86400 Hz is no short decimal. Oracle:
+    the period in seconds, by hand; 0.25 days used to give a 15-digit fs near 1/21600."""
+    da = xr.DataArray(np.arange(10.0), dims="time",
+                      coords={"time": ("time", step * np.arange(10.0), {"units": units})}, attrs={"units": "K"})
+    ts = lp.TimeSeries.from_xarray(da)
+    assert ts.fs == 1.0 / seconds and ts.t0 == 0.0 and ts.epoch == "2020-01-01T00:00:00Z"
+    back = lp.TimeSeries.from_xarray(ts.to_xarray())
+    assert back.fs == ts.fs and back.epoch == ts.epoch
+
+
+@settings(max_examples=60, deadline=None)
+@given(period=st.integers(1, 10**6), n=st.integers(2, 50))
+def test_integer_second_periods_give_fs_exactly_one_over_the_period(period, n):
+    da = xr.DataArray(np.zeros(n), dims="time",
+                      coords={"time": ("time", period * np.arange(n, dtype=float), {"units": "seconds since 2000-01-01"})})
+    assert lp.TimeSeries.from_xarray(da).fs == 1.0 / period

@@ -131,21 +131,35 @@ def _attr_float(attrs: dict[str, Any], key: str) -> float | None:
 
 
 def _shortest(fs_est: float, residual: Any, tol: float) -> float | None:
-    """The shortest decimal fs whose grid reproduces the coordinate within ``tol``.
+    """The shortest decimal fs whose grid reproduces the coordinate within ``tol``, or ``1/T``
+    for a decimal period ``T`` (s) with fewer digits that does (daily, hourly or minutely
+    samples: ``1/86400`` Hz is no short decimal, 86400 s is); the fs decimal on a tie.
 
     None when no value fits, or when the coordinate does not single it out: a neighbour with
-    the same number of digits fits as well (a short series at GPS-size times, for instance).
+    the same number of digits fits as well (a short series at GPS-size times, for instance),
+    unless a period with fewer digits is singled out.
     """
     if not (math.isfinite(fs_est) and fs_est > 0):
         return None
+    fs, fs_digits = _shortest_decimal(fs_est, residual, tol)
+    period, period_digits = _shortest_decimal(1.0 / fs_est, lambda c: residual(1.0 / c), tol)
+    if period is not None and period_digits < fs_digits:
+        return 1.0 / period
+    return fs
+
+
+def _shortest_decimal(est: float, residual: Any, tol: float) -> tuple[float | None, int]:
+    """``(c, digits)``: the shortest decimal ``c`` near ``est`` with ``residual(c) <= tol``;
+    ``(None, digits)`` if a neighbour with as many digits fits as well (ambiguous), ``(None,
+    99)`` if none fits (see :func:`_shortest`)."""
     for digits in range(1, 18):
-        cand = float(f"{fs_est:.{digits}g}")
+        cand = float(f"{est:.{digits}g}")
         if cand > 0 and residual(cand) <= tol:
             step = 10.0 ** (math.floor(math.log10(cand)) - digits + 1)
             if any(c > 0 and residual(c) <= tol for c in (cand - step, cand + step)):
-                return None
-            return cand
-    return None
+                return None, digits
+            return cand, digits
+    return None, 99
 
 
 def _check_increasing(values: np.ndarray, dim: Any) -> None:
