@@ -32,17 +32,39 @@ __all__ = ["MAX_INLINE", "plist_dict", "value_json", "history_tree", "utc_iso", 
 MAX_INLINE = 1000
 
 
-def utc_iso(ms: float) -> str:
-    """ISO 8601 UTC text of a time in ms since 1970 (LTPDA ``utc_epoch_milli``), exact to the ms."""
+def utc_iso(ms: float | None, where: str = "time") -> str:
+    """ISO 8601 UTC text of a time in ms since 1970 (LTPDA ``utc_epoch_milli``), exact to the ms
+    (to the µs for fractional ms); the year has four digits (0001-9999).
+
+    Raises
+    ------
+    FileFormatError
+        Naming ``where``, for a missing or non-finite time, or one outside the years 1-9999.
+    """
+    if ms is None:
+        raise FileFormatError(f"{where}: no time value (empty utc_epoch_milli)")
     if not math.isfinite(ms):
-        raise FileFormatError(f"time {ms!r} ms is not finite")
+        raise FileFormatError(f"{where}: time {ms!r} ms is not finite")
     whole = int(ms)
-    if whole != ms:
-        micro = round(ms * 1000)
-        stamp = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(microseconds=micro)
-        return stamp.strftime("%Y-%m-%dT%H:%M:%S.%fZ")
-    stamp = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(milliseconds=whole)
-    return stamp.strftime("%Y-%m-%dT%H:%M:%S.") + f"{whole % 1000:03d}Z"
+    try:
+        if whole != ms:
+            stamp = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(microseconds=round(ms * 1000))
+            frac = f"{stamp.microsecond:06d}"
+        else:
+            stamp = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(milliseconds=whole)
+            frac = f"{whole % 1000:03d}"
+    except (OverflowError, ValueError):
+        raise FileFormatError(f"{where}: time {ms!r} ms since 1970 is outside the years 1-9999") from None
+    return (f"{stamp.year:04d}-{stamp.month:02d}-{stamp.day:02d}T{stamp.hour:02d}:{stamp.minute:02d}:"
+            f"{stamp.second:02d}.{frac}Z")
+
+
+def _utc_or_none(ms: float | None) -> str | None:
+    """:func:`utc_iso`, or None where the value is no valid time (metadata, kept as a number)."""
+    try:
+        return utc_iso(ms)
+    except FileFormatError:
+        return None
 
 
 def _float(x: float) -> Any:
@@ -117,7 +139,7 @@ def _object_json(obj: Any, depth: int) -> Any:
     p = _mat.props(obj)
     if cls == "time":
         ms = _mat.number(p.get("utc_epoch_milli"))
-        return {"$time": {"utc_epoch_milli": ms, "utc": utc_iso(ms) if ms is not None else None}}
+        return {"$time": {"utc_epoch_milli": None if ms is None else _float(ms), "utc": _utc_or_none(ms)}}
     if cls == "unit":
         try:
             return {"$unit": unit_str(ltpda_unit(p))}
@@ -208,38 +230,75 @@ def history_tree(hist: Any, history_array: Any = None) -> dict[str, Any]:
         by_uuid[uid] = h
     steps: dict[str, dict[str, Any]] = {}
     order: list[str] = []
+    anonymous = [0]
 
-    def visit(h: Any, depth: int) -> str:
-        if depth > 10000:
-            raise FileFormatError("LTPDA history is nested deeper than 10000 steps")
-        p = _mat.props(h)
-        uid = _safe_text(p.get("UUID")) or f"anon-{len(steps)}"
-        if uid in steps:
-            return uid
-        parents = []
+    def parent_items(p: dict[str, Any]) -> list[tuple[bool, Any]]:
+        """The parents in order: ``(True, history object)`` or ``(False, UUID not in the file)``."""
+        items: list[tuple[bool, Any]] = [(True, parent) for parent in _mat.objects(p.get("inhists"))]
         inh = p.get("inhists")
-        for parent in _mat.objects(inh):
-            parents.append(visit(parent, depth + 1))
         if (isinstance(inh, np.ndarray) and inh.dtype.kind == "U") or (
                 isinstance(inh, np.ndarray) and inh.dtype == object and not _mat.objects(inh)):
             for ref in _mat.texts(inh):  # LTPDA 3.x stores parent UUIDs and a history array
                 if ref in by_uuid:
-                    parents.append(visit(by_uuid[ref], depth + 1))
+                    items.append((True, by_uuid[ref]))
                 elif ref:
-                    parents.append(ref)
+                    items.append((False, ref))
+        return items
+
+    def enter(h: Any) -> tuple[str, dict[str, Any]]:
+        p = _mat.props(h)
+        uid = _safe_text(p.get("UUID"))
+        if not uid:
+            uid = f"anon-{anonymous[0]}"
+            anonymous[0] += 1
+        return uid, p
+
+    def finish(uid: str, p: dict[str, Any], parents: list[str]) -> None:
         step = {"uuid": uid, **_minfo(p.get("methodInfo")), "plist": plist_dict(p.get("plistUsed")),
                 "invars": _mat.texts(p.get("methodInvars")), "inputs": parents}
         ms = _mat.number(p.get("proctime")) if not _mat.is_empty(p.get("proctime")) else None
         step["proctime_ms"] = ms
-        step["proctime_utc"] = utc_iso(ms) if ms is not None else None
+        step["proctime_utc"] = utc_iso(ms, f"history step {uid} proctime") if ms is not None else None
         step["object_class"] = _safe_text(p.get("objectClass"))
         step["creator"] = creator_dict(p.get("creator")) if _mat.opaque(p.get("creator")) else {}
         steps[uid] = step
         order.append(uid)
+
+    def visit(root: Any) -> str:
+        """Depth first, parents before the step (an explicit stack: LTPDA histories of
+        thousands of steps are ordinary and would exceed Python's recursion limit)."""
+        uid, p = enter(root)
+        if uid in steps:
+            return uid
+        stack = [(uid, p, parent_items(p), [])]
+        active = {uid}
+        while stack:
+            uid, p, items, parents = stack[-1]
+            if len(parents) == len(items):
+                stack.pop()
+                active.discard(uid)
+                finish(uid, p, parents)
+                if stack:
+                    stack[-1][3].append(uid)
+                continue
+            is_object, item = items[len(parents)]
+            if not is_object:
+                parents.append(item)
+                continue
+            child, cp = enter(item)
+            if child in steps:
+                parents.append(child)
+            elif child in active:
+                raise FileFormatError(f"LTPDA history step {child} is its own ancestor (a cycle)")
+            else:
+                if len(stack) >= 100000:
+                    raise FileFormatError("LTPDA history is nested deeper than 100000 steps")
+                active.add(child)
+                stack.append((child, cp, parent_items(cp), []))
         return uid
 
     roots = _mat.objects(hist)
     if not roots:
         return {"root": None, "steps": []}
-    root = visit(roots[0], 0)
+    root = visit(roots[0])
     return {"root": root, "steps": [steps[k] for k in order]}

@@ -123,15 +123,54 @@ def _decode(data: bytes, path: str) -> dict[str, Any]:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            out = matio.load_from_mat(tmp)
+        out = _deep_call(matio.load_from_mat, tmp)
     except Exception as exc:
         raise FileFormatError(f"{path}: cannot be decoded as a MAT-file ({type(exc).__name__}: {exc}); "
                               "truncated or corrupt?") from None
     finally:
         Path(tmp).unlink(missing_ok=True)
     return {k: v for k, v in out.items() if not k.startswith("__")}
+
+
+#: Recursion limit and thread stack (bytes) of the decode: mat-io recurses once per level of
+#: nested objects, and an LTPDA history of a few hundred steps nests that deep (the default
+#: limit of 1000 frames failed at about 200 steps); the stack is virtual memory, touched only
+#: as deep as the file goes.
+_DECODE_RECURSION = 200_000
+_DECODE_STACK = 1 << 30
+
+
+def _deep_call(func: Any, *args: Any) -> Any:
+    """``func(*args)`` with warnings as errors, in a thread with a large stack and a high
+    recursion limit (restored afterwards); its exception is re-raised here."""
+    import sys
+    import threading
+
+    result: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                result["value"] = func(*args)
+        except BaseException as exc:  # re-raised in the caller's thread
+            result["error"] = exc
+
+    old_limit, old_stack = sys.getrecursionlimit(), threading.stack_size()
+    sys.setrecursionlimit(max(old_limit, _DECODE_RECURSION))
+    try:
+        threading.stack_size(_DECODE_STACK)
+        try:
+            worker = threading.Thread(target=run, name="ltpda-matfile-decode")
+        finally:
+            threading.stack_size(old_stack)
+        worker.start()
+        worker.join()
+    finally:
+        sys.setrecursionlimit(old_limit)
+    if "error" in result:
+        raise result["error"]
+    return result["value"]
 
 
 # --------------------------------------------------------------------------- accessors

@@ -30,8 +30,10 @@ from ..core.collection import make_collection
 from ..core.constant import Constant
 from ..core.errors import FileFormatError, ShapeError, UnitError
 from ..core.estimate import make_estimate
+from ..core.normalize import name_arg
 from ..core.series import FrequencySeries, TimeSeries, XYData
 from ..core.series import _check_axis as check_axis
+from ..core.series import _opt_meta as opt_meta
 from ..core.units import DIMENSIONLESS, unit_str
 from . import _mat
 from ._history import history_tree, plist_dict, utc_iso, value_json
@@ -43,7 +45,8 @@ __all__ = ["ao_object", "pest_object", "common_info"]
 def common_info(obj: Any, where: str) -> dict[str, Any]:
     """What every LTPDA user object carries: class, UUID, name, procinfo, plotinfo, history."""
     p = _mat.props(obj)
-    info: dict[str, Any] = {"class": _mat.classname(obj), "uuid": _txt(p.get("UUID")), "name": _txt(p.get("name")),
+    info: dict[str, Any] = {"class": _mat.classname(obj), "uuid": _txt(p.get("UUID")),
+                            "name": _name(_txt(p.get("name")), f"{where} name"),
                             "description": _txt(p.get("description")), "mdlfile": _txt(p.get("mdlfile"))}
     if not _mat.is_empty(p.get("procinfo")):
         info["procinfo"] = plist_dict(p.get("procinfo"))
@@ -53,9 +56,38 @@ def common_info(obj: Any, where: str) -> dict[str, Any]:
         info["timespan"] = value_json(p.get("timespan"))
     try:
         info["history"] = history_tree(p.get("hist"), p.get("historyArray"))
-    except (TypeError, KeyError, ValueError) as exc:
+    except (TypeError, KeyError, ValueError, OverflowError, FileFormatError) as exc:
         raise FileFormatError(f"{where}: LTPDA history cannot be read ({exc})") from None
     return info
+
+
+def _name(value: str, where: str) -> str:
+    """A name our objects and files can hold (no NUL, valid Unicode), else refused naming ``where``."""
+    try:
+        return name_arg(value)
+    except ShapeError as exc:
+        raise ShapeError(f"{where}: {exc}") from None
+
+
+def _scalar(value: Any, where: str, default: float | None = None) -> float | None:
+    """A numeric scalar field (``default`` when empty), else FileFormatError naming ``where``."""
+    if _mat.is_empty(value):
+        return default
+    try:
+        return _mat.number(value)
+    except TypeError as exc:
+        raise FileFormatError(f"{where}: {exc}") from None
+
+
+def _real(value: Any, where: str) -> np.ndarray:
+    """Real numbers as float64; complex values (whose imaginary parts float64 would drop) and
+    non-numeric data are refused, naming ``where``."""
+    arr = np.asarray(value)
+    if arr.dtype.kind == "c":
+        raise ShapeError(f"{where}: complex values; the imaginary parts would be dropped (expected real numbers)")
+    if arr.dtype.kind not in "biuf":
+        raise FileFormatError(f"{where}: expected real numbers, got {arr.dtype} of shape {arr.shape}")
+    return arr.astype(np.float64)
 
 
 def _txt(value: Any) -> str:
@@ -90,18 +122,36 @@ def _unit(props: Any, where: str) -> Any:
     return ltpda_unit(props, where)
 
 
-def _dy(value: Any, y: np.ndarray, where: str) -> np.ndarray | None:
+def _dy(value: Any, y: np.ndarray, where: str, stored: tuple[int, ...] | None = None) -> np.ndarray | None:
+    """Uncertainties of ``y``: a scalar, the shape ``stored`` of the file's values (``y`` itself
+    may be that array made 1-D or 0-d), or, for vector values, a vector of their length; any
+    other shape is refused (reshaping it would pair values with the wrong uncertainties)."""
     if _mat.is_empty(value):
         return None
-    arr = np.asarray(value, dtype=np.float64)
+    arr = _real(value, where)
     if arr.size == 1:
         return as_uncertainty(float(arr.ravel()[0]), y, where)
-    return as_uncertainty(arr.reshape(y.shape) if arr.size == y.size else arr, y, where)
+    stored = y.shape if stored is None else stored
+    vectors = arr.ndim <= 2 and min(arr.shape) == 1 and len(stored) <= 2 and min(stored, default=1) == 1
+    if arr.shape != stored and not (vectors and arr.size == y.size):
+        raise ShapeError(f"{where}: shape {arr.shape} does not match the values' shape {stored}")
+    return as_uncertainty(arr.reshape(y.shape), y, where)
 
 
-def _nan_none(value: Any) -> float | None:
-    x = _mat.number(value) if not _mat.is_empty(value) else None
+def _nan_none(value: Any, where: str) -> float | None:
+    x = _scalar(value, where)
     return None if x is None or not np.isfinite(x) else x
+
+
+def _meta(value: Any, n: int, where: str, kind: type) -> Any:
+    """fsdata ``enbw`` / ``navs``: empty or NaN -> None, else a scalar or one value per
+    frequency, validated as ``FrequencySeries`` does (a fractional ``navs`` is refused)."""
+    if _mat.is_empty(value):
+        return None
+    arr = _real(value, where)
+    if arr.size == 1:
+        return None if not np.isfinite(arr.ravel()[0]) else opt_meta(arr.ravel()[0], n, where, kind)
+    return opt_meta(arr.reshape(-1) if min(arr.shape) == 1 else arr, n, where, kind)
 
 
 def ao_object(obj: Any, where: str) -> tuple[Any, dict[str, Any]]:
@@ -122,10 +172,10 @@ def ao_object(obj: Any, where: str) -> tuple[Any, dict[str, Any]]:
     if dcls == "cdata":
         arr = np.asarray(y_raw)
         val = as_data(arr.reshape(()) if arr.size == 1 else arr, f"{w} y", ndim=None)
-        return Constant._make(value=val, dy=_dy(dy_raw, val, f"{w} dy"), units=units, name=name,
+        return Constant._make(value=val, dy=_dy(dy_raw, val, f"{w} dy", arr.shape), units=units, name=name,
                               description=desc), info
     y = _vector(y_raw, f"{w} y")
-    dy = _dy(dy_raw, y, f"{w} dy")
+    dy = _dy(dy_raw, y, f"{w} dy", np.shape(y_raw))
     if not _mat.is_empty(dx_raw):
         raise ShapeError(f"{w}: x uncertainties (dx) are stored; our objects have no dx, refusing to drop them")
     xunits = _unit(xu, f"{w} xunits")
@@ -138,11 +188,13 @@ def ao_object(obj: Any, where: str) -> tuple[Any, dict[str, Any]]:
         if f.shape != y.shape:
             raise ShapeError(f"{w}: {f.size} frequencies but {y.size} values")
         check_axis(f, f"{w} x", nonneg=True)
-        navs = _nan_none(dp.get("navs"))
         info["raw"] = {"t0": value_json(dp.get("t0")), "fs": value_json(dp.get("fs")),
                        "enbw": value_json(dp.get("enbw")), "navs": value_json(dp.get("navs"))}
-        return FrequencySeries._make(f=f, y=y, dy=dy, units=units, enbw=_nan_none(dp.get("enbw")),
-                                     navs=None if navs is None else int(navs), fs=_nan_none(dp.get("fs")),
+        fs = _nan_none(dp.get("fs"), f"{w} fs")
+        if fs is not None and not fs > 0:
+            raise ShapeError(f"{w} fs: expected a sampling frequency > 0 Hz (or NaN: unknown), got {fs!r}")
+        return FrequencySeries._make(f=f, y=y, dy=dy, units=units, enbw=_meta(dp.get("enbw"), f.size, f"{w} enbw", float),
+                                     navs=_meta(dp.get("navs"), f.size, f"{w} navs", int), fs=fs,
                                      name=name, description=desc), info
     if dcls == "xydata":
         x = _vector(x_raw, f"{w} x")
@@ -158,11 +210,17 @@ def _tsdata(dp: dict[str, Any], y: np.ndarray, dy: Any, x_raw: Any, xunits: Any,
     if xunits not in (DIMENSIONLESS,) and xunits.to_string() != "s":
         raise UnitError(f"{w}: time axis in [{unit_str(xunits)}], expected s")
     t0_obj = dp.get("t0")
-    t0_ms = _mat.number(_mat.props(t0_obj).get("utc_epoch_milli")) if _mat.opaque(t0_obj) else 0.0
-    toffset_ms = _mat.number(dp.get("toffset")) if not _mat.is_empty(dp.get("toffset")) else 0.0
-    fs = _nan_none(dp.get("fs"))
-    nsecs = _nan_none(dp.get("nsecs"))
-    info["raw"] = {"t0_utc_epoch_milli": t0_ms, "t0_utc": utc_iso(t0_ms), "toffset_ms": toffset_ms, "fs": fs,
+    if not (_mat.opaque(t0_obj) and _mat.classname(t0_obj) == "time"):
+        got = "nothing" if _mat.is_empty(t0_obj) else (_mat.classname(t0_obj) or type(t0_obj).__name__)
+        raise FileFormatError(f"{w} t0: expected an LTPDA time object (the epoch), got {got}")
+    t0_ms = _scalar(_mat.props(t0_obj).get("utc_epoch_milli"), f"{w} t0.utc_epoch_milli")
+    epoch = utc_iso(t0_ms, f"{w} t0")
+    toffset_ms = _scalar(dp.get("toffset"), f"{w} toffset", 0.0)
+    if not np.isfinite(toffset_ms):
+        raise FileFormatError(f"{w} toffset: expected a finite offset in ms, got {toffset_ms!r}")
+    fs = _nan_none(dp.get("fs"), f"{w} fs")
+    nsecs = _nan_none(dp.get("nsecs"), f"{w} nsecs")
+    info["raw"] = {"t0_utc_epoch_milli": t0_ms, "t0_utc": epoch, "toffset_ms": toffset_ms, "fs": fs,
                    "nsecs": nsecs, "x_stored": not _mat.is_empty(x_raw)}
     n = y.size
     start = toffset_ms / 1000.0
@@ -170,6 +228,8 @@ def _tsdata(dp: dict[str, Any], y: np.ndarray, dy: Any, x_raw: Any, xunits: Any,
         x = _vector(x_raw, f"{w} x")
         if x.size != n:
             raise ShapeError(f"{w}: {x.size} times but {n} values")
+        if not np.all(np.isfinite(x)) or (n > 1 and not np.all(x[1:] > x[:-1])):
+            raise ShapeError(f"{w}: the stored time axis is not finite and strictly increasing")
         if n > 1:
             step = 1.0 / fs if fs else (x[-1] - x[0]) / (n - 1)
             grid = x[0] + np.arange(n) * step
@@ -180,11 +240,13 @@ def _tsdata(dp: dict[str, Any], y: np.ndarray, dy: Any, x_raw: Any, xunits: Any,
                                  f"grid of step {step:.6g} s); TimeSeries needs even sampling")
             fs = fs or 1.0 / step
         start = start + float(x[0])
-    if fs is None or not fs > 0:
+    if fs is None or not (fs > 0 and np.isfinite(fs)):
         raise FileFormatError(f"{w}: no valid sampling frequency (fs = {dp.get('fs')!r})")
     if nsecs is not None and abs(nsecs * fs - n) > 1.0:
         raise FileFormatError(f"{w}: nsecs {nsecs} s at fs {fs} Hz does not match the {n} samples stored")
-    return TimeSeries._make(y=y, dy=dy, fs=float(fs), t0=start, units=units, epoch=utc_iso(t0_ms), name=name,
+    if not np.isfinite(start):
+        raise FileFormatError(f"{w}: the start time toffset + x[0] = {start!r} s is not finite")
+    return TimeSeries._make(y=y, dy=dy, fs=float(fs), t0=start, units=units, epoch=epoch, name=name,
                             description=desc), info
 
 
@@ -194,7 +256,7 @@ def pest_object(obj: Any, where: str) -> tuple[Any, dict[str, Any]]:
     info = common_info(obj, where)
     name = info["name"]
     w = f"{where}: pest {name!r}"
-    vals = np.asarray(p.get("y"), dtype=np.float64).reshape(-1)
+    vals = _real(p.get("y"), f"{w} y").reshape(-1)
     k = vals.size
     names = _mat.texts(p.get("names")) or [f"p{i + 1}" for i in range(k)]
     if len(names) != k:
@@ -206,9 +268,11 @@ def pest_object(obj: Any, where: str) -> tuple[Any, dict[str, Any]]:
     if len(units) == 1 and k != 1:
         units = units * k
     units = units or [DIMENSIONLESS] * k
-    dy = np.asarray(p.get("dy"), dtype=np.float64).reshape(-1) if not _mat.is_empty(p.get("dy")) else None
+    dy = _real(p.get("dy"), f"{w} dy").reshape(-1) if not _mat.is_empty(p.get("dy")) else None
     if not _mat.is_empty(p.get("cov")):
-        cov = np.asarray(p.get("cov"), dtype=np.float64)
+        cov = _real(p.get("cov"), f"{w} cov")
+        if cov.shape != (k, k):
+            raise ShapeError(f"{w} cov: shape {cov.shape} for {k} parameters, expected {(k, k)}")
         if dy is not None and dy.size == k and not np.allclose(np.sqrt(np.diag(cov)), dy, rtol=1e-9, atol=0):
             raise ShapeError(f"{w}: dy disagrees with sqrt(diag(cov))")
     elif dy is not None:
@@ -217,8 +281,10 @@ def pest_object(obj: Any, where: str) -> tuple[Any, dict[str, Any]]:
         cov = np.diag(dy**2)
     else:
         cov = np.full((k, k), np.nan)  # unknown, not zero
-    chi2_red = _nan_none(p.get("chi2"))
-    dof = _nan_none(p.get("dof"))
+    chi2_red = _nan_none(p.get("chi2"), f"{w} chi2")
+    dof = _nan_none(p.get("dof"), f"{w} dof")
+    if dof is not None and not (dof >= 0 and dof == int(dof)):
+        raise ShapeError(f"{w} dof: expected a whole number >= 0 of degrees of freedom, got {dof!r}")
     chi2 = chi2_red * dof if (chi2_red is not None and dof is not None) else None
     info["raw"] = {"chi2_reduced": chi2_red, "dof": dof}
     for extra in ("pdf", "chain", "corr", "models"):
@@ -242,6 +308,8 @@ def collection_object(obj: Any, where: str, convert: Any) -> tuple[Any, dict[str
         key = names[i] if i < len(names) and names[i] else conv.name
         if not key or key in out:
             key = f"{key or 'obj'}[{i + 1}]"
+        while key in out:  # a member may be named like another's disambiguated key
+            key = f"{key}[{i + 1}]"
         out[key] = conv
         minfo.append({"key": key, **mi})
     info["members"] = minfo

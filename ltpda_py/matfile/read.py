@@ -134,7 +134,7 @@ def _entries(mf: _mat.MatFile) -> list[tuple[str, Any]]:
 
 def _member_key(conv: Any, var_where: str, used: set[str]) -> str:
     key = conv.name or var_where.rsplit(": ", 1)[-1]
-    if key in used:
+    while key in used:  # also when the disambiguated key is itself another object's name
         key = f"{key} [{var_where.rsplit(': ', 1)[-1]}]"
     used.add(key)
     return key
