@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import copy
+import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import astropy.units as u
@@ -10,6 +12,7 @@ import numpy as np
 
 from .ao import AnalysisObject
 from .errors import ShapeError
+from .exact import exact_scalar
 from .normalize import name_arg
 from .registry import operation
 from .units import parse_unit, unit_str
@@ -22,6 +25,9 @@ class ParameterEstimate(AnalysisObject):
 
     ``model`` describes how the parameters map to a curve (JSON-safe dict, e.g.
     ``{"kind": "poly", "order": 2}``); fitting operations use it to rebuild the model curve.
+    It holds strings, integers, finite floats, booleans, None, lists and dicts with string
+    keys (tuples become lists, as in the file); anything else is refused at construction, and
+    :attr:`model` returns a deep copy, so the object cannot be changed through it.
     """
 
     __slots__ = ("_chi2", "_cov", "_dof", "_model", "_names", "_units", "_values")
@@ -33,7 +39,7 @@ class ParameterEstimate(AnalysisObject):
     units = property(lambda self: self._units, doc="Units of each parameter.")
     chi2 = property(lambda self: self._chi2, doc="χ² of the fit (None if not computed).")
     dof = property(lambda self: self._dof, doc="Degrees of freedom of the fit.")
-    model = property(lambda self: dict(self._model), doc="Model description.")
+    model = property(lambda self: copy.deepcopy(self._model), doc="Model description (a deep copy).")
 
     @property
     def errors(self) -> np.ndarray:
@@ -76,8 +82,8 @@ def make_estimate(values: Any, cov: Any, names: Sequence[str], units: Sequence[A
                   chi2: float | None = None, dof: int | None = None, model: dict[str, Any] | None = None,
                   name: str = "", description: str = "") -> ParameterEstimate:
     """Validate and build a ParameterEstimate (internal: no history)."""
-    vals = np.array(values, dtype=np.float64).reshape(-1)
-    c = np.array(cov, dtype=np.float64)
+    vals = _real_array(values, "values").reshape(-1)
+    c = _real_array(cov, "cov")
     k = vals.size
     if c.shape != (k, k):
         raise ShapeError(f"cov: expected shape ({k}, {k}), got {c.shape}")
@@ -89,9 +95,74 @@ def make_estimate(values: Any, cov: Any, names: Sequence[str], units: Sequence[A
         raise ShapeError(f"units: expected {k} units, got {len(us)}")
     vals.setflags(write=False)
     c.setflags(write=False)
-    return ParameterEstimate._make(values=vals, cov=c, names=names, units=us,
-                                   chi2=None if chi2 is None else float(chi2), dof=None if dof is None else int(dof),
-                                   model=dict(model or {}), name=name, description=description)
+    return ParameterEstimate._make(values=vals, cov=c, names=names, units=us, chi2=_chi2_arg(chi2),
+                                   dof=_dof_arg(dof), model=_model_arg(model), name=name, description=description)
+
+
+def _real_array(value: Any, argument: str) -> np.ndarray:
+    """A copy of ``value`` as float64; complex input (whose imaginary part would be dropped) is
+    refused naming ``argument``."""
+    arr = np.asarray(value)
+    if arr.dtype.kind == "c" or (arr.dtype == object and any(isinstance(x, complex) for x in arr.ravel())):
+        raise ShapeError(f"{argument}: complex values; an estimate holds real numbers")
+    try:
+        return np.array(arr, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{argument}: expected real numbers ({exc})") from None
+
+
+def _chi2_arg(chi2: Any) -> float | None:
+    if chi2 is None:
+        return None
+    if isinstance(chi2, (bool, np.bool_)) or not isinstance(chi2, (int, float, np.integer, np.floating)):
+        raise ShapeError(f"chi2: expected a finite number >= 0 or None, got {chi2!r}")
+    x = float(exact_scalar(chi2, "chi2"))
+    if not (math.isfinite(x) and x >= 0):
+        raise ShapeError(f"chi2: expected a finite number >= 0 or None, got {chi2!r}")
+    return x
+
+
+def _dof_arg(dof: Any) -> int | None:
+    if dof is None:
+        return None
+    ok = not isinstance(dof, (bool, np.bool_)) and isinstance(dof, (int, float, np.integer, np.floating))
+    if ok and isinstance(dof, (float, np.floating)):
+        ok = math.isfinite(dof) and float(dof) == math.floor(dof)
+    if not ok or dof < 0:
+        raise ShapeError(f"dof: expected a whole number >= 0 of degrees of freedom or None, got {dof!r}")
+    return int(dof)
+
+
+def _model_arg(model: Any, where: str = "model") -> Any:
+    """A deep, JSON-safe copy of ``model`` (see :class:`ParameterEstimate`), or ShapeError naming
+    the first value a file cannot hold exactly (``model['grid'][2]``)."""
+    if where == "model":
+        if model is None:
+            return {}
+        if not isinstance(model, Mapping):
+            raise ShapeError(f"model: expected a dict, got {type(model).__name__}")
+    if isinstance(model, np.generic):
+        model = exact_scalar(model, where)
+    if model is None or isinstance(model, (str, bool)):
+        return model
+    if isinstance(model, int):
+        return int(model)
+    if isinstance(model, float):
+        if not math.isfinite(model):
+            raise ShapeError(f"{where}: {model!r} is not finite; a model description holds finite numbers "
+                             "(use None for 'unknown')")
+        return float(model)
+    if isinstance(model, Mapping):
+        out = {}
+        for key, value in model.items():
+            if not isinstance(key, str):
+                raise ShapeError(f"{where}: key {key!r} is not a string")
+            out[key] = _model_arg(value, f"{where}[{key!r}]")
+        return out
+    if isinstance(model, (list, tuple)):
+        return [_model_arg(value, f"{where}[{i}]") for i, value in enumerate(model)]
+    raise ShapeError(f"{where}: a {type(model).__name__} cannot be stored in a model description; use "
+                     "strings, integers, finite floats, booleans, None, lists and dicts")
 
 
 @operation("ParameterEstimate", 1, public_path="lp.ParameterEstimate", normalize={"name": name_arg})
