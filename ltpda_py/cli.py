@@ -26,6 +26,10 @@ from typing import Any
 __all__ = ["main"]
 
 
+class CliError(Exception):
+    """A usage error of a command: printed as ``ltpda <command>: error: ...``, exit status 2."""
+
+
 def _objects(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
     """Flatten a loaded object into (path, object) pairs, members first, then the collection."""
     from .core.collection import Collection
@@ -39,16 +43,22 @@ def _objects(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
 
 
 def _pick(obj: Any, name: str | None) -> Any:
+    """The object ``name`` selects: a member path (``a/b``: member ``b`` of collection ``a``) or
+    a top-level member's own key; refused where the two name different objects."""
     from .core.collection import Collection
 
     if name is None:
         return obj
-    items = dict(_objects(obj))
-    if name in items:
-        return items[name]
-    if isinstance(obj, Collection) and name in obj:
-        return obj[name]
-    raise SystemExit(f"ltpda: no object {name!r} in the file; objects: {', '.join(items)}")
+    found = [o for path, o in _objects(obj) if path == name]
+    if isinstance(obj, Collection) and name in obj and all(o is not obj[name] for o in found):
+        found.append(obj[name])
+    if len(found) == 1:
+        return found[0]
+    paths = [path for path, _ in _objects(obj)]
+    if found:
+        raise CliError(f"--object {name!r} names {len(found)} different objects (a member key with '/' and "
+                       f"a member path); rename one, or load the file in Python")
+    raise CliError(f"no object {name!r} in the file; objects: {', '.join(paths)}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -179,10 +189,15 @@ def cmd_history(args: argparse.Namespace) -> int:
         from .view.draw import show
 
         if not args.output:
-            raise SystemExit(f"ltpda history: --format {args.format} needs --output FILE.{args.format}")
+            raise CliError(f"--format {args.format} needs --output FILE.{args.format}")
         out = Path(args.output)
-        show(obj).save(out if out.suffix.lower() == f".{args.format}" else out.with_suffix(f".{args.format}"))
-        print(f"wrote {args.output}")
+        if out.suffix.lower() != f".{args.format}":
+            raise CliError(f"--output {args.output!r} does not end in .{args.format} (the --format); "
+                           f"give FILE.{args.format}")
+        if out.is_dir():
+            raise CliError(f"--output {args.output!r} is a folder; give FILE.{args.format}")
+        show(obj).save(out)
+        print(f"wrote {out}")
     elif args.output:
         write_graph(obj if args.format == "prov" else obj.history, args.output, args.format)
         print(f"wrote {args.output}")
@@ -217,7 +232,7 @@ def _repository(args: argparse.Namespace) -> Any:
 
     root = args.repo or os.environ.get("LTPDA_REPO")
     if not root:
-        raise SystemExit("ltpda repo: give --repo DIR (or set LTPDA_REPO)")
+        raise CliError("give --repo DIR (or set LTPDA_REPO)")
     return Repository(root, url=args.db or os.environ.get("LTPDA_REPO_URL"))
 
 
@@ -249,11 +264,8 @@ def cmd_repo(args: argparse.Namespace) -> int:
         for item in args.param or []:
             key, sep, value = item.partition("=")
             if not sep:
-                raise SystemExit(f"ltpda repo search: --param expects KEY=VALUE, got {item!r}")
-            try:
-                params[key] = float(value)
-            except ValueError:
-                params[key] = value
+                raise CliError(f"--param expects KEY=VALUE, got {item!r}")
+            params[key] = _param_value(value)
         entries = repo.search(type=args.type, name=args.name, op=args.op, params=params or None,
                               experiment=args.experiment, keyword=args.keyword, author=args.author,
                               derived_from=args.derived_from, limit=args.limit)
@@ -261,6 +273,18 @@ def cmd_repo(args: argparse.Namespace) -> int:
     else:
         _print_entries(repo.ls(limit=args.limit), args.json)
     return 0
+
+
+def _param_value(text: str) -> Any:
+    """``--param`` value: a Python literal (``2``, ``0.5``, ``'2024'``, ``True``), else the
+    text itself. Quote a string that looks like a number: ``--param "name='2024'"``."""
+    import ast
+
+    try:
+        value = ast.literal_eval(text)
+    except (ValueError, SyntaxError, MemoryError, RecursionError):
+        return text
+    return value if isinstance(value, (int, float, str, bool)) or value is None else text
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -277,16 +301,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         for item in args.grid:
             key, sep, values = item.partition("=")
             if not sep or not values:
-                raise SystemExit(f"ltpda sweep: --grid expects KEY=V1,V2,..., got {item!r}")
+                raise CliError(f"--grid expects KEY=V1,V2,..., got {item!r}")
             try:
                 grid[key] = [ast.literal_eval(v.strip()) for v in values.split(",")]
             except (ValueError, SyntaxError):
-                raise SystemExit(f"ltpda sweep: --grid {key}: values must be Python literals, got {values!r}") from None
+                raise CliError(f"--grid {key}: values must be Python literals, got {values!r}") from None
     vary = {}
     for item in args.vary or []:
         key, sep, dist = item.partition("=")
         if not sep:
-            raise SystemExit(f"ltpda sweep: --vary expects KEY=KIND:A:B, got {item!r}")
+            raise CliError(f"--vary expects KEY=KIND:A:B, got {item!r}")
         vary[key] = dist
     executor = get_executor(args.executor, args.scheduler)
     try:
@@ -325,7 +349,7 @@ def cmd_convert(args: argparse.Namespace) -> int:
     symbolic = json.loads(args.symbolic) if args.symbolic else None
     obj = read_ltpda(args.input, symbolic=symbolic)
     if isinstance(obj, (dict, list)):
-        raise SystemExit(f"ltpda convert: {args.input} holds only LTPDA plists (parameters), no analysis objects")
+        raise CliError(f"{args.input} holds only LTPDA plists (parameters), no analysis objects")
     save(obj, args.output)
     print(f"wrote {args.output}: {type(obj).__name__} {obj.name!r} from {args.input}")
     return 0
@@ -416,7 +440,9 @@ def build_parser() -> argparse.ArgumentParser:
     rq = rsub.add_parser("search", help="find objects by type, operation, parameter values, metadata")
     for opt in ("type", "name", "op", "experiment", "keyword", "author"):
         rq.add_argument(f"--{opt}")
-    rq.add_argument("--param", action="append", metavar="KEY=VALUE", help="parameter of a history node")
+    rq.add_argument("--param", action="append", metavar="KEY=VALUE",
+                    help="parameter of a history node; VALUE is a Python literal (2, 0.5, True) or else text; "
+                         "quote text that looks like a number: \"name='2024'\"")
     rq.add_argument("--derived-from", help="node id of an input: every result derived from it")
     rq.add_argument("--limit", type=int)
     rq.add_argument("--json", action="store_true")
@@ -481,6 +507,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except SystemExit:
         raise
+    except CliError as exc:
+        print(f"ltpda {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"ltpda {args.command}: interrupted", file=sys.stderr)
         return 130

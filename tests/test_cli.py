@@ -123,8 +123,7 @@ def test_script_command(demo_run, tmp_path, capsys):
     assert ns["P_total"].y.tobytes() == stored.y.tobytes()
     assert main(["script", str(demo_run / "results.nc"), "--object", "H2"]) == 0
     assert "waveform.square(" in capsys.readouterr().out
-    with pytest.raises(SystemExit):
-        main(["script", str(demo_run / "results.nc"), "--object", "nope"])
+    assert main(["script", str(demo_run / "results.nc"), "--object", "nope"]) == 2  # a usage error
 
 
 @pytest.mark.parametrize("fmt", ["dot", "graphml", "prov"])
@@ -172,8 +171,7 @@ def test_history_command_files(demo_run, tmp_path):
         )
         assert target.stat().st_size > 0
     assert (tmp_path / "h.png").read_bytes()[:4] == b"\x89PNG"
-    with pytest.raises(SystemExit):
-        main(["history", str(demo_run / "results.nc"), "--format", "png"])
+    assert main(["history", str(demo_run / "results.nc"), "--format", "png"]) == 2  # no --output
 
 
 def test_info_command(demo_run, capsys):
