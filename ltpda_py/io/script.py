@@ -63,6 +63,20 @@ def _num(x: Any) -> str:
     raise TamperError(f"history parameter value of type {type(x).__name__} cannot be written to a script")
 
 
+def _odd_nan(arr: np.ndarray) -> bool:
+    """True if a float or complex array holds a NaN other than the one ``float('nan')`` gives
+    (a negative NaN, or one with a payload), which the script's literals cannot spell."""
+    if arr.dtype.kind not in "fc":
+        return False
+    parts = np.ascontiguousarray(arr).reshape(-1)
+    parts = parts.view(arr.real.dtype) if arr.dtype.kind == "c" else parts
+    nan = np.isnan(parts)
+    if not nan.any():
+        return False
+    canonical = np.array(float("nan"), dtype=parts.dtype).tobytes()
+    return any(x.tobytes() != canonical for x in parts[nan])
+
+
 def _nested(values: Any) -> str:
     if isinstance(values, list):
         return "[" + ", ".join(_nested(v) for v in values) + "]"
@@ -80,6 +94,9 @@ class _Writer:
             return f"lp.io.read_blob({self.blob_file!r}, {bid!r})"
         if arr.size == 0:
             return f"np.zeros({arr.shape!r}, dtype={arr.dtype.str!r})"
+        if _odd_nan(arr):  # repr spells every NaN float('nan'): the bytes themselves, exactly
+            raw = np.ascontiguousarray(arr).tobytes().hex()
+            return f"np.frombuffer(bytes.fromhex({raw!r}), dtype={arr.dtype.str!r}).reshape({arr.shape!r})"
         return f"np.array({_nested(arr.tolist())}, dtype={arr.dtype.str!r})"
 
     def value(self, canon: Any, inputs: list[str], node: Node) -> str:

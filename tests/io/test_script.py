@@ -173,3 +173,28 @@ def test_variable_names_never_shadow_modules():
     again = _exec(code)
     np.testing.assert_array_equal(again.value, [3.0])
     assert again.history.id == obj.history.id
+
+
+def _bits(values):
+    return np.array(values, dtype=np.uint64).view(np.float64)
+
+
+@pytest.mark.parametrize("y", [
+    np.array([1.0, -np.nan, 2.0]),                                       # a negative NaN
+    np.concatenate([[0.5], _bits([0x7FF8000000000001, 0x7FF0000000000002])]),  # quiet and signalling payloads
+    np.array([1.0, np.nan, -0.0]),                                       # plain NaN and -0.0: literals
+])
+def test_inlined_arrays_keep_every_nan_bit(y):
+    """A negative or payload NaN was written float('nan'): the script rebuilt other bytes and
+    its final assert failed (probe of session 12). Oracle: the bytes of the input."""
+    ts = lp.TimeSeries(y, fs=1.0, name="x")
+    again = _exec(ts.history.to_script(), "x")
+    assert again.y.tobytes() == y.tobytes() == ts.y.tobytes()
+    assert again.history.id == ts.history.id
+
+
+def test_complex_arrays_keep_a_negative_nan_imaginary_part():
+    z = np.array([1 + 1j, complex(1.0, -np.nan)])
+    c = lp.Constant(z, name="z")
+    again = _exec(c.history.to_script(), "z")
+    assert np.asarray(again.value).tobytes() == z.tobytes()
