@@ -21,6 +21,7 @@ from __future__ import annotations
 import datetime as dt
 import hashlib
 import json
+import numbers
 import os
 import tempfile
 from collections.abc import Iterable, Mapping, Sequence
@@ -31,6 +32,7 @@ from typing import Any
 from sqlalchemy import create_engine, event, func, insert, select
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import DBAPIError, IntegrityError
+from sqlalchemy.sql.elements import ColumnElement
 
 from ..core.collection import Collection
 from ..core.errors import LtpdaError, TamperError
@@ -103,28 +105,6 @@ def _file_sha(path: Path) -> str:
     return h.hexdigest()
 
 
-def _flat_params(params: Mapping[str, Any]) -> list[tuple[str, float | None, str | None]]:
-    """Scalar parameters of a node as (key, number, text); nested dicts as dotted keys."""
-    out: list[tuple[str, float | None, str | None]] = []
-
-    def walk(prefix: str, value: Any) -> None:
-        if isinstance(value, bool):
-            out.append((prefix, float(value), str(value).lower()))
-        elif isinstance(value, int | float):
-            out.append((prefix, float(value), None))
-        elif isinstance(value, str):
-            out.append((prefix, None, value))
-        elif isinstance(value, dict) and not any(k.startswith("$") for k in value):
-            for k, v in value.items():
-                walk(f"{prefix}.{k}", v)
-        elif isinstance(value, dict) and set(value) == {"$unit"}:
-            out.append((prefix, None, str(value["$unit"])))
-
-    for key, value in params.items():
-        walk(key, value)
-    return out
-
-
 class Repository:
     """An object repository: a folder of netCDF files indexed by an SQL database.
 
@@ -143,14 +123,25 @@ class Repository:
         (self.root / "objects").mkdir(parents=True, exist_ok=True)
         self.url = url or f"sqlite:///{(self.root / 'repository.sqlite').resolve()}"
         self.engine = _engine(self.url)
+        self._open_schema()
+        self._index_old_keywords()
+
+    def _open_schema(self) -> None:
+        """Create missing tables; upgrade a database made by an earlier version (see ``schema``)."""
         for attempt in range(3):  # several processes opening a new (or older) repository at once
             try:
                 schema.metadata.create_all(self.engine)
+                with self.engine.begin() as conn:
+                    version = schema.stored_version(conn)
+                    if version is None or version < schema.VERSION:
+                        schema.upgrade(conn)
                 break
-            except DBAPIError:  # another process created a table between the check and the CREATE
+            except DBAPIError:  # another process created a table (or upgraded) at the same moment
                 if attempt == 2:
                     raise
-        self._index_old_keywords()
+        if version is not None and version > schema.VERSION:
+            raise RepositoryError(f"url: the database {_db_name(self.engine)} has schema version {version}; "
+                                  f"this ltpda_py reads up to version {schema.VERSION} (upgrade ltpda_py)")
 
     def _index_old_keywords(self) -> None:
         """Fill the keyword index for entries of a repository made before it existed."""
@@ -214,18 +205,37 @@ class Repository:
         hashes = [content_hash(obj) for obj in objs]
         known = self._by_hashes(set(hashes))
         todo: dict[str, tuple[Any, dict[str, Any]]] = {}
-        for obj, chash in zip(objs, hashes):
-            if chash not in known and chash not in todo:
-                todo[chash] = (obj, self._store_file(obj, chash, experiment, kws, author, description))
+        try:
+            for obj, chash in zip(objs, hashes):
+                if chash not in known and chash not in todo:
+                    todo[chash] = (obj, self._store_file(obj, chash, experiment, kws, author, description))
+            if todo:
+                try:
+                    with self.engine.begin() as conn:
+                        self._insert(conn, list(todo.values()))
+                except IntegrityError:  # a concurrent submitter won a race: one transaction per object
+                    for obj, row in todo.values():
+                        self._insert_one(obj, row)
+        except BaseException:
+            self._discard([row for _, row in todo.values()])
+            raise
         if todo:
-            try:
-                with self.engine.begin() as conn:
-                    self._insert(conn, list(todo.values()))
-            except IntegrityError:  # a concurrent submitter won a race: one transaction per object
-                for obj, row in todo.values():
-                    self._insert_one(obj, row)
             known = self._by_hashes(set(hashes))
         return [known[h] for h in hashes]
+
+    def _discard(self, rows: list[dict[str, Any]]) -> None:
+        """Remove the stored files of ``rows`` that no entry refers to (a submit that failed).
+
+        If the database cannot tell, the files stay: a concurrent submitter of the same object
+        may have indexed the same file, and an orphan is better than a missing file.
+        """
+        try:
+            kept = {e.path for e in self._by_hashes({r["content_hash"] for r in rows}).values()}
+        except Exception:
+            return
+        for row in rows:
+            if row["path"] not in kept:
+                (self.root / row["path"]).unlink(missing_ok=True)
 
     def _store_file(self, obj: Any, chash: str, experiment: str, keywords: str, author: str,
                     description: str) -> dict[str, Any]:
@@ -283,8 +293,8 @@ class Repository:
             conn.execute(_insert_ignore(self.engine, schema.nodes),
                          [{"node_id": n.id, "op": n.op, "version": n.version, "params_json": n.params_json}
                           for n in new])
-            params = [{"node_id": n.id, "key": k, "value_num": num, "value_text": text}
-                      for n in new for k, num, text in _flat_params(n.params)]
+            params = [{"node_id": n.id, "key": k, "value_num": num, "value_text": text, "value_int": whole}
+                      for n in new for k, num, text, whole in schema.flat_params(n.params)]
             if params:
                 conn.execute(_insert_ignore(self.engine, schema.node_params), params)
         conn.execute(insert(schema.object_nodes), links)
@@ -297,29 +307,52 @@ class Repository:
 
     # --- retrieve ---------------------------------------------------------------------
     def entry(self, key: int | str) -> Entry:
-        """The entry for an id (int), a content hash, a history id (or a unique prefix), or a name.
+        """The entry for an id, a content hash, a history id (or a unique prefix), or a name.
+
+        Parameters
+        ----------
+        key : int or str
+            An int is an entry id. A string is tried in this order, the first that matches
+            wins: an entry id (a string of ASCII digits only, e.g. ``"12"``), a content hash,
+            a name, a unique prefix (8 or more lowercase hex digits) of a history id, then of a
+            content hash. So ``"83085728"`` finds the history id ``83085728...`` when no entry
+            has id 83085728, and an object named ``"1"`` is found by that name when no entry
+            has id 1 (otherwise find it with ``search(name="1")``).
 
         Raises
         ------
         RepositoryError
-            If nothing matches, or a name or prefix matches several entries.
+            If ``key`` is neither an int nor a str, nothing matches, or a name or prefix
+            matches several entries.
         """
-        o = schema.objects
+        if isinstance(key, bool) or not isinstance(key, int | str):
+            raise RepositoryError(f"key: expected an entry id (int) or a str (hash, history id or name), "
+                                  f"got {key!r}")
         with self.engine.connect() as conn:
-            if isinstance(key, int) or (isinstance(key, str) and key.isdigit()):
-                rows = conn.execute(select(o).where(o.c.id == int(key))).all()
-            else:
-                rows = conn.execute(select(o).where(o.c.content_hash == key)).all() or \
-                    conn.execute(select(o).where(o.c.name == key)).all()
-                if not rows and len(key) >= 8 and all(c in "0123456789abcdef" for c in key):
-                    rows = conn.execute(select(o).where(o.c.history_id.like(f"{key}%"))).all() or \
-                        conn.execute(select(o).where(o.c.content_hash.like(f"{key}%"))).all()
+            rows = self._lookup(conn, key)
         if not rows:
             raise RepositoryError(f"key: no stored object with id, hash or name {key!r}")
         if len(rows) > 1:
             raise RepositoryError(f"key: {key!r} matches {len(rows)} entries (ids "
                                   f"{', '.join(str(r.id) for r in rows[:10])}); give an id or hash")
         return _entry(rows[0])
+
+    def _lookup(self, conn: Any, key: int | str) -> list[Any]:
+        """Rows matching ``key`` by the rule of :meth:`entry` (the first kind that matches)."""
+        o = schema.objects
+        top = 2**31 - 1 if self.engine.dialect.name == "postgresql" else 2**63 - 1  # id column range
+        if isinstance(key, int):
+            return conn.execute(select(o).where(o.c.id == key)).all() if 0 < key <= top else []
+        if key.isascii() and key.isdigit() and len(key) < 20 and 0 < int(key) <= top:
+            rows = conn.execute(select(o).where(o.c.id == int(key))).all()
+            if rows:
+                return rows
+        rows = conn.execute(select(o).where(o.c.content_hash == key)).all() or \
+            conn.execute(select(o).where(o.c.name == key)).all()
+        if not rows and len(key) >= 8 and all(c in "0123456789abcdef" for c in key):
+            rows = conn.execute(select(o).where(o.c.history_id.like(f"{key}%"))).all() or \
+                conn.execute(select(o).where(o.c.content_hash.like(f"{key}%"))).all()
+        return rows
 
     def get(self, key: int | str) -> Any:
         """The stored object (verified: the file's SHA-256, then every hash inside it)."""
@@ -347,12 +380,15 @@ class Repository:
         Parameters
         ----------
         type, name, experiment, author : str, optional
-            Exact matches on the entry (``name`` may contain ``*`` wildcards).
+            Exact, case-sensitive matches on the entry. In ``name``, ``*`` matches any run of
+            characters (also none); every other character, ``_``, ``%``, ``?`` and ``[``
+            included, matches only itself, the same on SQLite and PostgreSQL.
         op : str, optional
             The object's history contains an operation of this name (e.g. ``"noise.white"``).
         params : dict, optional
             Parameter values of a history node (with ``op``: of a node of that operation):
-            numbers compare numerically, strings exactly; nested dicts as dotted keys
+            numbers compare numerically (integers exactly, of any size: ``2**53 + 1`` does not
+            match ``2**53``), strings exactly; nested dicts as dotted keys
             (``{"thermal.mount_conductance": 0.03}``).
         keyword : str, optional
             One of the entry's keywords.
@@ -373,7 +409,7 @@ class Repository:
             if value is not None:
                 q = q.where(getattr(o.c, col) == value)
         if name is not None:
-            q = q.where(o.c.name.like(name.replace("*", "%")) if "*" in name else o.c.name == name)
+            q = q.where(_name_match(o.c.name, name, self.engine.dialect.name))
         if keyword is not None:
             kw = schema.object_keywords
             q = q.where(o.c.id.in_(select(kw.c.object_id).where(kw.c.keyword == keyword)))
@@ -424,13 +460,45 @@ def _node_query(op: str | None, params: Mapping[str, Any] | None) -> Any:
         nq = nq.join(alias, alias.c.node_id == n.c.node_id).where(alias.c.key == key)
         if isinstance(value, bool):
             nq = nq.where(alias.c.value_text == str(value).lower())
-        elif isinstance(value, int | float):
-            nq = nq.where(alias.c.value_num == float(value))
+        elif isinstance(value, numbers.Integral):
+            nq = nq.where(_int_match(alias, key, int(value)))
+        elif isinstance(value, float):
+            nq = nq.where(alias.c.value_num == value)
         elif isinstance(value, str):
             nq = nq.where(alias.c.value_text == value)
         else:
             raise RepositoryError(f"params[{key!r}]: expected a number, string or bool, got {value!r}")
     return nq
+
+
+def _int_match(alias: Any, key: str, value: int) -> ColumnElement[bool]:
+    """An integer parameter equal to ``value``: a float that is exactly it, or its exact text.
+
+    Integers are indexed with their float only when it is exact (``schema.flat_params``), so
+    comparing that float is exact too; beyond it, only an integer's text can be equal.
+    """
+    f = schema.exact_float(value)
+    if f is not None:
+        return alias.c.value_num == f
+    try:
+        return alias.c.value_int == str(value)
+    except ValueError:  # more digits than Python prints; no history can hold such a number
+        raise RepositoryError(f"params[{key!r}]: integer too large to search for") from None
+
+
+def _name_match(col: Any, pattern: str, dialect: str) -> ColumnElement[bool]:
+    """``col`` matches ``pattern``, where only ``*`` is a wildcard (case-sensitive everywhere).
+
+    SQLite's LIKE ignores ASCII case, so there the pattern becomes a GLOB (``?`` and ``[``
+    escaped as one-character sets); elsewhere a LIKE with ``\\``, ``%`` and ``_`` escaped.
+    """
+    if "*" not in pattern:
+        return col == pattern
+    parts = pattern.split("*")
+    if dialect == "sqlite":
+        return col.op("GLOB")("*".join(p.replace("[", "[[]").replace("?", "[?]") for p in parts))
+    like = [p.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_") for p in parts]
+    return col.like("%".join(like), escape="\\")
 
 
 def _node_id(repo: Repository, ref: Any) -> str:
@@ -483,8 +551,23 @@ def _engine(url: str) -> Engine:
             cur.execute("PRAGMA busy_timeout=60000")
             cur.close()
 
+        @event.listens_for(engine, "handle_error")
+        def _damaged(ctx: Any) -> None:  # a corrupt file: RepositoryError, not sqlite3's message
+            name = getattr(ctx.original_exception, "sqlite_errorname", "")
+            if name.startswith(("SQLITE_CORRUPT", "SQLITE_NOTADB")):
+                raise RepositoryError(f"url: the database {_db_name(engine)} is damaged or not an SQLite "
+                                      f"database ({ctx.original_exception}); restore it from a backup "
+                                      "(the stored objects are the files under objects/)") from ctx.original_exception
+
         return engine
     return create_engine(url, pool_pre_ping=True)
+
+
+def _db_name(engine: Engine) -> str:
+    """The database file (SQLite) or the URL without its password, for messages."""
+    if engine.dialect.name == "sqlite":
+        return str(engine.url.database)
+    return engine.url.render_as_string(hide_password=True)
 
 
 def _insert_ignore(engine: Engine, table: Any) -> Any:
