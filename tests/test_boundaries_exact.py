@@ -322,8 +322,10 @@ def test_cf_time_units_other_than_seconds_are_read(units, values, fs):
         assert ts.fs == fs
 
 
-@pytest.mark.parametrize("units, step, seconds", [("days since 2020-01-01", 1, 86400), ("minutes since 2020-01-01", 1, 60),
-                                                  ("hours since 2020-01-01", 3, 10800), ("days since 2020-01-01", 0.25, 21600)])
+@pytest.mark.parametrize("units, step, seconds", [("days since 2020-01-01", 1, 86400),
+                                                  ("minutes since 2020-01-01", 1, 60),
+                                                  ("hours since 2020-01-01", 3, 10800),
+                                                  ("days since 2020-01-01", 0.25, 21600)])
 def test_daily_hourly_minutely_coordinates_give_fs_one_over_the_period(units, step, seconds):
     """Used to be refused ("does not determine fs"): 1/86400 Hz is no short decimal. Oracle:
     the period in seconds, by hand; 0.25 days used to give a 15-digit fs near 1/21600."""
@@ -339,5 +341,6 @@ def test_daily_hourly_minutely_coordinates_give_fs_one_over_the_period(units, st
 @given(period=st.integers(1, 10**6), n=st.integers(2, 50))
 def test_integer_second_periods_give_fs_exactly_one_over_the_period(period, n):
     da = xr.DataArray(np.zeros(n), dims="time",
-                      coords={"time": ("time", period * np.arange(n, dtype=float), {"units": "seconds since 2000-01-01"})})
+                      coords={"time": ("time", period * np.arange(n, dtype=float),
+                                       {"units": "seconds since 2000-01-01"})})
     assert lp.TimeSeries.from_xarray(da).fs == 1.0 / period

@@ -193,8 +193,9 @@ def ao_object(obj: Any, where: str) -> tuple[Any, dict[str, Any]]:
         fs = _nan_none(dp.get("fs"), f"{w} fs")
         if fs is not None and not fs > 0:
             raise ShapeError(f"{w} fs: expected a sampling frequency > 0 Hz (or NaN: unknown), got {fs!r}")
-        return FrequencySeries._make(f=f, y=y, dy=dy, units=units, enbw=_meta(dp.get("enbw"), f.size, f"{w} enbw", float),
-                                     navs=_meta(dp.get("navs"), f.size, f"{w} navs", int), fs=fs,
+        enbw = _meta(dp.get("enbw"), f.size, f"{w} enbw", float)
+        navs = _meta(dp.get("navs"), f.size, f"{w} navs", int)
+        return FrequencySeries._make(f=f, y=y, dy=dy, units=units, enbw=enbw, navs=navs, fs=fs,
                                      name=name, description=desc), info
     if dcls == "xydata":
         x = _vector(x_raw, f"{w} x")

@@ -24,7 +24,8 @@ def _est(**kw):
     return lp.ParameterEstimate([1.0], [[1.0]], ["a"], name="e", **kw)
 
 
-@pytest.mark.parametrize("model, where", [({"x": float("nan")}, r"model\['x'\]"), ({"x": [1.0, float("inf")]}, r"model\['x'\]\[1\]"),
+@pytest.mark.parametrize("model, where", [({"x": float("nan")}, r"model\['x'\]"),
+                                          ({"x": [1.0, float("inf")]}, r"model\['x'\]\[1\]"),
                                           ({"x": np.arange(3.0)}, r"model\['x'\]: a ndarray"),
                                           ({"x": 1 + 2j}, r"model\['x'\]: a complex"),
                                           ({"x": Fraction(1, 3)}, r"model\['x'\]: a Fraction"),
@@ -77,14 +78,15 @@ def test_the_model_cannot_be_changed_after_construction(tmp_path):
     assert back.model == expected == lp.replay(back).model  # tuples are lists in the file and in memory
 
 
+_key = st.text(max_size=4).filter(lambda k: not k.startswith("$"))  # '$' keys: the history's own tags
 _json = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False, allow_infinity=False)
                      | st.text(max_size=5),
-                     lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=4).filter(lambda k: not k.startswith("$")), inner, max_size=3),
+                     lambda inner: st.lists(inner, max_size=3) | st.dictionaries(_key, inner, max_size=3),
                      max_leaves=8)
 
 
 @settings(max_examples=40, deadline=None)
-@given(model=st.dictionaries(st.text(max_size=4), _json, max_size=4).filter(lambda m: not any(k.startswith("$") for k in m)))
+@given(model=st.dictionaries(_key, _json, max_size=4))
 def test_every_accepted_model_saves_exports_and_loads_equal(tmp_path_factory, model):
     est = _est(model=model)
     to_prov(est)  # used to raise inside json for NaN, arrays, complex

@@ -19,7 +19,7 @@ from ltpda_py.core.errors import FileFormatError, ShapeError
 
 pytest.importorskip("matio")
 sys.path.insert(0, str(Path(__file__).parent))
-import ltpda_build as B  # noqa: E402
+import ltpda_build as B
 
 
 def _read(tmp_path, obj, name="f.mat", **variables):
