@@ -344,3 +344,27 @@ def test_integer_second_periods_give_fs_exactly_one_over_the_period(period, n):
                       coords={"time": ("time", period * np.arange(n, dtype=float),
                                        {"units": "seconds since 2000-01-01"})})
     assert lp.TimeSeries.from_xarray(da).fs == 1.0 / period
+
+
+@settings(max_examples=80, deadline=None)
+@given(scale=st.floats(min_value=1e-200, max_value=1e200, allow_nan=False),
+       base=st.sampled_from([u.W, u.m / u.s**2, u.K, u.m / (u.kg * u.s**2), u.dimensionless_unscaled]))
+def test_unit_strings_keep_the_exact_scale(scale, base):
+    """astropy prints a scale to 6 digits: pi W was stored as '3.14159 W' and every conversion
+    through it was off by 8e-7 (probe of session 12). Oracle: the float itself."""
+    from ltpda_py.core.units import parse_unit, unit_str
+
+    unit = u.CompositeUnit(scale, base.bases if hasattr(base, "bases") else [base],
+                           base.powers if hasattr(base, "powers") else [1])
+    back = parse_unit(unit_str(unit))
+    assert back.scale == unit.scale and back.bases == unit.bases and back.powers == unit.powers
+
+
+def test_a_scaled_unit_survives_save_and_load_exactly(tmp_path):
+    unit = u.Unit(np.pi * u.W)
+    ts = lp.TimeSeries(np.array([1.0, 2.0]), fs=1.0, units=unit, name="p")
+    lp.save(ts, tmp_path / "p.nc")
+    back = lp.load(tmp_path / "p.nc")
+    assert back.units.scale == np.pi
+    np.testing.assert_array_equal(back.to("W").y, ts.to("W").y)
+    assert back.to("W").y[0] == np.pi  # 1 (pi W) is pi W, not 3.14159 W

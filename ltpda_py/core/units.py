@@ -86,10 +86,24 @@ def parse_unit(value: str | u.UnitBase | None, argument: str = "units") -> u.Uni
 
 @lru_cache(maxsize=4096)
 def unit_str(unit: u.UnitBase) -> str:
-    """Canonical string of a unit (astropy generic format; ``""`` when dimensionless)."""
+    """Canonical string of a unit (astropy generic format; ``""`` when dimensionless), exact:
+    it parses back to the same unit. astropy prints a scale to 6 digits (``3.14159 W`` for
+    ``π W``), so a scale that does not survive that is written in full (``repr`` of the float:
+    ``3.141592653589793 W``)."""
     if unit == DIMENSIONLESS:
         return ""
-    return unit.to_string()
+    text = unit.to_string()
+    scale = getattr(unit, "scale", 1.0)
+    if scale == 1.0 or _same_unit(_parse_str(text), unit):
+        return text
+    bare = u.CompositeUnit(1.0, unit.bases, unit.powers).to_string()
+    return repr(float(scale)) if bare in ("", "dimensionless") else f"{float(scale)!r} {bare}"
+
+
+def _same_unit(a: u.UnitBase, b: u.UnitBase) -> bool:
+    """The same scale (exactly), bases and powers."""
+    return (getattr(a, "scale", 1.0) == getattr(b, "scale", 1.0) and list(getattr(a, "bases", [a])) ==
+            list(getattr(b, "bases", [b])) and list(getattr(a, "powers", [1])) == list(getattr(b, "powers", [1])))
 
 
 @lru_cache(maxsize=4096)
