@@ -302,6 +302,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             key, sep, values = item.partition("=")
             if not sep or not values:
                 raise CliError(f"--grid expects KEY=V1,V2,..., got {item!r}")
+            if key in grid:
+                raise CliError(f"--grid {key}: given twice; list every value in one --grid {key}=V1,V2,...")
             try:
                 grid[key] = [ast.literal_eval(v.strip()) for v in values.split(",")]
             except (ValueError, SyntaxError):
@@ -311,6 +313,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         key, sep, dist = item.partition("=")
         if not sep:
             raise CliError(f"--vary expects KEY=KIND:A:B, got {item!r}")
+        if key in vary:
+            raise CliError(f"--vary {key}: given twice")
         vary[key] = dist
     executor = get_executor(args.executor, args.scheduler)
     try:

@@ -76,10 +76,14 @@ def load_pipeline(path: str | Path) -> ModuleType:
 _BARE_WORD = re.compile(r"^[A-Za-z_][\w.\-/:+]*$")
 
 
+_NONFINITE = ("nan", "inf", "+inf", "-inf")
+
+
 def parse_settings(items: list[str]) -> dict[str, Any]:
     """Parse ``key=value`` strings.
 
-    A value is a Python literal (``0.02``, ``[1, 2]``, ``"text"``, ``True``); a bare word
+    A value is a Python literal (``0.02``, ``[1, 2]``, ``"text"``, ``True``) or one of
+    ``nan``, ``inf``, ``+inf``, ``-inf`` (floats); a key may be given once; a bare word
     (``EH1``, ``out/run1``: letters, digits, ``_ . - / : +``, starting with a letter) is taken
     as a string. Anything else that does not parse (``[1,2``) is an error, never silently a
     string.
@@ -97,6 +101,11 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
         key = key.strip()
         if not key.isidentifier():
             raise ValueError(f"--set: {key!r} is not a parameter name")
+        if key in out:
+            raise ValueError(f"--set: {key!r} is given twice")
+        if text.strip() in _NONFINITE:  # the float spellings literal_eval does not read
+            out[key] = float(text.strip())
+            continue
         try:
             out[key] = ast.literal_eval(text.strip())
         except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError) as exc:
@@ -149,6 +158,9 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
     dict
         ``{"results": Collection, "file": Path, "figures": [...], "summary": {...}}``
     """
+    runs = store if store is not None and callable(getattr(store, "lookup_run", None)) else None
+    if runs is not None and callable(getattr(runs, "forget_local_modules", None)):
+        runs.forget_local_modules(path)  # imported afresh: the code the run key hashes is the code run
     module = load_pipeline(path)
     sig = inspect.signature(module.run)
     unknown = [k for k in settings if k not in sig.parameters]
@@ -157,12 +169,12 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
         raise TypeError(f"--set: unknown pipeline parameter(s) {unknown}; the pipeline takes {known}")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    runs = store if store is not None and callable(getattr(store, "lookup_run", None)) else None
     token = runs.run_token(path, settings) if runs is not None else None
     results = runs.lookup_run(token, outdir / "results.nc") if runs is not None else None
     if results is not None:
         log.info("pipeline %s: results of an identical earlier run read from the cache", Path(path).name)
         return _finish(module, path, results, outdir / "results.nc", outdir, figures)
+    from .core.inputs import recording_inputs
     from .core.normalize import seeds_drawn
     from .core.registry import set_result_store
 
@@ -170,7 +182,8 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
     previous = set_result_store(store) if store is not None else None
     log.info("pipeline %s: running with %s", Path(path).name, settings or "its defaults")
     try:
-        results = module.run(**settings)
+        with recording_inputs() as inputs:
+            results = module.run(**settings)
     except Exception as exc:
         if isinstance(exc, LtpdaError):
             raise PipelineError(f"pipeline {Path(path).name}: run() failed: {type(exc).__name__}: {exc}") from exc
@@ -195,7 +208,7 @@ def run_pipeline(path: str | Path, settings: Mapping[str, Any], outdir: str | Pa
     file = save(results, outdir / "results.nc")
     if runs is not None:
         if seeds_drawn() == drawn:
-            runs.keep_run(token, file, results)
+            runs.keep_run(token, file, results, inputs)
         else:
             log.info("pipeline %s: a seed was drawn from OS entropy; the run is not kept in the cache",
                      Path(path).name)

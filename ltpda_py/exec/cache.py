@@ -24,7 +24,7 @@ import hashlib
 import json
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -144,6 +144,13 @@ class ResultCache:
             self.put(result)
 
     # whole pipeline runs: the run-store protocol of ltpda_py.pipeline.run_pipeline ----------
+    def forget_local_modules(self, pipeline: str | os.PathLike[str]) -> list[str]:
+        """Drop the pipeline's local modules from ``sys.modules`` before a run, so the run executes
+        the code its key hashes (:func:`ltpda_py.exec.runkey.forget_local_modules`)."""
+        from .runkey import forget_local_modules
+
+        return forget_local_modules(pipeline)
+
     def run_token(self, pipeline: str | os.PathLike[str], settings: Mapping[str, Any]) -> tuple[str, dict] | None:
         """``(key, specification)`` of running ``pipeline`` with ``settings`` here
         (:func:`ltpda_py.exec.runkey.run_spec`), or None when the run cannot be pinned down."""
@@ -184,6 +191,11 @@ class ResultCache:
             return self._drop_run(ipath, None, f"unreadable index entry ({exc})")
         if stored_spec != json.loads(json.dumps(spec)):
             return self._drop_run(ipath, None, "index entry of another specification")
+        changed = _changed_inputs(entry.get("inputs", []))
+        if changed:  # the run read a file that is not what it was: this is another run
+            log.info("cache run entry %s not used: input file %s changed", key[:12], changed)
+            self.run_misses += 1
+            return None
         try:
             data = rpath.read_bytes()
         except OSError:  # evicted (or never completed): the index entry is stale
@@ -220,10 +232,20 @@ class ResultCache:
         self.run_misses += 1
         return None
 
-    def keep_run(self, token: tuple[str, dict] | None, file: str | os.PathLike[str], results: Any) -> Path | None:
+    def keep_run(self, token: tuple[str, dict] | None, file: str | os.PathLike[str], results: Any,
+                 inputs: Sequence[str] = ()) -> Path | None:
         """Keep a run: a copy of its saved results ``file`` under the file's SHA-256, and an
-        index entry from the run's specification to it; returns the index entry's file."""
+        index entry from the run's specification to it; returns the index entry's file.
+
+        ``inputs``: the files the run read with the library's readers
+        (:func:`ltpda_py.core.inputs.recording_inputs`); their SHA-256 is kept, and a later
+        lookup uses the run only while every one of them still has it. A run whose input can
+        no longer be read is not kept."""
         if token is None:
+            return None
+        try:
+            hashed = [[p, _sha256_path(p)] for p in inputs]
+        except OSError:
             return None
         key, spec = token
         data = Path(file).read_bytes()
@@ -231,7 +253,8 @@ class ResultCache:
         rpath = self._run_path(sha)
         if not rpath.is_file():
             _write_atomic(rpath, data)
-        entry = {"spec": spec, "sha256": sha, "objects": _object_ids(results), "bytes": len(data)}
+        entry = {"spec": spec, "sha256": sha, "objects": _object_ids(results), "bytes": len(data),
+                 "inputs": hashed}
         ipath = self._index_path(key)
         _write_atomic(ipath, json.dumps(entry, sort_keys=True).encode())
         self.evict()
@@ -323,3 +346,23 @@ class using_cache:
         from ..core.registry import set_result_store
 
         set_result_store(self._previous)
+
+
+def _sha256_path(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _changed_inputs(inputs: Any) -> str | None:
+    """The first input file of a kept run whose SHA-256 is not the kept one (or that is gone)."""
+    for item in inputs if isinstance(inputs, list) else [None]:
+        try:
+            path, sha = item
+            if _sha256_path(path) != sha:
+                return str(path)
+        except (OSError, TypeError, ValueError):
+            return str(item)
+    return None

@@ -13,7 +13,14 @@ written here holds everything of that which can be read before running:
 * ``blas``: the BLAS libraries of this process with their versions and thread counts (the
   thread count changes the bits of BLAS-3 results);
 * ``settings``: the run's settings in a typed canonical form (``1``, ``1.0`` and ``True``, or a
-  tuple and a list, are different settings).
+  tuple and a list, are different settings; so are two orders of a dict's keys, since a
+  pipeline may iterate over them).
+
+Not part of the specification: the environment (variables, files the pipeline opens itself).
+Files read with ``lp.load`` or ``lp.read_ltpda`` during the run are tied to the kept run by
+their SHA-256 (:mod:`ltpda_py.core.inputs`; checked by the cache at every lookup), and the
+pipeline's local modules are imported afresh for every run (:func:`local_modules`), so the
+code that runs is the code hashed here.
 
 The key is the SHA-256 of that specification's canonical JSON. :func:`run_spec` returns None —
 no key, the run is computed — when something cannot be pinned down: a setting that has no
@@ -33,7 +40,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["canonical_settings", "library_digest", "run_key", "run_spec"]
+__all__ = ["canonical_settings", "forget_local_modules", "library_digest", "local_modules", "run_key", "run_spec"]
 
 FORMAT = 1
 
@@ -55,7 +62,7 @@ def canonical_settings(value: Any) -> Any:
     if kind is dict:
         if not all(type(k) is str for k in value):
             raise TypeError("setting keys must be strings")
-        return {"dict": [[k, canonical_settings(value[k])] for k in sorted(value)]}
+        return {"dict": [[k, canonical_settings(value[k])] for k in value]}  # in order: a run may depend on it
     if kind is tuple:
         return {"tuple": [canonical_settings(v) for v in value]}
     if kind is list:
@@ -120,8 +127,9 @@ def _dist_version(module: str) -> str | None:
     return None
 
 
-def _code_files(pipeline: Path) -> tuple[dict[str, str], dict[str, str | None]]:
-    """SHA-256 of the pipeline and its local modules (transitively); versions of installed ones."""
+def _code_files(pipeline: Path, local: dict[str, str] | None = None) -> tuple[dict[str, str], dict[str, str | None]]:
+    """SHA-256 of the pipeline and its local modules (transitively); versions of installed ones.
+    ``local``, if given, receives each local module's name and the folder or file it is."""
     files: dict[str, str] = {}
     installed: dict[str, str | None] = {}
     todo, seen = [pipeline.resolve()], set()
@@ -147,11 +155,38 @@ def _code_files(pipeline: Path) -> tuple[dict[str, str], dict[str, str | None]]:
                 continue
             if origin is None or not origin.endswith(".py"):
                 raise ValueError(f"local module {name!r} is not plain Python source ({where})")
+            if local is not None:
+                local[name] = str(where.parent if Path(origin).name == "__init__.py" else where)
             if Path(origin).name == "__init__.py":  # a local package: all of its source
                 todo += sorted(Path(origin).parent.rglob("*.py"))
             else:
                 todo.append(Path(origin).resolve())
     return files, installed
+
+
+def local_modules(pipeline: str | Path) -> dict[str, str]:
+    """The local (not installed) modules the pipeline imports, transitively: ``{name: path}``
+    (a package's folder, or a module's file); empty if they cannot be found."""
+    found: dict[str, str] = {}
+    try:
+        _code_files(Path(pipeline), found)
+    except (OSError, SyntaxError, ValueError, ImportError):
+        pass
+    return found
+
+
+def forget_local_modules(pipeline: str | Path) -> list[str]:
+    """Remove the pipeline's local modules (and their submodules) from ``sys.modules``, so that
+    the next import reads them from disk: a run then executes the code :func:`run_spec` hashed,
+    not an edited file's previous version kept by this process. Returns the names removed."""
+    gone = []
+    for name, where in local_modules(pipeline).items():
+        for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
+            file = getattr(sys.modules[key], "__file__", None)
+            if file and str(Path(file).resolve()).startswith(where):
+                del sys.modules[key]
+                gone.append(key)
+    return gone
 
 
 @functools.lru_cache(maxsize=1)

@@ -16,8 +16,10 @@ Settings with dotted keys address nested dictionaries of a pipeline parameter:
 
 from __future__ import annotations
 
+import copy
 import itertools
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,12 +57,17 @@ class Distribution:
     def __post_init__(self) -> None:
         if self.kind not in _DISTRIBUTIONS:
             raise ValueError(f"distribution: expected one of {_DISTRIBUTIONS}, got {self.kind!r}")
+        for label, v in (("a", self.a), ("b", self.b)):
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise ValueError(f"distribution {self.kind}: parameter {label} must be a number, got {v!r}")
         if not (np.isfinite(self.a) and np.isfinite(self.b)):
             raise ValueError(f"distribution {self.kind}: parameters must be finite, got {self.a}, {self.b}")
         if self.kind in ("normal", "lognormal") and self.b <= 0:
             raise ValueError(f"distribution {self.kind}: the width must be > 0, got {self.b}")
         if self.kind == "uniform" and not self.b > self.a:
             raise ValueError(f"distribution uniform: need low < high, got {self.a}, {self.b}")
+        if self.kind == "uniform" and not math.isfinite(float(self.b) - float(self.a)):
+            raise ValueError(f"distribution uniform: the range {self.a} .. {self.b} is wider than a float holds")
         if self.kind == "lognormal" and self.a <= 0:
             raise ValueError(f"distribution lognormal: the median must be > 0, got {self.a}")
 
@@ -85,15 +92,26 @@ class Distribution:
 
 
 def _nest(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """Dotted keys as nested dicts, on deep copies of the values (a member never shares a dict
+    with another member or with the caller). A dotted key may change an entry of a dict given
+    before it (``opts`` then ``opts.offset``); a key given after dotted keys below it, which
+    would replace what they set, is refused."""
     out: dict[str, Any] = {}
+    made: set[tuple[str, ...]] = set()  # dicts made for dotted keys
     for key, value in flat.items():
         parts = key.split(".")
         d = out
-        for p in parts[:-1]:
-            d = d.setdefault(p, {})
+        for i, p in enumerate(parts[:-1]):
+            if p not in d:
+                d[p] = {}
+                made.add(tuple(parts[: i + 1]))
+            d = d[p]
             if not isinstance(d, dict):
                 raise ValueError(f"setting {key!r}: {p!r} is set to a value and used as a dictionary")
-        d[parts[-1]] = value
+        if tuple(parts) in made:
+            raise ValueError(f"setting {key!r} comes after settings of its entries ({key}.…), which it would "
+                             "replace; give it first")
+        d[parts[-1]] = copy.deepcopy(value)
     return out
 
 
@@ -106,15 +124,19 @@ def member_settings(grid: Mapping[str, Sequence[Any]] | None = None, samples: in
     """
     if (grid is None) == (samples is None):
         raise ValueError("sweep: give either grid= or samples= (with vary= and seed=)")
+    if grid is not None and (seed is not None or vary):
+        raise ValueError("sweep: seed= and vary= belong to a Monte-Carlo sweep (samples=), not to a grid")
     if grid is not None:
         if not grid or any(not isinstance(v, Sequence) or isinstance(v, str) or not len(v) for v in grid.values()):
             raise ValueError("grid: expected {key: [value, ...]} with at least one value per key")
         keys = list(grid)
         return [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
-    if not isinstance(samples, int) or samples < 1:
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ValueError(f"samples: expected a positive integer, got {samples!r}")
     if seed is None or not vary:
         raise ValueError("samples: a Monte-Carlo sweep needs seed= and vary={key: distribution}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
     rng = np.random.default_rng(seed)
     dists = {k: Distribution.parse(v) if isinstance(v, str) else v for k, v in vary.items()}
     draws = {k: d.draw(rng, samples) for k, d in dists.items()}
@@ -122,7 +144,7 @@ def member_settings(grid: Mapping[str, Sequence[Any]] | None = None, samples: in
 
 
 def _merge(base: Mapping[str, Any], nested: Mapping[str, Any]) -> dict[str, Any]:
-    out = dict(base)
+    out = copy.deepcopy(dict(base))
     for k, v in nested.items():
         out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
     return out
@@ -182,7 +204,7 @@ def sweep_table(objects: list, parameters: list, keys: list, name: str = "sweep"
     for key in sorted({k for p in parameters for k in p}):
         vals = [p.get(key) for p in parameters]
         if all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):
-            cols.append(Constant._make(value=_frozen(np.array(vals, dtype=float)), dy=None, units=_dimensionless(),
+            cols.append(Constant._make(value=_frozen(_setting_column(key, vals)), dy=None, units=_dimensionless(),
                                        name=key, description="setting"))
     for j, key in enumerate(keys):
         column = [objects[i * len(keys) + j] for i in range(n)]
@@ -200,6 +222,17 @@ def sweep_table(objects: list, parameters: list, keys: list, name: str = "sweep"
     from ..core.collection import make_collection
 
     return make_collection(cols, name=name, description=description)
+
+
+def _setting_column(key: str, vals: list) -> np.ndarray:
+    """A setting's values as a column: float64 where that is exact (every value a float, or an
+    integer within 2**53), int64 for integers beyond it; larger integers are refused."""
+    if all(isinstance(v, float) or abs(v) <= 2**53 for v in vals):
+        return np.array(vals, dtype=float)
+    if all(isinstance(v, int) and -(2**63) <= v < 2**63 for v in vals):
+        return np.array(vals, dtype=np.int64)
+    raise ShapeError(f"parameters: setting {key!r} mixes floats with integers beyond 2**53, or holds integers "
+                     "beyond int64; a table column cannot hold them exactly")
 
 
 def spread_figure(table: Collection, keys: Sequence[str], path: Path) -> Path:
@@ -284,7 +317,16 @@ def sweep(pipeline: str | Path, *, grid: Mapping[str, Sequence[Any]] | None = No
     Collection
         The sweep table (see :func:`sweep_table`), also saved as ``out/sweep.nc``.
     """
+    if isinstance(keys, str):
+        raise ValueError(f"keys: expected a list of result names, got the string {keys!r} (write [{keys!r}])")
     flat = member_settings(grid, samples, seed, vary)
+    for key in {k for s in flat for k in s}:  # refused now, not after every member has run
+        _setting_column(key, [s[key] for s in flat if isinstance(s.get(key), int | float)
+                              and not isinstance(s.get(key), bool)])
+    if keys is not None:
+        clash = sorted(set(keys) & ({"member"} | {k for s in flat for k in s}))
+        if clash:
+            raise ValueError(f"keys: {clash} name both a setting (or the member column) and a result")
     base_nested = _nest(base or {})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -462,9 +462,12 @@ def load(path: str | os.PathLike[str]) -> Any:
         If data, parameters, blobs, member names or the graph were edited (names the object
         or node).
     """
+    from ..core.inputs import note_input
     from ._read import read_file
 
-    return read_file(_as_path(path))
+    full = _as_path(path)
+    note_input(full)
+    return read_file(full)
 
 
 def read_blob(path: str | os.PathLike[str], blob: str) -> np.ndarray:

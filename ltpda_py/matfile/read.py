@@ -223,7 +223,10 @@ def read_ltpda(path: str | os.PathLike[str], sha256: str | None = None, symbolic
     >>> ts.fs, len(ts), ts.epoch                             # doctest: +SKIP
     (10.0, 16000, '2012-01-17T16:47:31.529Z')
     """
+    from ..core.inputs import note_input
+
     full = _path_arg(path)
+    note_input(full)
     mf = _mat.read_matfile(full, expect_sha256=None if sha256 is None else _sha_arg(sha256))
     entries = _entries(mf)
     if all(_mat.classname(o) == "plist" for _, o in entries):
