@@ -16,8 +16,8 @@ import numpy as np
 
 from ..core.errors import LtpdaError, ShapeError, UnitError
 from ..core.normalize import positive_float
-from ..core.units import conversion_factor, unit_str
-from .model import StateSpaceModel
+from ..core.units import conversion_factor, parse_unit, unit_str
+from .model import StateSpaceModel, str_list
 
 __all__ = [
     "check_model",
@@ -27,6 +27,7 @@ __all__ = [
     "label",
     "link_gain",
     "method_arg",
+    "pair_keys",
     "port_list",
     "unique_state_names",
     "ustr",
@@ -240,7 +241,9 @@ def merged_params(models: Sequence[StateSpaceModel]) -> dict[str, float]:
 
 
 def as_names(value: Any) -> Any:
-    """Normaliser: a name or a tuple of names becomes a list (equivalent calls record the same)."""
+    """Normaliser: a name, a tuple or a 1-D numpy array of names becomes a list (equivalent
+    calls record the same)."""
+    value = str_list(value)
     if isinstance(value, str):
         return [value]
     return list(value) if isinstance(value, tuple) else value
@@ -256,12 +259,18 @@ def optional_positive(argument: str):
     return norm
 
 
-def float_array(argument: str, ndim: int = 1):
-    """Normaliser: array-likes to a finite float64 array (None passes)."""
+def float_array(argument: str, ndim: int = 1, unit: str | None = None):
+    """Normaliser: array-likes to a finite float64 array (None passes).
+
+    With ``unit``, an astropy Quantity is converted to ``unit`` (``"Hz"``, ``"s"``), and a
+    Quantity not convertible to it is a UnitError; without, a Quantity is a UnitError (its
+    unit would be lost)."""
 
     def check(value: Any) -> Any:
         if value is None or isinstance(value, Mapping) or getattr(type(value), "_ltpda_ao", False):
             return value
+        if isinstance(value, u.Quantity):
+            value = quantity_value(value, argument, unit)
         try:
             arr = np.asarray(value)
         except (TypeError, ValueError):
@@ -278,3 +287,42 @@ def float_array(argument: str, ndim: int = 1):
         return arr
 
     return check
+
+
+def quantity_value(q: u.Quantity, argument: str, unit: Any) -> np.ndarray:
+    """Plain values of the Quantity ``q`` in ``unit``; UnitError naming ``argument`` when the
+    units do not convert (or when ``unit`` is None: no unit to convert to)."""
+    if unit is None:
+        raise UnitError(f"{argument}: got an astropy Quantity in [{ustr(q.unit)}] where plain numbers are expected; "
+                        "give plain values")
+    target = parse_unit(unit, argument)
+    try:
+        factor = conversion_factor(parse_unit(q.unit, argument), target)
+    except UnitError:
+        raise UnitError(f"{argument}: a Quantity in [{ustr(q.unit)}] cannot be converted to [{ustr(target)}]") from None
+    values = q.value
+    return values if factor == 1.0 else values * factor
+
+
+def pair_keys(model: StateSpaceModel, oi: Sequence[int], ii: Sequence[int]) -> list[str]:
+    """Member names ``"<output>/<input>"`` for the (output, input) index pairs, outputs outer.
+
+    Raises
+    ------
+    ShapeError
+        Two pairs give the same name (port names containing ``'/'``), naming both pairs.
+    """
+    keys: dict[str, tuple[str, str]] = {}
+    for i in oi:
+        for j in ii:
+            pair = (model.outputs[i], model.inputs[j])
+            key = f"{pair[0]}/{pair[1]}"
+            if key in keys:
+                raise ShapeError(
+                    f"model: in {label(model)} the pairs (output {keys[key][0]!r}, input {keys[key][1]!r}) and "
+                    f"(output {pair[0]!r}, input {pair[1]!r}) both give the member name {key!r} "
+                    "(port names containing '/'); rename a port, or select the ports (inputs=, outputs=) "
+                    "so the names are distinct"
+                )
+            keys[key] = pair
+    return list(keys)

@@ -24,7 +24,7 @@ from ..core.registry import operation
 from ..core.units import DIMENSIONLESS, parse_unit, unit_div
 from . import _analysis, _zeros
 from ._results import frozen, qualified
-from ._validate import check_model, kernel_errors, label
+from ._validate import check_model, kernel_errors, label, pair_keys
 from .model import StateSpaceModel
 
 __all__ = ["is_stable", "poles", "zeros", "dcgain"]
@@ -119,19 +119,22 @@ def dcgain(model: StateSpaceModel) -> Collection:
     Raises
     ------
     ShapeError
-        The model has a pole at :math:`s = 0` (:math:`z = 1`): the gain is infinite.
+        The model has a pole at :math:`s = 0` (:math:`z = 1`): the gain is infinite; or two
+        (output, input) pairs have the same member name (port names containing ``'/'``).
     """
     check_model(model)
     with kernel_errors(f"dcgain({label(model)})"):
         G = _analysis.dc_gain(model.A, model.B, model.C, model.D, model.dt)
+    keys = iter(pair_keys(model, range(len(model.outputs)), range(len(model.inputs))))
     members = {}
     for i, o in enumerate(model.outputs):
         for j, nm in enumerate(model.inputs):
-            members[f"{o}/{nm}"] = Constant._make(
+            key = next(keys)
+            members[key] = Constant._make(
                 value=frozen(np.array(G[i, j])),
                 dy=None,
                 units=unit_div(model.output_units[i], model.input_units[j]),
-                name=f"{o}/{nm}",
+                name=key,
                 description=f"DC gain from {nm} to {o}",
             )
     return make_collection(members, name=qualified("dcgain", model))

@@ -68,6 +68,18 @@ def _responses(responses: Any) -> list[tuple[str, FrequencySeries]]:
     return pairs
 
 
+def _check_dt(pairs: list[tuple[str, FrequencySeries]], dt: float | None) -> None:
+    """ShapeError when ``dt`` disagrees with the sampling ``1/fs`` a response records."""
+    if dt is None:
+        return
+    for key, r in pairs:
+        if r.fs is not None and not np.isclose(dt * r.fs, 1.0, rtol=1e-9, atol=0):
+            raise ShapeError(
+                f"dt: {dt!r} s disagrees with responses[{key!r}], sampled at fs = {r.fs!r} Hz "
+                f"(dt = {1.0 / r.fs!r} s); a z-domain fit needs the responses' own sample time"
+            )
+
+
 @operation(
     "ssm.fit",
     1,
@@ -110,7 +122,8 @@ def fit(
         Target RMS relative error of the automatic order search.
     dt : float, optional
         Fit a discrete model with this sample time in s (``zDomainFit``; needs
-        ``0 <= f <= 1/(2 dt)``); default a continuous model (``sDomainFit``).
+        ``0 <= f <= 1/(2 dt)``, and ``dt = 1/fs`` for responses that record a sampling
+        frequency ``fs``); default a continuous model (``sDomainFit``).
     input_name, input_units : str
         Name and unit of the model's single input. Output units are the response units
         times ``input_units``.
@@ -135,7 +148,8 @@ def fit(
     ------
     ShapeError
         Responses on different frequency grids, NaN/inf samples, too few samples for the
-        order, a discrete fit above the Nyquist frequency, bad options.
+        order, a discrete fit above the Nyquist frequency, a ``dt`` that disagrees with the
+        responses' ``1/fs``, bad options.
     """
     pairs = _responses(responses)
     f = pairs[0][1].f
@@ -167,6 +181,7 @@ def fit(
             rms_target=rms_target,
             max_order=int(max_order),
         )
+    _check_dt(pairs, dt)  # after the kernel's own checks (a dt above Nyquist is reported as such)
     suffix = f"/{input_name}"
     out_names = [
         k[: -len(suffix)] if k.endswith(suffix) and len(k) > len(suffix) else k for k, _ in pairs

@@ -12,6 +12,7 @@ python-control is optional and imported only when used.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from typing import Any
 
@@ -20,8 +21,8 @@ import numpy as np
 from ..core.errors import ShapeError
 from ..core.normalize import name_arg
 from ..core.registry import operation
-from ._validate import as_names, check_model
-from .model import StateSpaceModel, _canonical_units, make_ssm
+from ._validate import as_names, check_model, label
+from .model import StateSpaceModel, make_ssm, real_matrix, units_arg
 
 __all__ = ["from_control", "from_scipy", "to_control", "to_scipy"]
 
@@ -33,9 +34,9 @@ _PORT_ARGS = {
     "inputs": as_names,
     "outputs": as_names,
     "states": as_names,
-    "input_units": _canonical_units,
-    "output_units": _canonical_units,
-    "state_units": _canonical_units,
+    "input_units": units_arg("input_units"),
+    "output_units": units_arg("output_units"),
+    "state_units": units_arg("state_units"),
     "name": name_arg,
 }
 
@@ -56,16 +57,12 @@ def _plain(value: Mapping[str, Any], argument: str) -> dict[str, Any]:
     missing = [k for k in _KEYS if k not in value]
     if missing:
         raise ShapeError(f"{argument}: expected a system or a dict with keys A, B, C, D (and dt); missing {missing}")
-    unknown = sorted(set(value) - {*_KEYS, "dt", "inputs", "outputs", "states"})
+    unknown = sorted(set(value) - {*_KEYS, "dt", "inputs", "outputs", "states", "name"})
     if unknown:
         raise ShapeError(f"{argument}: unknown keys {unknown}")
     out: dict[str, Any] = {}
     for k in _KEYS:
-        try:
-            arr = np.array(value[k], dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ShapeError(f"{argument}[{k!r}]: expected a real numeric matrix") from None
-        out[k] = arr
+        out[k] = real_matrix(value[k], f"{argument}[{k!r}]")
     dt = value.get("dt")
     if dt is not None:
         if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)) or not dt > 0:
@@ -75,6 +72,8 @@ def _plain(value: Mapping[str, Any], argument: str) -> dict[str, Any]:
     for k in ("inputs", "outputs", "states"):
         if value.get(k) is not None:
             out[k] = list(value[k])
+    if value.get("name"):
+        out["name"] = name_arg(value["name"])
     return out
 
 
@@ -154,7 +153,7 @@ def from_scipy(
         input_units=input_units,
         output_units=output_units,
         state_units=state_units,
-        name=name,
+        name=name or sys.get("name", ""),
         description=description,
     )
 
@@ -173,9 +172,15 @@ def to_control(model: StateSpaceModel) -> Any:
 
     ``dt`` is ``0`` for a continuous model. Units are lost (python-control has none); not
     recorded. Needs python-control.
+
+    Raises
+    ------
+    ShapeError
+        An input or output port name contains ``'.'`` (python-control forbids it).
     """
     control = _control()
     check_model(model)
+    _check_control_names(model)
     kwargs: dict[str, Any] = dict(
         inputs=list(model.inputs), outputs=list(model.outputs), states=list(model.states) or None
     )
@@ -191,6 +196,23 @@ def to_control(model: StateSpaceModel) -> Any:
         0 if model.dt is None else model.dt,
         **kwargs,
     )
+
+
+def _check_control_names(model: StateSpaceModel) -> None:
+    """ShapeError naming the ports whose names python-control refuses (it forbids '.' in
+    input and output signal names; state names may contain '.')."""
+    for kind, names in (("input", model.inputs), ("output", model.outputs)):
+        bad = [nm for nm in names if "." in nm]
+        if bad:
+            raise ShapeError(
+                f"model: {kind} port name(s) {bad} of {label(model)} contain '.', which python-control "
+                "forbids in signal names; rename the port(s) before to_control()"
+            )
+
+
+def _generic_control_name(name: str) -> bool:
+    """True for the names python-control makes up for unnamed systems (``sys[3]``, ``sys[3]$copy``)."""
+    return re.fullmatch(r"sys\[\d+\](\$\w+)*", name) is not None
 
 
 def _control_sys(value: Any) -> dict[str, Any]:
@@ -218,6 +240,7 @@ def _control_sys(value: Any) -> dict[str, Any]:
             "inputs": list(value.input_labels),
             "outputs": list(value.output_labels),
             "states": list(value.state_labels),
+            "name": "" if _generic_control_name(value.name or "") else value.name,
         },
         "sys",
     )
@@ -243,7 +266,8 @@ def from_control(
     """A StateSpaceModel from a python-control system (recorded with its matrices).
 
     Port and state names default to the system's signal labels (``u[0]``... unless it was
-    built with names). ``dt = 0`` (or None) is continuous. Other arguments as
+    built with names), and ``name`` to the system's name (unless python-control made it up:
+    ``sys[3]``). ``dt = 0`` (or None) is continuous. Other arguments as
     :func:`from_scipy`; needs python-control only when given a control object.
     """
     A, B, C, D = _shape_fix(sys)
@@ -259,6 +283,6 @@ def from_control(
         input_units=input_units,
         output_units=output_units,
         state_units=state_units,
-        name=name,
+        name=name or sys.get("name", ""),
         description=description,
     )

@@ -29,11 +29,26 @@ from ..core.units import parse_unit, unit_str
 __all__ = ["StateSpaceModel", "make_ssm"]
 
 
-def _matrix(value: Any, argument: str, shape: tuple[int | None, int | None]) -> np.ndarray:
+def real_matrix(value: Any, argument: str) -> np.ndarray:
+    """``value`` as a new float64 array; ShapeError naming ``argument`` unless its entries are
+    real numbers (complex, boolean, string and other non-numeric data are refused, never cast)."""
     try:
-        arr = np.array(value, dtype=np.float64)
+        raw = np.asarray(value)
     except (TypeError, ValueError):
         raise ShapeError(f"{argument}: expected a real numeric matrix") from None
+    kind = raw.dtype.kind
+    if kind not in "iufO":
+        what = {"c": "complex", "b": "boolean", "U": "string", "S": "bytes"}.get(kind, str(raw.dtype))
+        raise ShapeError(f"{argument}: expected a real numeric matrix, got {what} entries (dtype {raw.dtype}); "
+                         "a real state-space model needs real numbers (convert explicitly if intended)")
+    try:
+        return np.array(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ShapeError(f"{argument}: expected a real numeric matrix") from None
+
+
+def _matrix(value: Any, argument: str, shape: tuple[int | None, int | None]) -> np.ndarray:
+    arr = real_matrix(value, argument)
     if arr.ndim != 2:
         raise ShapeError(f"{argument}: expected a 2-D matrix, got shape {arr.shape}")
     for axis, want in enumerate(shape):
@@ -46,9 +61,17 @@ def _matrix(value: Any, argument: str, shape: tuple[int | None, int | None]) -> 
     return arr
 
 
+def str_list(value: Any) -> Any:
+    """A 1-D numpy array of str becomes a list of str (other values pass unchanged)."""
+    if isinstance(value, np.ndarray) and value.dtype.kind == "U" and value.ndim == 1:
+        return [str(v) for v in value]
+    return value
+
+
 def _names(value: Any, n: int, argument: str, default_prefix: str) -> tuple[str, ...]:
     if value is None:
         return tuple(f"{default_prefix}{i + 1}" for i in range(n))
+    value = str_list(value)
     if isinstance(value, str) or not isinstance(value, Sequence):
         raise ShapeError(f"{argument}: expected a list of {n} names")
     names = tuple(value)
@@ -63,14 +86,32 @@ def _names(value: Any, n: int, argument: str, default_prefix: str) -> tuple[str,
     return names
 
 
-def _units(value: Any, n: int, argument: str) -> tuple[u.UnitBase, ...]:
-    if value is None or isinstance(value, (str, u.UnitBase)):
-        unit = parse_unit(value, argument)
-        return (unit,) * n
-    units = tuple(parse_unit(v, argument) for v in value)
+def _units(value: Any, names: tuple[str, ...], argument: str) -> tuple[u.UnitBase, ...]:
+    n = len(names)
+    if isinstance(value, Mapping):
+        _check_port_keys(value, names, argument)
+        return tuple(parse_unit(value[nm], f"{argument}[{nm!r}]") for nm in names)
+    if not _is_unit_list(value):
+        return (parse_unit(value, argument),) * n
+    units = tuple(parse_unit(v, f"{argument}[{k}]") for k, v in enumerate(value))
     if len(units) != n:
         raise ShapeError(f"{argument}: expected {n} units, got {len(units)}")
     return units
+
+
+def _is_unit_list(value: Any) -> bool:
+    """True for a list/tuple (or 1-D array) of units; False for one unit (or a non-unit)."""
+    return isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.ndim == 1
+                                                and not isinstance(value, u.Quantity))
+
+
+def _check_port_keys(value: Mapping[Any, Any], names: tuple[str, ...], argument: str) -> None:
+    """A ``{port: unit}`` mapping must name exactly the ports ``names``."""
+    unknown = [k for k in value if k not in names]
+    missing = [nm for nm in names if nm not in value]
+    if unknown or missing:
+        raise ShapeError(f"{argument}: a mapping must give a unit for exactly the ports {list(names)}; "
+                         f"unknown keys {unknown}, missing ports {missing}")
 
 
 def _descriptions(value: Any, names: tuple[str, ...], argument: str) -> tuple[str, ...]:
@@ -80,11 +121,16 @@ def _descriptions(value: Any, names: tuple[str, ...], argument: str) -> tuple[st
         unknown = sorted(set(value) - set(names))
         if unknown:
             raise ShapeError(f"{argument}: unknown port names {unknown}")
-        return tuple(str(value.get(n, "")) for n in names)
-    out = tuple(str(v) for v in value)
+        return tuple(_text(value.get(n)) for n in names)
+    out = tuple(_text(v) for v in value)
     if len(out) != len(names):
         raise ShapeError(f"{argument}: expected {len(names)} descriptions, got {len(out)}")
     return out
+
+
+def _text(value: Any) -> str:
+    """A description: None means none (``""``), anything else its ``str``."""
+    return "" if value is None else str(value)
 
 
 class StateSpaceModel(AnalysisObject):
@@ -98,10 +144,11 @@ class StateSpaceModel(AnalysisObject):
         Sample time in s for a discrete model; None for continuous time.
     inputs, outputs, states : list of str
         Unique, non-empty port and state names (default ``u1.., y1.., x1..``).
-    input_units, output_units, state_units : str or list of str
-        One unit per port (a single unit applies to all).
+    input_units, output_units, state_units : str, unit, list or dict
+        One unit for all ports, one unit per port (a list), or ``{port name: unit}`` naming
+        exactly the ports. Function units (``dB(mW)``) are refused.
     input_descriptions, output_descriptions, state_descriptions : list or dict, optional
-        Free text per port.
+        Free text per port (None means no description).
     params : dict, optional
         Named numeric parameters the model was built from (recorded and stored).
     name, description : str
@@ -335,7 +382,7 @@ def make_ssm(A: Any, B: Any, C: Any, D: Any, dt: float | None = None, *, inputs:
     c = _matrix(C, "C", (None, n))
     d = _matrix(D, "D", (c.shape[0], b.shape[1]))
     if dt is not None:
-        if isinstance(dt, bool) or not np.isfinite(dt) or dt <= 0:
+        if not _is_number(dt) or not np.isfinite(dt) or dt <= 0:
             raise ShapeError(f"dt: expected a sample time > 0 s or None (continuous), got {dt!r}")
         dt = float(dt)
     ins = _names(inputs, b.shape[1], "inputs", "u")
@@ -343,24 +390,48 @@ def make_ssm(A: Any, B: Any, C: Any, D: Any, dt: float | None = None, *, inputs:
     sts = _names(states, n, "states", "x")
     prm = {}
     for key, value in (params or {}).items():
-        if not isinstance(key, str) or isinstance(value, bool) or not np.isfinite(value):
+        if not isinstance(key, str) or not _is_number(value) or not np.isfinite(value):
             raise ShapeError(f"params: expected name -> finite number, got {key!r}: {value!r}")
         prm[key] = float(value)
     return StateSpaceModel._make(
         A=a, B=b, C=c, D=d, dt=dt, inputs=ins, outputs=outs, states=sts,
-        input_units=_units(input_units, len(ins), "input_units"),
-        output_units=_units(output_units, len(outs), "output_units"),
-        state_units=_units(state_units, n, "state_units"),
+        input_units=_units(input_units, ins, "input_units"),
+        output_units=_units(output_units, outs, "output_units"),
+        state_units=_units(state_units, sts, "state_units"),
         input_descriptions=_descriptions(input_descriptions, ins, "input_descriptions"),
         output_descriptions=_descriptions(output_descriptions, outs, "output_descriptions"),
         state_descriptions=_descriptions(state_descriptions, sts, "state_descriptions"),
         params=prm, name=name, description=description)
 
 
-def _canonical_units(value: Any) -> Any:
-    if value is None or isinstance(value, (str, u.UnitBase)):
-        return unit_str(parse_unit(value))
-    return [unit_str(parse_unit(v)) for v in value]
+def _is_number(value: Any) -> bool:
+    """A real number (not a bool, str or Quantity): what ``dt`` and ``params`` values must be."""
+    if isinstance(value, (bool, np.bool_, u.Quantity)):
+        return False
+    if isinstance(value, np.ndarray):
+        return value.ndim == 0 and value.dtype.kind in "iuf"
+    return isinstance(value, (int, float, np.integer, np.floating))
+
+
+def _canonical_units(value: Any, argument: str = "units") -> Any:
+    """Canonical recorded form of a ``*_units`` argument (a unit string, a list, or a dict)."""
+    if isinstance(value, Mapping):
+        for key in value:
+            if not isinstance(key, str):
+                raise ShapeError(f"{argument}: mapping keys must be port names (str), got {key!r}")
+        return {k: unit_str(parse_unit(v, f"{argument}[{k!r}]")) for k, v in value.items()}
+    if _is_unit_list(value):
+        return [unit_str(parse_unit(v, f"{argument}[{k}]")) for k, v in enumerate(value)]
+    return unit_str(parse_unit(value, argument))
+
+
+def units_arg(argument: str):
+    """Normaliser of the ``*_units`` argument ``argument`` (:func:`_canonical_units`)."""
+
+    def norm(value: Any) -> Any:
+        return _canonical_units(value, argument)
+
+    return norm
 
 
 def _canonical_dt(value: Any) -> float | None:
@@ -371,13 +442,28 @@ def _canonical_dt(value: Any) -> float | None:
     return float(value)
 
 
+def _matrix_arg(argument: str):
+    """Normaliser: refuse a non-real numpy matrix (ShapeError naming ``argument``) before it is
+    recorded; any other value passes unchanged (so what is recorded does not change)."""
+
+    def check(value: Any) -> Any:
+        if isinstance(value, np.ndarray) and value.dtype.kind not in "iufO":
+            real_matrix(value, argument)
+        return value
+
+    return check
+
+
 def _as_list(value: Any) -> Any:
+    value = str_list(value)
     return list(value) if isinstance(value, tuple) else value
 
 
 @operation("StateSpaceModel", 1, public_path="lp.StateSpaceModel",
-           normalize={"dt": _canonical_dt, "input_units": _canonical_units, "output_units": _canonical_units,
-                      "state_units": _canonical_units, "inputs": _as_list, "outputs": _as_list, "states": _as_list,
+           normalize={"A": _matrix_arg("A"), "B": _matrix_arg("B"), "C": _matrix_arg("C"), "D": _matrix_arg("D"),
+                      "dt": _canonical_dt, "input_units": units_arg("input_units"),
+                      "output_units": units_arg("output_units"), "state_units": units_arg("state_units"),
+                      "inputs": _as_list, "outputs": _as_list, "states": _as_list,
                       "name": name_arg})
 def _statespace(A: Any, B: Any, C: Any, D: Any, dt: float | None = None, inputs: Any = None, outputs: Any = None,
                 states: Any = None, input_units: Any = None, output_units: Any = None, state_units: Any = None,

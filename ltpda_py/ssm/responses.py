@@ -36,6 +36,7 @@ from ._validate import (
     kernel_errors,
     label,
     optional_positive,
+    pair_keys,
     port_indices,
     port_list,
 )
@@ -49,7 +50,7 @@ _SECOND = parse_unit("s")
 def _freq_arg(value: Any) -> Any:
     if isinstance(value, FrequencySeries):
         return value
-    return float_array("f")(value)
+    return float_array("f", unit="Hz")(value)
 
 
 @operation(
@@ -77,7 +78,8 @@ def frequency_response(
     model : StateSpaceModel
     f : array_like or FrequencySeries
         Frequencies in Hz: finite, >= 0, strictly increasing (a FrequencySeries gives its
-        ``f``). For a discrete model the response is periodic in ``1/dt``.
+        ``f``; an astropy Quantity is converted to Hz, a UnitError if it is not a
+        frequency). For a discrete model the response is periodic in ``1/dt``.
     inputs, outputs : list of str, optional
         Ports to include (default all); unknown names are a KeyError listing the ports.
 
@@ -91,7 +93,10 @@ def frequency_response(
     Raises
     ------
     ShapeError
-        Bad frequencies, or a frequency on a pole (infinite response).
+        Bad frequencies, a frequency on a pole (infinite response), or two (output, input)
+        pairs whose member names coincide (port names containing ``'/'``).
+    UnitError
+        ``f`` is a Quantity that does not convert to Hz.
     """
     check_model(model)
     freq = f.f if isinstance(f, FrequencySeries) else f
@@ -100,6 +105,7 @@ def frequency_response(
     if freq.size and (freq[0] < 0 or (freq.size > 1 and not np.all(np.diff(freq) > 0))):
         raise ShapeError("f: frequencies must be >= 0 Hz and strictly increasing")
     ii, oi, abcd = _sub_model(model, inputs, outputs)
+    keys = iter(pair_keys(model, oi, ii))
     with kernel_errors(f"frequency_response({label(model)})"):
         H = _analysis.frequency_response(*abcd, freq, model.dt)
     fr = frozen(np.array(freq, dtype=np.float64))
@@ -107,7 +113,7 @@ def frequency_response(
     members = {}
     for a, i in enumerate(oi):
         for b, j in enumerate(ii):
-            key = f"{model.outputs[i]}/{model.inputs[j]}"
+            key = next(keys)
             members[key] = FrequencySeries._make(
                 f=fr,
                 y=frozen(H[a, b].copy()),
@@ -167,9 +173,10 @@ def _response_collection(
     unit_extra: Any,
 ) -> Collection:
     members = {}
+    keys = iter(pair_keys(model, oi, ii))
     for a, i in enumerate(oi):
         for b, j in enumerate(ii):
-            key = f"{model.outputs[i]}/{model.inputs[j]}"
+            key = next(keys)
             units = unit_div(model.output_units[i], model.input_units[j])
             if unit_extra is not None:
                 units = unit_div(units, unit_extra)
@@ -189,7 +196,7 @@ def _response_collection(
 _TIME_RESPONSE_ARGS = {
     "nsecs": optional_positive("nsecs"),
     "fs": optional_positive("fs"),
-    "t": float_array("t"),
+    "t": float_array("t", unit="s"),
     "inputs": as_names,
     "outputs": as_names,
 }
@@ -217,6 +224,7 @@ def _time_response(
     Collection of TimeSeries (:func:`_response_collection`)."""
     grid, rate = _time_axis(model, nsecs, fs, t)
     ii, oi, abcd = _sub_model(model, inputs, outputs)
+    pair_keys(model, oi, ii)  # refuse colliding member names before computing
     with kernel_errors(f"{kind}({label(model)})"):
         Y = kernel(*abcd, grid, model.dt)
     return _response_collection(model, Y, ii, oi, rate, kind, unit_extra)
@@ -248,7 +256,8 @@ def step(
         Sampling frequency in Hz; required for a continuous model with ``nsecs``; for a
         discrete model it is ``1/dt`` (if given it must agree).
     t : array_like, optional
-        Instead of ``nsecs``: a uniform time grid starting at 0 s.
+        Instead of ``nsecs``: a uniform time grid starting at 0 s (an astropy Quantity is
+        converted to s, a UnitError if it is not a time).
     inputs, outputs : list of str, optional
         Ports to include (default all).
 

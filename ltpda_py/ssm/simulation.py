@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import astropy.units as u
 import numpy as np
 
 from ..core.collection import Collection, make_collection
@@ -114,7 +115,24 @@ def _series(
 def _x0_arg(value: Any) -> Any:
     if value is None or isinstance(value, Mapping):
         return value
+    if isinstance(value, u.Quantity):
+        raise UnitError(
+            f"x0: got an astropy Quantity in [{ustr(value.unit)}]; give plain values in the units of the "
+            "model's states (model.state_units), e.g. x0=[q.to_value(unit) for q, unit in "
+            "zip(x0, model.state_units)]: the initial state is not converted from a Quantity"
+        )
     return float_array("x0")(value)
+
+
+def _check_member_names(model: StateSpaceModel) -> None:
+    """ShapeError when a state series ``"x:<state>"`` would have an output port's name."""
+    for s in model.states:
+        if f"x:{s}" in model.outputs:
+            raise ShapeError(
+                f"states: {label(model)} has an output port named {'x:' + s!r} and a state {s!r}, whose "
+                f"series would also be named {'x:' + s!r}; rename the output or the state, or simulate "
+                "with states=False"
+            )
 
 
 @operation(
@@ -145,7 +163,9 @@ def simulate(
         are converted (e.g. mW into a W port).
     x0 : array_like or dict, optional
         Initial state (one value per state, in state units), or ``{state name: value}``
-        (other states zero). Default zero.
+        (other states zero). Default zero. An astropy Quantity is refused (UnitError): the
+        values must be given in the states' own units (``model.state_units``), which may
+        differ from state to state.
     zero_missing : bool
         Hold the input ports without a series at zero. Without it, a missing input is an
         error (a forgotten heater must not pass silently).
@@ -166,11 +186,13 @@ def simulate(
     ------
     ShapeError
         Continuous model; missing inputs; different lengths, ``t0`` or epochs; NaN/inf or
-        complex data; fs that does not match ``1/dt`` (the message gives both).
+        complex data; fs that does not match ``1/dt`` (the message gives both); with
+        ``states=True``, a state series name ``"x:<state>"`` equal to an output port name.
     KeyError
         An input name the model does not have (the message lists its inputs).
     UnitError
-        An input series whose unit does not convert to its port's unit.
+        An input series whose unit does not convert to its port's unit; ``x0`` given as a
+        Quantity.
 
     Notes
     -----
@@ -181,6 +203,8 @@ def simulate(
     check_model(model)
     if not isinstance(zero_missing, (bool, np.bool_)) or not isinstance(states, (bool, np.bool_)):
         raise TypeError("zero_missing, states: expected True or False")
+    if states:
+        _check_member_names(model)
     if model.dt is None:
         hint = ""
         pairs0 = [p for p in _input_pairs(inputs) if isinstance(p[1], TimeSeries)]
