@@ -10,11 +10,12 @@ nothing is collected. Files read by other means (``np.load``, ``open``) are not 
 from __future__ import annotations
 
 import contextvars
+import hashlib
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["note_input", "recording_inputs"]
+__all__ = ["file_sha256", "note_input", "recording_inputs"]
 
 _RECORD: contextvars.ContextVar[list[str] | None] = contextvars.ContextVar("ltpda_inputs", default=None)
 
@@ -36,3 +37,12 @@ def recording_inputs() -> Iterator[list[str]]:
         yield _RECORD.get()  # type: ignore[misc]
     finally:
         _RECORD.reset(token)
+
+
+def file_sha256(path: str | os.PathLike[str]) -> str:
+    """SHA-256 (hex) of a file's bytes, read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

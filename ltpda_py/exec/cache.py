@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import FileInUseError, LtpdaError
+from ..core.inputs import file_sha256
 from ..core.progress import get_logger
 from ..io.netcdf import load, save
 
@@ -244,7 +245,7 @@ class ResultCache:
         if token is None:
             return None
         try:
-            hashed = [[p, _sha256_path(p)] for p in inputs]
+            hashed = [[p, file_sha256(p)] for p in inputs]
         except OSError:
             return None
         key, spec = token
@@ -348,20 +349,12 @@ class using_cache:
         set_result_store(self._previous)
 
 
-def _sha256_path(path: str) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _changed_inputs(inputs: Any) -> str | None:
     """The first input file of a kept run whose SHA-256 is not the kept one (or that is gone)."""
     for item in inputs if isinstance(inputs, list) else [None]:
         try:
             path, sha = item
-            if _sha256_path(path) != sha:
+            if file_sha256(path) != sha:
                 return str(path)
         except (OSError, TypeError, ValueError):
             return str(item)

@@ -36,6 +36,7 @@ from sqlalchemy.sql.elements import ColumnElement
 
 from ..core.collection import Collection
 from ..core.errors import LtpdaError, TamperError
+from ..core.inputs import file_sha256
 from ..core.units import unit_str
 from ..io.netcdf import load, save
 from . import schema
@@ -94,14 +95,6 @@ def content_hash(obj: Any) -> str:
     hist = obj.history
     parts["history"] = [hist.node.id, repr(hist.selector)] if hist is not None else None
     h.update(json.dumps(parts, sort_keys=True).encode())
-    return h.hexdigest()
-
-
-def _file_sha(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
     return h.hexdigest()
 
 
@@ -247,7 +240,7 @@ class Repository:
         tmp_path = Path(tmp)
         try:
             save(obj, tmp_path)
-            fsha = _file_sha(tmp_path)
+            fsha = file_sha256(tmp_path)
             final = folder / f"{fsha[:16]}.nc"
             os.replace(tmp_path, final)
         finally:
@@ -362,7 +355,7 @@ class Repository:
             raise RepositoryError(f"entry {e.id} ({e.name!r}): its file {e.path} is missing")
         with self.engine.connect() as conn:
             fsha = conn.execute(select(schema.objects.c.file_sha256).where(schema.objects.c.id == e.id)).scalar_one()
-        if _file_sha(path) != fsha:
+        if file_sha256(path) != fsha:
             raise TamperError(f"entry {e.id} ({e.name!r}): stored file {e.path} is damaged (SHA-256 differs)")
         obj = load(path)
         if content_hash(obj) != e.content_hash:
