@@ -34,6 +34,7 @@ import functools
 import hashlib
 import importlib.util
 import json
+import os
 import sys
 import sysconfig
 from collections.abc import Mapping
@@ -183,7 +184,8 @@ def forget_local_modules(pipeline: str | Path) -> list[str]:
     for name, where in local_modules(pipeline).items():
         for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
             file = getattr(sys.modules[key], "__file__", None)
-            if file and str(Path(file).resolve()).startswith(where):
+            full = str(Path(file).resolve()) if file else ""
+            if full and (full == where or full.startswith(where + os.sep)):
                 del sys.modules[key]
                 gone.append(key)
     return gone
