@@ -41,6 +41,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from ..core.inputs import file_sha256
+
 __all__ = ["canonical_settings", "forget_local_modules", "library_digest", "local_modules", "run_key", "run_spec"]
 
 FORMAT = 1
@@ -69,10 +71,6 @@ def canonical_settings(value: Any) -> Any:
     if kind is list:
         return {"list": [canonical_settings(v) for v in value]}
     raise TypeError(f"a setting of type {kind.__name__} has no canonical form")
-
-
-def _sha256_file(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 @functools.lru_cache(maxsize=1)
@@ -128,9 +126,11 @@ def _dist_version(module: str) -> str | None:
     return None
 
 
-def _code_files(pipeline: Path, local: dict[str, str] | None = None) -> tuple[dict[str, str], dict[str, str | None]]:
+def _code_files(pipeline: Path, local: dict[str, str] | None = None,
+                hashes: bool = True) -> tuple[dict[str, str], dict[str, str | None]]:
     """SHA-256 of the pipeline and its local modules (transitively); versions of installed ones.
-    ``local``, if given, receives each local module's name and the folder or file it is."""
+    ``local``, if given, receives each local module's name and the folder or file it is;
+    ``hashes=False`` leaves the SHA-256 out (``""``: only the files are wanted)."""
     files: dict[str, str] = {}
     installed: dict[str, str | None] = {}
     todo, seen = [pipeline.resolve()], set()
@@ -139,7 +139,7 @@ def _code_files(pipeline: Path, local: dict[str, str] | None = None) -> tuple[di
         if path in seen:
             continue
         seen.add(path)
-        files[str(path)] = _sha256_file(path)
+        files[str(path)] = file_sha256(path) if hashes else ""
         for name in _imports(path):
             if name == "ltpda_py" or name in sys.builtin_module_names or name in sys.stdlib_module_names:
                 continue
@@ -170,7 +170,7 @@ def local_modules(pipeline: str | Path) -> dict[str, str]:
     (a package's folder, or a module's file); empty if they cannot be found."""
     found: dict[str, str] = {}
     try:
-        _code_files(Path(pipeline), found)
+        _code_files(Path(pipeline), found, hashes=False)
     except (OSError, SyntaxError, ValueError, ImportError):
         pass
     return found
