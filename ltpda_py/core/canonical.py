@@ -10,6 +10,7 @@ Tagged objects are dicts with exactly one key that starts with ``$``:
 ``{"$in": k}``       k-th input of the node (an analysis object)
 ``{"$blob": id}``    a literal array stored by content hash
 ``{"$float": "nan"}``, ``{"$complex": [re, im]}``, ``{"$unit": "K"}``,
+``{"$float": "nan:fff8000000000000"}`` (a NaN other than ``float('nan')``: its 64 bits),
 ``{"$fraction": [n, d]}``, ``{"$tuple": [...]}``
 """
 
@@ -20,6 +21,8 @@ import json
 import json.encoder as _json_encoder
 import math
 import operator
+import re
+import struct
 from collections.abc import Callable, Mapping
 from fractions import Fraction
 from typing import Any
@@ -103,10 +106,29 @@ def blob_id(arr: np.ndarray) -> str:
     return out
 
 
+#: The bits of ``float('nan')`` (the NaN written ``"nan"``; any other NaN is written with its bits).
+_NAN_BITS = struct.pack(">d", float("nan")).hex()
+
+
 def _float(x: float) -> Any:
     if math.isfinite(x):
         return x
-    return {"$float": "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")}
+    if math.isnan(x):
+        bits = struct.pack(">d", x).hex()
+        return {"$float": "nan" if bits == _NAN_BITS else f"nan:{bits}"}
+    return {"$float": "inf" if x > 0 else "-inf"}
+
+
+def nonfinite_float(val: Any) -> float:
+    """The float of a ``"$float"`` tag's value: ``"nan"``, ``"inf"``, ``"-inf"`` or
+    ``"nan:<16 hex digits>"`` (the 64 bits of a NaN, big-endian); HistoryError otherwise."""
+    if val in ("nan", "inf", "-inf"):
+        return float(val)
+    if isinstance(val, str) and re.fullmatch(r"nan:[0-9a-f]{16}", val):
+        x = struct.unpack(">d", bytes.fromhex(val[4:]))[0]
+        if math.isnan(x):
+            return x
+    raise HistoryError(f"invalid $float value {str(val)[:40]!r} in stored parameters")
 
 
 def same_node(a: Any, b: Any) -> bool:
@@ -321,7 +343,7 @@ def _decode_tag(key: str, val: Any, inputs: list[Any], blobs: Mapping[str, np.nd
     if key == "$blob":
         return blobs[val]
     if key == "$float":
-        return float(val)
+        return nonfinite_float(val)
     if key == "$complex":
         return complex(decode(val[0], inputs, blobs), decode(val[1], inputs, blobs))
     if key == "$unit":

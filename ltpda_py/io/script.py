@@ -17,12 +17,14 @@ from __future__ import annotations
 import inspect
 import keyword
 import re
+import struct
 import unicodedata
 from typing import Any
 
 import numpy as np
 
-from ..core.errors import TamperError
+from ..core.canonical import nonfinite_float
+from ..core.errors import HistoryError, TamperError
 from ..core.history import History, Node
 from ..core.registry import lookup
 
@@ -45,7 +47,7 @@ def _ident(text: str) -> str:
 
 #: names the script itself uses: modules it imports and the builtins it calls (a variable of
 #: that name would shadow them)
-_RESERVED = frozenset({"np", "lp", "u", "Fraction", "float", "complex"})
+_RESERVED = frozenset({"np", "lp", "u", "Fraction", "float", "complex", "struct"})
 
 
 _NONFINITE = {"nan": "float('nan')", "inf": "float('inf')", "-inf": "float('-inf')"}
@@ -122,9 +124,17 @@ class _Writer:
                 raise bad
             return self.array(node.blobs[val], val)
         if key == "$float":
-            if not isinstance(val, str) or val not in _NONFINITE:
+            if not isinstance(val, str):
                 raise bad
-            return _NONFINITE[val]
+            if val in _NONFINITE:
+                return _NONFINITE[val]
+            try:
+                x = nonfinite_float(val)
+            except HistoryError:
+                raise bad from None
+            # a NaN other than float('nan') (sign or payload): its 64 bits, exactly
+            self.imports.add("import struct")
+            return f"struct.unpack('>d', bytes.fromhex({struct.pack('>d', x).hex()!r}))[0]"
         if key == "$complex":
             if not isinstance(val, list) or len(val) != 2:
                 raise bad

@@ -363,3 +363,24 @@ def test_history_walk_is_topological():
             assert pos[parent.id] < pos[n.id]
     assert nodes[-1] is res.history.node
     assert isinstance(res.history, History) and len(res.history) == len(nodes)
+
+
+@pytest.mark.parametrize("val", ["nan:3ff0000000000000", "nan:fff8", "nan:FFF8000000000000", "1.5", "infinity", 3])
+def test_float_tag_values_other_than_nonfinite_ones_are_refused(val):
+    """``$float`` holds "nan", "inf", "-inf" or "nan:<16 hex digits of a NaN>"; anything else
+    in a stored history is a HistoryError (a finite number was accepted by ``float(val)``)."""
+    from ltpda_py.core.canonical import decode
+
+    with pytest.raises(lp.HistoryError, match=r"\$float"):
+        decode({"$float": val}, [], {})
+
+
+def test_float_tag_round_trips_nan_bits():
+    import struct
+
+    from ltpda_py.core.canonical import _float, decode
+
+    for bits in ("fff8000000000000", "7ff8000000000001", "7ff8000000000000"):
+        x = struct.unpack(">d", bytes.fromhex(bits))[0]
+        back = decode(_float(x), [], {})
+        assert struct.pack(">d", back).hex() == bits

@@ -198,3 +198,32 @@ def test_complex_arrays_keep_a_negative_nan_imaginary_part():
     c = lp.Constant(z, name="z")
     again = _exec(c.history.to_script(), "z")
     assert np.asarray(again.value).tobytes() == z.tobytes()
+
+
+@pytest.mark.parametrize("bits", [0xFFF8000000000000, 0x7FF8000000000001, 0xFFF8000000000003])
+def test_scalar_nan_parameters_keep_their_bits(bits, tmp_path):
+    """A scalar NaN parameter was recorded as ``{"$float": "nan"}`` whatever its sign or
+    payload, so ``ts * (-nan)`` replayed to other bytes than it computed (left alone in
+    session 12). Oracle: the bytes numpy gives for the same product, before and after replay,
+    through a file and through the exported script."""
+    x = _bits([bits])[0].item()
+    ts = lp.TimeSeries(np.array([1.0, 2.0, 3.0]), fs=1.0, name="x")
+    out = ts * x
+    expected = (np.array([1.0, 2.0, 3.0]) * np.float64(x)).tobytes()
+    assert out.y.tobytes() == expected
+    path = tmp_path / "nan.nc"
+    lp.save(out, path)
+    back = lp.load(path)
+    again = lp.replay(back)
+    assert again.y.tobytes() == expected
+    assert again.history.id == out.history.id
+    script = _exec(out.history.to_script())
+    assert script.y.tobytes() == expected
+    assert script.history.id == out.history.id
+
+
+def test_plain_nan_parameters_keep_their_encoding():
+    """float('nan') is still written ``"nan"``: histories recorded before keep their ids."""
+    out = lp.TimeSeries(np.array([1.0]), fs=1.0) * float("nan")
+    assert '{"$float":"nan"}' in out.history.node.params_json
+    assert "struct" not in out.history.to_script()
