@@ -57,9 +57,9 @@ __all__ = [
     "diff", "show", "view", "exec", "matfile", "read_ltpda",
 ]
 
-from .core.errors import FileWriteError, PipelineError
+from .core.errors import FileWriteError, NotAnArrayError, PipelineError
 
-__all__ += ["FileWriteError", "PipelineError"]
+__all__ += ["FileWriteError", "NotAnArrayError", "PipelineError"]
 
 def __getattr__(name: str):
     """The optional repository loads on first use: ``lp.repo`` (extra ``repo``)."""

@@ -136,6 +136,35 @@ def test_xarray_object_passed_to_the_constructor_points_to_from_xarray():
         lp.TimeSeries(lp.TimeSeries([1.0, 2.0]).to_xarray())
 
 
+@pytest.mark.parametrize("units", ["", "m"])
+@pytest.mark.parametrize("op", ["add", "mul"])
+def test_dataarray_and_series_in_arithmetic_point_to_from_xarray(units, op):
+    """``da + ts`` crashed inside xarray ("'TimeSeries' object has no attribute 'shape'. Did
+    you mean: 'phase'?", left alone in sessions 11-12); ``ts + da`` named the type only. Both
+    are the library's errors now and say how to combine them; the conversion they point to
+    gives the sum numpy gives (oracle)."""
+    import operator
+
+    fn = getattr(operator, op)
+    ts = lp.TimeSeries(np.arange(3.0), fs=1.0, units=units, name="T")
+    da = xr.DataArray(np.ones(3), dims="time", attrs={"units": units} if units else {})
+    if op == "add" and units:  # numpy hands the DataArray's bare numbers: [1] + [m] is refused first
+        with pytest.raises(lp.UnitError, match="not convertible"):
+            fn(da, ts)
+    else:
+        with pytest.raises(lp.NotAnArrayError, match="from_xarray"):
+            fn(da, ts)
+    with pytest.raises(lp.HistoryError, match="from_xarray"):
+        fn(ts, da)
+    with pytest.raises(AttributeError):  # hasattr stays False, other misses unchanged
+        ts.phse
+    assert not hasattr(ts, "shape") and not hasattr(lp.Constant(1.0), "ndim")
+    if op == "add" and units:  # the conversion the message points to (time axis of 1 Hz)
+        da_t = da.assign_coords(time=xr.DataArray(np.arange(3.0), dims="time", attrs={"units": "s"}))
+        total = lp.TimeSeries.from_xarray(da_t) + ts
+        np.testing.assert_array_equal(total.y, np.ones(3) + np.arange(3.0))
+
+
 # ------------------------------------------------------------------------------------ GWpy
 
 def _fake(values, unit, rate, t0, name=None, regular=True):

@@ -18,7 +18,7 @@ import astropy.units as u
 import numpy as np
 
 from .buffers import own
-from .errors import ShapeError, UnitError
+from .errors import NotAnArrayError, ShapeError, UnitError
 from .exact import to_float64
 from .history import History
 from .interop import PLAIN_TYPES, prepare
@@ -41,6 +41,10 @@ class _AOMeta(type):
         return ctor(*args, **kwargs)
 
 
+#: Attributes of an array that an analysis object does not have (see ``__getattr__``).
+_ARRAY_ATTRIBUTES = frozenset({"shape", "ndim", "dtype", "size"})
+
+
 class AnalysisObject(metaclass=_AOMeta):
     """Base of every analysis object: ``name``, ``description``, ``history``.
 
@@ -50,6 +54,17 @@ class AnalysisObject(metaclass=_AOMeta):
     __slots__ = ("__weakref__", "_description", "_history", "_name")  # weak refs: core/elision.py
     _ltpda_ao: ClassVar[bool] = True
     _fields: ClassVar[tuple[str, ...]] = ()
+
+    def __getattr__(self, name: str) -> Any:
+        """Called only for attributes an object does not have: the array attributes get an
+        error that says what to do (xarray asks a TimeSeries for ``.shape`` when ``da + ts``
+        hands it the result of ``ndarray + ts``)."""
+        if name in _ARRAY_ATTRIBUTES:
+            raise NotAnArrayError(
+                f"{type(self).__name__} {getattr(self, '_name', '')!r} has no .{name}: an analysis object is not an array "
+                "(its data are .y, or .value for a Constant); to combine it with an xarray DataArray, "
+                "convert that with lp.TimeSeries.from_xarray(da) (or FrequencySeries.from_xarray) first", name=name, obj=self)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}", name=name, obj=self)
 
     # --- construction -------------------------------------------------------------------
     @classmethod

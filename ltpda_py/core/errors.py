@@ -19,6 +19,7 @@ __all__ = [
     "FileInUseError",
     "UnsupportedError",
     "FileWriteError",
+    "NotAnArrayError",
     "PipelineError",
 ]
 
@@ -64,6 +65,13 @@ class FileInUseError(LtpdaError, OSError):
 
 class UnsupportedError(LtpdaError, TypeError):
     """A numpy function or conversion that analysis objects do not support (use ``.y``)."""
+
+
+class NotAnArrayError(LtpdaError, AttributeError):
+    """An array attribute (``shape``, ``ndim``, ``dtype``, ``size``) asked of an analysis object,
+    which is not an array: for example by xarray wrapping ``da + ts`` (read the data with ``.y``
+    or ``.value``; convert a DataArray with ``lp.TimeSeries.from_xarray``). An AttributeError, so
+    ``hasattr(ts, "shape")`` is False as before."""
 
 
 class FileWriteError(LtpdaError, OSError):
