@@ -60,10 +60,12 @@ class AnalysisObject(metaclass=_AOMeta):
         error that says what to do (xarray asks a TimeSeries for ``.shape`` when ``da + ts``
         hands it the result of ``ndarray + ts``)."""
         if name in _ARRAY_ATTRIBUTES:
+            label = getattr(self, "_name", "")
             raise NotAnArrayError(
-                f"{type(self).__name__} {getattr(self, '_name', '')!r} has no .{name}: an analysis object is not an array "
+                f"{type(self).__name__} {label!r} has no .{name}: an analysis object is not an array "
                 "(its data are .y, or .value for a Constant); to combine it with an xarray DataArray, "
-                "convert that with lp.TimeSeries.from_xarray(da) (or FrequencySeries.from_xarray) first", name=name, obj=self)
+                "convert that with lp.TimeSeries.from_xarray(da) (or FrequencySeries.from_xarray) first",
+                name=name, obj=self)
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}", name=name, obj=self)
 
     # --- construction -------------------------------------------------------------------

@@ -318,7 +318,8 @@ class Encoder:
                     raise HistoryError(f"{where}: mapping keys must be strings not starting with '$', got {key!r}")
                 canon[key], call[key] = self.encode(v, f"{where}[{key!r}]")
             return canon, call
-        hint = ("; an xarray object: convert it with lp.TimeSeries.from_xarray(...) (or FrequencySeries.from_xarray) first, which reads its units and axis"
+        hint = ("; an xarray object: convert it with lp.TimeSeries.from_xarray(...) (or "
+                "FrequencySeries.from_xarray) first, which reads its units and axis"
                 if type(value).__module__.split(".")[0] == "xarray" else "")
         raise HistoryError(
             f"{where}: cannot record a parameter of type {type(value).__name__} in history "
