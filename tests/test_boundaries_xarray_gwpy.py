@@ -157,7 +157,7 @@ def test_dataarray_and_series_in_arithmetic_point_to_from_xarray(units, op):
     with pytest.raises(lp.HistoryError, match="from_xarray"):
         fn(ts, da)
     with pytest.raises(AttributeError):  # hasattr stays False, other misses unchanged
-        ts.phse
+        getattr(ts, "phse")  # noqa: B009
     assert not hasattr(ts, "shape") and not hasattr(lp.Constant(1.0), "ndim")
     if op == "add" and units:  # the conversion the message points to (time axis of 1 Hz)
         da_t = da.assign_coords(time=xr.DataArray(np.arange(3.0), dims="time", attrs={"units": "s"}))
