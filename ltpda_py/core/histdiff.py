@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from .canonical import dumps
 from .errors import LtpdaError
 from .history import History, Node
 
@@ -198,7 +199,7 @@ class _Walker:
         pa, pb = na.params, nb.params
         for key in sorted(set(pa) | set(pb)):
             va, vb = pa.get(key, _MISSING), pb.get(key, _MISSING)
-            if va == vb:
+            if _same(va, vb):
                 continue
             blobs_a, blobs_b = _blob_refs(va), _blob_refs(vb)
             if blobs_a and blobs_b and len(blobs_a) == len(blobs_b) and _strip(va) == _strip(vb):
@@ -212,6 +213,14 @@ class _Walker:
 
 
 _MISSING = {"$missing": True}
+
+
+def _same(va: Any, vb: Any) -> bool:
+    """True when two canonical parameter values are the same record: their canonical JSON
+    texts are equal (Python's ``==`` takes ``0.0`` for ``-0.0``, ``1`` for ``1.0`` and ``True``
+    for ``1``, which are different parameters, different node ids and may be different
+    results)."""
+    return va == vb and dumps(va) == dumps(vb)
 
 
 def _blob_refs(value: Any) -> list[str]:

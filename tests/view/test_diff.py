@@ -98,3 +98,23 @@ def test_cli_diff_exit_codes_and_json(tmp_path, capsys):
     assert [(c["key"], c["old"], c["new"]) for c in doc["changes"]] == [("seed", 1, 3)]
     assert main(["diff", str(tmp_path / "a.nc"), str(tmp_path / "b.nc")]) == 1
     assert "seed: 1 → 3" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("x", "y"), [(0.0, -0.0), (1, 1.0), ("true", "1"), ('{"k":0.0}', '{"k":-0.0}')])
+def test_parameters_equal_in_python_but_recorded_differently_are_a_change(x, y):
+    """``lp.diff`` compared parameters with ``==``, so ``ts * 0.0`` against ``ts * -0.0`` (or
+    ``1`` against ``1.0``, ``true`` against ``1``) was "identical" although the node ids differ
+    (and the products' sign bits do). Oracle: the node ids, and the canonical JSON texts."""
+    ts = lp.TimeSeries(np.arange(4.0), fs=2.0, units="K", name="T")
+    if isinstance(x, str):  # the same node with the parameter b recorded as the JSON text x / y
+        n = (ts * 2.0).history.node
+        a, b = (History(Node(n.op, n.version, n.params_json.replace('"b":2.0', f'"b":{v}'), n.inputs, n.blobs))
+                for v in (x, y))
+    else:
+        a, b = ts * x, ts * y
+    ida, idb = (h.node.id if isinstance(h, History) else h.history.node.id for h in (a, b))
+    assert ida != idb
+    d = diff(a, b)
+    assert not d.identical and bool(d)
+    assert [c.kind for c in d.changes] == ["parameter"]
+    assert json.dumps(d.changes[0].old) != json.dumps(d.changes[0].new)
