@@ -121,19 +121,28 @@ def run(
     return res
 
 
+def _peak(series: lp.TimeSeries, unit: str) -> float:
+    """max |y| in ``unit`` (converted, or UnitError: a label's unit is never assumed)."""
+    return float(abs(series.to(unit).y).max())
+
+
+def _scalar(c: lp.Constant, unit: str) -> float:
+    return float(c.to(unit).value)
+
+
 def summary(results: lp.Collection) -> dict[str, Any]:
     """Peak forces and torques per axis and effect, torque margin, SNR, power for the target SNR."""
     out: dict[str, Any] = {}
     for sfx, label in EFFECTS.items():
         tag = f"_{sfx}" if sfx else ""
-        out[f"peak |F| {label} [N]"] = {a: float(abs(results[a + tag].y).max()) for a in AXES[:3]}
-        out[f"peak |tau| {label} [N m]"] = {a: float(abs(results[a + tag].y).max()) for a in AXES[3:]}
+        out[f"peak |F| {label} [N]"] = {a: _peak(results[a + tag], "N") for a in AXES[:3]}
+        out[f"peak |tau| {label} [N m]"] = {a: _peak(results[a + tag], "N m") for a in AXES[3:]}
     peak_tau = max(out["peak |tau| total [N m]"].values())
     out["torque spec [N m]"] = TORQUE_SPEC
     out["max peak |tau| / spec"] = peak_tau / TORQUE_SPEC
-    out["peak |dT| [K]"] = {k: float(abs(results[k].y).max()) for k in ("dT_x", "dT_y", "dT_z")}
-    out["SNR a_x (1-30 mHz)"] = float(results["snr_a_x"].value)
-    out["heater power for SNR target [W]"] = float(results["P_for_snr"].value)
+    out["peak |dT| [K]"] = {k: _peak(results[k], "K") for k in ("dT_x", "dT_y", "dT_z")}
+    out["SNR a_x (1-30 mHz)"] = _scalar(results["snr_a_x"], "")
+    out["heater power for SNR target [W]"] = _scalar(results["P_for_snr"], "W")
     return out
 
 
