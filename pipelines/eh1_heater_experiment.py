@@ -158,7 +158,7 @@ def figures(results: lp.Collection, outdir: Path) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(9, 3.2))
     for key in ("H1", "H2"):
-        ax.plot(results[key].t, 1e3 * results[key].y, label=key)
+        ax.plot(results[key].t, results[key].to("mW").y, label=key)
     ax.set(xlabel="t [s]", ylabel="P [mW]", title="Heater inputs (EH1)")
     ax.legend()
     paths.append(_save(fig, outdir / "heater_inputs.png"))
@@ -167,9 +167,9 @@ def figures(results: lp.Collection, outdir: Path) -> list[Path]:
     for ax, axis in zip(axes, "XYZ"):
         for sign in "+-":
             ts = results[f"T_{sign}{axis}_mean"]
-            ax.plot(ts.t, 1e3 * ts.y, label=f"{sign}{axis} wall (mean)")
+            ax.plot(ts.t, ts.to("mK").y, label=f"{sign}{axis} wall (mean)")
         d = results[f"dT_{axis.lower()}"]
-        ax.plot(d.t, 1e3 * d.y, "k--", label=f"ΔT_{axis.lower()}")
+        ax.plot(d.t, d.to("mK").y, "k--", label=f"ΔT_{axis.lower()}")
         ax.set(xlabel="t [s]", ylabel="T − T0 [mK]", title=f"±{axis} walls")
         ax.legend(fontsize=8)
     paths.append(_save(fig, outdir / "temperatures.png"))
@@ -179,16 +179,18 @@ def figures(results: lp.Collection, outdir: Path) -> list[Path]:
         for sfx, label in EFFECTS.items():
             tag = f"_{sfx}" if sfx else ""
             ts = results[a + tag]
-            ax.plot(ts.t, ts.y, label=label, lw=1.6 if not sfx else 1.0)
-        ax.set(title=a, ylabel="N" if a.startswith("F") else "N m", xlabel="t [s]")
+            unit = "N" if a.startswith("F") else "N m"
+            ax.plot(ts.t, ts.to(unit).y, label=label, lw=1.6 if not sfx else 1.0)
+        ax.set(title=a, ylabel=unit, xlabel="t [s]")
         ax.legend(fontsize=7)
     paths.append(_save(fig, outdir / "forces_torques.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
     asd, req = results["asd_a_x"], results["requirement"]
     band = asd.f > 0
-    ax.loglog(asd.f[band], asd.y[band], label="ASD of a_x (heater signal)")
-    ax.loglog(req.f, req.y, "r", label="LPF requirement")
+    asd_unit = "m s-2 Hz(-1/2)"
+    ax.loglog(asd.f[band], asd.to(asd_unit).y[band], label="ASD of a_x (heater signal)")
+    ax.loglog(req.f, req.to(asd_unit).y, "r", label="LPF requirement")
     ax.set(xlabel="f [Hz]", ylabel="m s$^{-2}$ Hz$^{-1/2}$",
            title=f"TM acceleration, SNR(1–30 mHz) = {float(results['snr_a_x'].value):.3g}")
     ax.legend()
