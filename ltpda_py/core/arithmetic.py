@@ -8,13 +8,17 @@ converted to the left operand's units); ``* /`` combine units; powers need a dim
 scalar exponent and keep rational powers exact; ``exp log sin ...`` need dimensionless input.
 
 Uncertainties (``dy``) propagate to first order for uncorrelated Gaussian errors:
-``d(f(a, b)) = sqrt((∂f/∂a · da)² + (∂f/∂b · db)²)``.
+``d(f(a, b)) = sqrt((∂f/∂a · da)² + (∂f/∂b · db)²)``. For ``a ** b`` with an uncertain
+exponent, ``∂f/∂b = a**b · ln a`` has no value for a real base ``a < 0`` (or ``a = 0`` with
+``b <= 0``): refused with a ShapeError where ``db`` is not zero (complex data: principal branch).
 
 Operands: astropy Quantities become recorded :class:`Constant` leaves with their exact unit
 (``ts * (2 * u.s)``, ``q * ts``). Series of the same kind on the same axis (same ``fs``, ``t0`` and length for time
 series, and the same epoch when both have one; a series without an epoch takes its partner's;
 same ``f`` or ``x`` otherwise), :class:`Constant` objects, Python/numpy numbers and
-arrays broadcastable to the data (arrays are recorded as literal blobs).
+arrays broadcastable to the data (arrays are recorded as literal blobs). A number float64
+cannot hold exactly (an integer beyond 2**53, extended precision) is refused with a ShapeError,
+as the constructors refuse it (:mod:`ltpda_py.core.exact`).
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ from .canonical import _float as _encode_float
 from .elision import MIN_BYTES, take
 from .epoch import same_epoch
 from .errors import ShapeError, UnitError, UnsupportedError
+from .exact import may_round, to_float64
 from .history import same_node
 from .interop import is_gwpy_series
 from .registry import operation
@@ -95,6 +100,9 @@ class _Operand:
             arr = np.asarray(value)
             if arr.dtype.kind not in "iufc":
                 raise ShapeError(f"{argument}: expected numeric data, got dtype {arr.dtype}")
+            if may_round(arr.dtype) and not (arr.ndim == 0 and arr.dtype.kind in "iu"
+                                             and -_EXACT_INT <= int(arr) <= _EXACT_INT):
+                arr = to_float64(arr, argument)  # 64-bit integers, extended precision: exactly, or refused
             self.ao, self.y, self.dy, self.units = None, arr, None, DIMENSIONLESS
             self.label = repr(value.item() if isinstance(value, np.generic) else value) if arr.ndim == 0 else "array"
         else:
@@ -199,8 +207,10 @@ def _binary(name: str, a: _Operand, b: _Operand) -> tuple[Arr, Arr | None, Any]:
         units = unit_div(a.units, b.units)
     else:  # power
         units = _power_units(a, b)
-        if b.units != DIMENSIONLESS:
-            yb = yb * _dimensionless_factor(b, name)
+        if b.units != DIMENSIONLESS:  # the exponent's value and uncertainty (200 ± 10 % is 2 ± 0.1)
+            factor = _dimensionless_factor(b, name)
+            yb = yb * factor
+            db = None if db is None else db * factor
     y = getattr(np, name)(ya, yb)
     dy = _binary_uncertainty(name, ya, yb, y, da, db)
     return y, dy, units
@@ -230,8 +240,8 @@ def _binary_uncertainty(name: str, a: Arr, b: Arr, y: Arr, da: Arr | None, db: A
     elif name in ("divide", "true_divide"):
         ga, gb = 1.0 / b, -a / (b * b)
     elif name in ("power", "float_power"):
+        gb = _power_exponent_gradient(a, b, y, db) if db is not None else 0.0  # may refuse: first
         ga = b * np.power(a, b - 1.0)
-        gb = y * np.log(np.where(a > 0, a, 1.0)) if db is not None else 0.0
     elif name == "hypot":
         ga, gb = a / y, b / y
     elif name == "arctan2":
@@ -246,6 +256,35 @@ def _binary_uncertainty(name: str, a: Arr, b: Arr, y: Arr, da: Arr | None, db: A
     if db is not None:
         var = var + np.abs(gb * db) ** 2
     return np.sqrt(var) * np.ones(np.shape(y))
+
+
+def _power_exponent_gradient(a: Arr, b: Arr, y: Arr, db: Arr) -> Arr:
+    """``∂(a**b)/∂b = a**b · ln a`` where it exists, or a ShapeError where it does not and the
+    exponent's uncertainty ``db`` is not zero (where ``db`` is 0 the term is 0).
+
+    Real data: it exists for ``a > 0``, and is 0 for ``a = 0`` with ``b > 0`` (``a**b`` is 0 on
+    both sides). For ``a < 0`` a real ``a**b`` is defined at integer ``b`` only, so it has no
+    derivative in ``b``; at ``a = 0`` with ``b <= 0`` it jumps (0, 1, inf). Complex data use
+    the principal branch (``a**b = exp(b · Log a)``), differentiable in ``b`` for every
+    ``a != 0``.
+    """
+    complex_ = np.iscomplexobj(a) or np.iscomplexobj(y)
+    defined = (a != 0) if complex_ else (a > 0)
+    flat = (a == 0) & (np.real(b) > 0)  # 0**b = 0 near b > 0
+    undefined = ~(defined | flat) & (np.asarray(db) != 0)
+    if np.any(undefined):
+        shape = np.broadcast_shapes(np.shape(a), np.shape(b), np.shape(db))
+        k = int(np.flatnonzero(np.broadcast_to(undefined, shape))[0])
+        base_k = np.broadcast_to(a, shape).reshape(-1)[k].item()
+        exp_k = np.broadcast_to(b, shape).reshape(-1)[k].item()
+        raise ShapeError(f"power: the exponent has an uncertainty, but a**b has no derivative in b at "
+                         f"a = {base_k!r}, b = {exp_k!r} (element {k}): for real data a < 0 gives a real a**b "
+                         "at integer b only, and a = 0 with b <= 0 is a jump, so the exponent's uncertainty "
+                         "cannot be propagated; use an exact exponent (no dy), abs(a) ** b, or complex data")
+    base = np.where(defined, a, 1.0)
+    with np.errstate(invalid="ignore"):  # inf * log(1) at the entries the where below discards
+        g = y * np.log(base.astype(np.complex128) if complex_ else base)
+    return np.where(defined, g, 0.0)
 
 
 #: Binary ufuncs with a direct path: ufunc name -> (numpy ufunc, symbol in result names).

@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import ShapeError
 
-__all__ = ["to_float64", "exact_scalar", "is_extended"]
+__all__ = ["to_float64", "exact_scalar", "is_extended", "may_round"]
 
 
 def is_extended(dtype: np.dtype) -> bool:
@@ -24,11 +24,15 @@ def is_extended(dtype: np.dtype) -> bool:
     return dtype.kind in "fc" and dtype.itemsize > (8 if dtype.kind == "f" else 16)
 
 
-def _lossy(dtype: np.dtype) -> bool:
-    """True for the dtypes whose conversion to float64/complex128 may round."""
+def may_round(dtype: np.dtype) -> bool:
+    """True for the dtypes whose conversion to float64/complex128 may round (64-bit integers,
+    extended precision): the values of these need :func:`to_float64`'s check."""
     if dtype.kind in "iu":
         return dtype.itemsize >= 8
     return is_extended(dtype)
+
+
+_lossy = may_round
 
 
 def to_float64(arr: np.ndarray, argument: str) -> np.ndarray:

@@ -9,6 +9,8 @@ node of ``lp.TimeSeries(values, units="...")`` and replays bit-exactly. The rule
    values and the unit are taken as they are (no conversion, so no rounding); with ``units=``
    the values are converted to it (``mK`` data with ``units="K"`` are multiplied by 1e-3), and
    units that cannot be converted are refused with a :class:`UnitError` naming both arguments.
+   A plain ``dy`` is in the units of the data as given: with data converted by ``units=`` it
+   could mean either unit, so it is refused (a :class:`UnitError`); give it as a Quantity.
 2. A Quantity given as ``dy`` is converted to the units of the data; ``fs``, ``f`` and ``enbw``
    to Hz; ``t0`` to s. Incompatible units are refused.
 3. A GWpy-like ``TimeSeries`` (duck-typed: a Quantity with ``t0``, ``xindex`` and
@@ -68,20 +70,32 @@ def _scalar_in(q: Any, unit: u.UnitBase, argument: str) -> Any:
     return float(q.value) * factor if factor != 1.0 else float(q.value)
 
 
-def _data(q: Any, given: Any, argument: str, units_name: str) -> tuple[Any, Any]:
-    """Values and units of data ``q`` (a Quantity) when ``units_name`` is ``given`` (None: not given)."""
+def _data(q: Any, given: Any, argument: str, units_name: str) -> tuple[Any, Any, float]:
+    """Values, units and conversion factor of data ``q`` (a Quantity) when ``units_name`` is
+    ``given`` (None: not given; the factor is then 1)."""
     refuse_function_unit(q.unit, argument)
     if given is None:
-        return q.value, unit_str(q.unit)
+        return q.value, unit_str(q.unit), 1.0
     target = parse_unit(given, units_name)
     if target == q.unit:
-        return q.value, given
+        return q.value, given, 1.0
     try:
         factor = conversion_factor(q.unit, target)
     except UnitError:
         raise UnitError(f"{units_name}: {argument} is a Quantity in [{unit_str(q.unit) or '1'}], which cannot be "
                         f"converted to {units_name}={unit_str(target) or '1'!r}") from None
-    return q.value * factor, given
+    return q.value * factor, given, factor
+
+
+def _refuse_plain_dy(a: dict[str, Any], q: Any, factor: float, argument: str) -> None:
+    """UnitError if a plain ``dy`` comes with data ``q`` that ``units=`` converted (rule 1)."""
+    dy = a.get("dy")
+    if factor == 1.0 or dy is None or isinstance(dy, u.Quantity):
+        return
+    have, want = unit_str(q.unit) or "1", unit_str(parse_unit(a["units"])) or "1"
+    raise UnitError(f"dy: plain numbers beside {argument}, a Quantity in [{have}] converted to units={want!r}, "
+                    f"are ambiguous (in [{have}] or in [{want}]?); give dy as a Quantity, e.g. "
+                    f"dy=0.1 * u.Unit({have!r}) (converted to [{want}]), or {argument} as plain numbers in [{want}]")
 
 
 def _uncertainty(dy: Any, units: Any, argument: str = "dy") -> Any:
@@ -136,7 +150,8 @@ def _timeseries(a: dict[str, Any]) -> None:
     if is_gwpy_series(y):
         a.update(_gwpy_axis(y, a))
     if isinstance(y, u.Quantity):
-        a["y"], a["units"] = _data(y, a.get("units"), "y", "units")
+        a["y"], a["units"], factor = _data(y, a.get("units"), "y", "units")
+        _refuse_plain_dy(a, y, factor, "y")
     for key, unit in (("fs", u.Hz), ("t0", u.s)):
         if key in a:
             a[key] = _scalar_in(a[key], unit, key)
@@ -148,7 +163,8 @@ def _frequencyseries(a: dict[str, Any]) -> None:
     y = a.get("y")
     _refuse_xarray(y, "y", "FrequencySeries")
     if isinstance(y, u.Quantity):
-        a["y"], a["units"] = _data(y, a.get("units"), "y", "units")
+        a["y"], a["units"], factor = _data(y, a.get("units"), "y", "units")
+        _refuse_plain_dy(a, y, factor, "y")
     for key in ("f", "fs", "enbw"):
         if key in a:
             a[key] = _scalar_in(a[key], u.Hz, key)
@@ -158,9 +174,11 @@ def _frequencyseries(a: dict[str, Any]) -> None:
 
 def _xydata(a: dict[str, Any]) -> None:
     if isinstance(a.get("x"), u.Quantity):
-        a["x"], a["xunits"] = _data(a["x"], a.get("xunits"), "x", "xunits")
-    if isinstance(a.get("y"), u.Quantity):
-        a["y"], a["units"] = _data(a["y"], a.get("units"), "y", "units")
+        a["x"], a["xunits"], _ = _data(a["x"], a.get("xunits"), "x", "xunits")
+    y = a.get("y")
+    if isinstance(y, u.Quantity):
+        a["y"], a["units"], factor = _data(y, a.get("units"), "y", "units")
+        _refuse_plain_dy(a, y, factor, "y")
     if "dy" in a:
         a["dy"] = _uncertainty(a["dy"], a.get("units"))
 
@@ -169,8 +187,10 @@ def _constant(a: dict[str, Any]) -> None:
     if is_gwpy_series(a.get("value")):
         raise ShapeError("value: a GWpy series carries a time or frequency axis, which a Constant would drop; "
                          "use lp.TimeSeries(series) (or pass series.value with units)")
-    if isinstance(a.get("value"), u.Quantity):
-        a["value"], a["units"] = _data(a["value"], a.get("units"), "value", "units")
+    value = a.get("value")
+    if isinstance(value, u.Quantity):
+        a["value"], a["units"], factor = _data(value, a.get("units"), "value", "units")
+        _refuse_plain_dy(a, value, factor, "value")
     if "dy" in a:
         a["dy"] = _uncertainty(a["dy"], a.get("units"))
 

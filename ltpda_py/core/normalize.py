@@ -30,12 +30,17 @@ def _float(value: Any, what: str) -> float:
 
 
 def positive_float(argument: str):
-    """Normaliser: a finite float > 0, named ``argument`` in errors."""
+    """Normaliser: a finite float > 0 whose reciprocal is finite too (not below about 5.6e-309,
+    where ``1 / x`` overflows: a rate ``fs`` would give infinite times), named ``argument`` in
+    errors."""
 
     def check(value: Any) -> float:
         x = _float(value, argument)
         if not (math.isfinite(x) and x > 0):
             raise ShapeError(f"{argument}: expected a finite number > 0, got {value!r}")
+        if not math.isfinite(1.0 / x):
+            raise ShapeError(f"{argument}: {value!r} is too small: its reciprocal overflows float64 (inf); "
+                             "expected a finite number > 0 whose reciprocal is finite (>= about 5.6e-309)")
         return x
 
     return check

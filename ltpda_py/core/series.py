@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import astropy.units as u
@@ -232,6 +233,10 @@ def _timeseries(
     description: str = "",
 ) -> TimeSeries:
     data = as_data(y, "y")
+    n = data.shape[0]
+    if not (math.isfinite(n / fs) and math.isfinite(t0 + n / fs)):
+        raise ShapeError(f"fs: {n} samples at fs={fs!r} Hz from t0={t0!r} s span {n / fs!r} s, beyond float64's "
+                         "range: the sample times would be infinite")
     return TimeSeries._make(y=data, dy=as_uncertainty(dy, data), fs=fs, t0=t0,
                             units=parse_unit(units), epoch=epoch, name=name, description=description)
 
@@ -316,12 +321,31 @@ class FrequencySeries(Series):
         return meta
 
     def to_xarray(self) -> Any:
-        """An :class:`xarray.DataArray` with an ``f`` coordinate in Hz."""
+        """An :class:`xarray.DataArray` with an ``f`` coordinate in Hz and CF attributes.
+
+        ``dy`` (when set) is a coordinate along ``f``; ``enbw`` (Hz) and ``navs`` are
+        attributes when scalar and coordinates along ``f`` when given per frequency; ``fs`` (Hz)
+        and the description (when set) are attributes: :meth:`from_xarray` reads all of them
+        back exactly.
+        """
         import xarray as xr
 
-        return xr.DataArray(np.array(self._y), dims=("f",), coords={"f": ("f", np.array(self._f), {"units": "Hz"})},
-                            name=self._name or None,
-                            attrs={**unit_attrs(self._units), "long_name": self._description or self._name})
+        units = unit_attrs(self._units)
+        coords: dict[str, Any] = {"f": ("f", np.array(self._f), {"units": "Hz"})}
+        attrs: dict[str, Any] = {**units, "long_name": self._description or self._name}
+        if self._dy is not None:
+            coords["dy"] = ("f", np.array(self._dy), {**units, "long_name": "standard uncertainty"})
+        for key, value, meta in (("enbw", self._enbw, {"units": "Hz", "long_name": "equivalent noise bandwidth"}),
+                                 ("navs", self._navs, {"long_name": "number of averages"})):
+            if isinstance(value, np.ndarray):
+                coords[key] = ("f", np.array(value), meta)
+            elif value is not None:
+                attrs[key] = value
+        if self._fs is not None:
+            attrs["fs"] = self._fs
+        if self._description:
+            attrs["description"] = self._description
+        return xr.DataArray(np.array(self._y), dims=("f",), coords=coords, name=self._name or None, attrs=attrs)
 
     @classmethod
     def from_xarray(cls, da: Any, *, units: str | None = None, name: str | None = None) -> FrequencySeries:
@@ -331,9 +355,11 @@ class FrequencySeries(Series):
         the data from their ``units`` attribute (incompatible units are refused). A ``dy``
         coordinate along the frequency axis is the uncertainty (in the data's units, or its
         own ``units``); the attributes ``enbw`` (Hz), ``navs``, ``fs`` (Hz) and
-        ``description`` are read as the constructor's arguments (and validated by it).
+        ``description`` are read as the constructor's arguments (and validated by it), and so
+        are ``enbw`` and ``navs`` coordinates along the frequency axis (per-frequency values;
+        ``enbw`` in its own ``units``, else Hz), as :meth:`to_xarray` writes them.
         """
-        from .xarray_interop import check_name, data_units, frequency_axis, uncertainty_values
+        from .xarray_interop import check_name, data_units, frequency_axis, per_frequency, uncertainty_values
 
         if getattr(da, "ndim", None) != 1 or not hasattr(da, "coords"):
             raise ShapeError(f"da: expected a 1-D xarray DataArray, got {type(da).__name__}")
@@ -346,8 +372,8 @@ class FrequencySeries(Series):
         if name is None:
             name = da.name or ""
         description = attrs.get("description")
-        return cls(frequency_axis(da), values, units=unit_text, dy=dy, enbw=attrs.get("enbw"),
-                   navs=attrs.get("navs"), fs=attrs.get("fs"), name=name,
+        return cls(frequency_axis(da), values, units=unit_text, dy=dy, enbw=per_frequency(da, "enbw", u.Hz),
+                   navs=per_frequency(da, "navs", None), fs=attrs.get("fs"), name=name,
                    description=description if isinstance(description, str) else "")
 
 
@@ -454,12 +480,15 @@ class XYData(Series):
                          units=parse_unit(units), name=name, description=description)
 
     def to_xarray(self) -> Any:
-        """An :class:`xarray.DataArray` with an ``x`` coordinate."""
+        """An :class:`xarray.DataArray` with an ``x`` coordinate, and ``dy`` (when set) a
+        coordinate along ``x`` in the units of the data."""
         import xarray as xr
 
-        return xr.DataArray(np.array(self._y), dims=("x",),
-                            coords={"x": ("x", np.array(self._x), unit_attrs(self._xunits))},
-                            name=self._name or None, attrs=unit_attrs(self._units))
+        units = unit_attrs(self._units)
+        coords: dict[str, Any] = {"x": ("x", np.array(self._x), unit_attrs(self._xunits))}
+        if self._dy is not None:
+            coords["dy"] = ("x", np.array(self._dy), {**units, "long_name": "standard uncertainty"})
+        return xr.DataArray(np.array(self._y), dims=("x",), coords=coords, name=self._name or None, attrs=units)
 
 
 @operation("XYData", 1, public_path="lp.XYData",

@@ -39,8 +39,8 @@ from .epoch import canonical_epoch, datetime64_ns, epoch_from_ns, epoch_ns
 from .errors import ShapeError, UnitError
 from .units import conversion_factor, parse_unit
 
-__all__ = ["timeseries_fields", "data_units", "exact_units", "frequency_axis", "refuse_packed", "uncertainty_values",
-           "check_name"]
+__all__ = ["timeseries_fields", "data_units", "exact_units", "frequency_axis", "per_frequency", "refuse_packed",
+           "uncertainty_values", "check_name"]
 
 #: CF attributes that make the stored numbers differ from the values (packing and masking)
 _PACKING = ("scale_factor", "add_offset", "_FillValue", "missing_value")
@@ -339,6 +339,30 @@ def frequency_axis(da: Any) -> np.ndarray:
         raise ShapeError(f"da: the frequency coordinate {dim!r} has dtype {raw.dtype}; expected real numbers")
     f = raw.astype(np.float64)
     return f * factor if factor != 1.0 else f
+
+
+def per_frequency(da: Any, key: str, unit: Any) -> Any:
+    """The ``enbw`` or ``navs`` of a FrequencySeries DataArray: a coordinate along its axis
+    (per-frequency values, what ``to_xarray`` writes; converted from its ``units`` to ``unit``
+    when it has them), else the attribute ``key``, else None. Validated by the constructor."""
+    coord = da.coords.get(key)
+    if coord is None:
+        return da.attrs.get(key)
+    if coord.dims not in (da.dims, ()):
+        raise ShapeError(f"da: the coordinate {key!r} has dims {coord.dims}; expected one value per frequency "
+                         f"along {da.dims[0]!r}, or a scalar")
+    if key in da.attrs:
+        raise ShapeError(f"da: both a coordinate and an attribute {key!r}; keep one")
+    refuse_packed(coord.attrs, f"da: the coordinate {key!r}")
+    values = np.asarray(coord.values)
+    text = exact_units(coord.attrs)
+    if unit is None or text is None or values.dtype.kind not in "iuf":
+        return values
+    try:
+        factor = conversion_factor(parse_unit(text, f"da.coords[{key!r}] units"), unit)
+    except UnitError:
+        raise UnitError(f"da: the coordinate {key!r} is in [{text}], not convertible to [{unit}]") from None
+    return values * factor if factor != 1.0 else values
 
 
 def _reconcile(axis: dict[str, Any], fs_attr: float | None, t0_attr: float | None, epoch_attr: str | None,
