@@ -368,3 +368,34 @@ def test_a_scaled_unit_survives_save_and_load_exactly(tmp_path):
     assert back.units.scale == np.pi
     np.testing.assert_array_equal(back.to("W").y, ts.to("W").y)
     assert back.to("W").y[0] == np.pi  # 1 (pi W) is pi W, not 3.14159 W
+
+
+# ------------------------------------------------ integers in mixed lists (session 13)
+@settings(max_examples=60, deadline=None)
+@given(k=st.integers(min_value=2**53 + 1, max_value=2**80), sign=st.sampled_from([1, -1]),
+       where=st.sampled_from(["TimeSeries", "Constant", "operand"]))
+def test_an_integer_float64_would_round_in_a_mixed_list_is_refused(k, sign, where):
+    """``[2**60 + 1, 0.5]`` became float64 in numpy (rounded to 2**60) before any check, where an
+    all-integer list is int64 and refused; now refused wherever it is not exact. Oracle:
+    Python's own ``float(k) == k``."""
+    values = [sign * k, 0.5]
+    exact = float(sign * k) == sign * k
+    make = {"TimeSeries": lambda: lp.TimeSeries(values, fs=1.0),
+            "Constant": lambda: lp.Constant(values),
+            "operand": lambda: lp.TimeSeries([1.0, 2.0], fs=1.0) * values}[where]
+    if not -(2**63) <= sign * k < 2**64:  # beyond int64/uint64 numpy makes an object array: refused
+        with pytest.raises(ShapeError, match="numeric"):
+            make()
+    elif exact:
+        got = make()
+        y = got.value if where == "Constant" else got.y
+        assert float(y[0]) == sign * k
+    else:
+        with pytest.raises(ShapeError, match="cannot be held exactly"):
+            make()
+
+
+def test_nested_lists_and_numpy_integers_are_checked_too():
+    with pytest.raises(ShapeError, match="cannot be held exactly"):
+        lp.Constant([[0.5, 1.0], [np.int64(2**60 + 1), 2.0]])
+    assert lp.Constant([[0.5, 1.0], [np.int64(2**60), 2.0]]).value[1, 0] == 2.0**60

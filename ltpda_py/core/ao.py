@@ -19,7 +19,7 @@ import numpy as np
 
 from .buffers import own
 from .errors import NotAnArrayError, ShapeError, UnitError
-from .exact import to_float64
+from .exact import check_listed_integers, to_float64
 from .history import History
 from .interop import PLAIN_TYPES, prepare
 from .units import unit_str
@@ -242,6 +242,7 @@ def as_data(value: Any, argument: str, *, ndim: int | None = 1, finite: bool = F
         raise ShapeError(f"{argument}: expected numeric data, got dtype {arr.dtype}")
     if ndim is not None and arr.ndim != ndim:
         raise ShapeError(f"{argument}: expected a {ndim}-D array, got shape {arr.shape}")
+    check_listed_integers(value, arr, argument)
     fresh = arr is not value and arr.base is None
     converted = to_float64(arr, argument)  # exactly, or refused (integers beyond 2**53, longdouble)
     if converted is not arr:

@@ -39,7 +39,7 @@ from .canonical import _float as _encode_float
 from .elision import MIN_BYTES, take
 from .epoch import same_epoch
 from .errors import ShapeError, UnitError, UnsupportedError
-from .exact import may_round, to_float64
+from .exact import check_listed_integers, may_round, to_float64
 from .history import same_node
 from .interop import is_gwpy_series
 from .registry import operation
@@ -100,6 +100,7 @@ class _Operand:
             arr = np.asarray(value)
             if arr.dtype.kind not in "iufc":
                 raise ShapeError(f"{argument}: expected numeric data, got dtype {arr.dtype}")
+            check_listed_integers(value, arr, argument)
             if may_round(arr.dtype) and not (arr.ndim == 0 and arr.dtype.kind in "iu"
                                              and -_EXACT_INT <= int(arr) <= _EXACT_INT):
                 arr = to_float64(arr, argument)  # 64-bit integers, extended precision: exactly, or refused

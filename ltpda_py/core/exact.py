@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import ShapeError
 
-__all__ = ["to_float64", "exact_scalar", "is_extended", "may_round"]
+__all__ = ["to_float64", "exact_scalar", "is_extended", "may_round", "check_listed_integers"]
 
 
 def is_extended(dtype: np.dtype) -> bool:
@@ -57,6 +57,31 @@ def to_float64(arr: np.ndarray, argument: str) -> np.ndarray:
                              "(integers beyond 2**53, or extended precision); they would be rounded: "
                              "convert them yourself (e.g. .astype(float)) if the rounding is intended")
     return out
+
+
+def check_listed_integers(value: Any, arr: np.ndarray, argument: str) -> None:
+    """ShapeError naming ``argument`` if the list or tuple ``value``, which numpy turned into the
+    float array ``arr``, holds an integer that float64 cannot hold (``[2**60 + 1, 0.5]``: numpy
+    rounds it to 2**60 without a word, where an all-integer list gives int64, which
+    :func:`to_float64` checks). Arrays and all-integer lists never reach the scan."""
+    if not isinstance(value, (list, tuple)) or arr.dtype.kind not in "fc":
+        return
+    with np.errstate(invalid="ignore"):
+        if not np.any(np.abs(arr) >= float(_EXACT)):  # no such integer below 2**53 in magnitude
+            return
+    stack = [value]
+    while stack:
+        for v in stack.pop():
+            if isinstance(v, (list, tuple)):
+                stack.append(v)
+            elif isinstance(v, (int, np.integer)) and not isinstance(v, bool) and not -_EXACT <= v <= _EXACT:
+                if float(v) != int(v):
+                    raise ShapeError(f"{argument}: the integer {int(v)} in the list cannot be held exactly by "
+                                     "float64 (beside non-integers numpy would round it without a word); "
+                                     "give it as a float yourself if the rounding is intended")
+
+
+_EXACT = 2**53
 
 
 def exact_scalar(value: np.generic, argument: str) -> Any:
