@@ -14,9 +14,10 @@ The text is
    and its exact derivative with respect to each parameter, so fits get analytic Jacobians;
 3. checked for units: each parameter has a unit, the axis variable (``t``, ``f`` or ``x``)
    has the data's axis unit, sums need equal units, function arguments must be
-   dimensionless, a dimensioned base needs a constant exponent; the result must be in the
-   data's unit. A conversion factor other than 1 is refused (give the parameter in the
-   axis's unit), never silently applied.
+   dimensionless, a dimensioned base needs a constant exponent that is a simple fraction
+   (denominator at most 1000: ``t**2``, ``t**0.5``, ``f**(1/3)``; ``t**1.0004`` is refused,
+   not rounded); the result must be in the data's unit. A conversion factor other than 1 is
+   refused (give the parameter in the axis's unit), never silently applied.
 
 The names ``pi`` and ``e`` are constants; every other name that is not the axis variable is
 a parameter.
@@ -318,7 +319,20 @@ def _unit(node: Any, pu: dict[str, u.UnitBase], axis: u.UnitBase, text: str) -> 
     p = _const_value(node[3])
     if p is None or isinstance(p, complex) or not np.isfinite(p):
         raise UnitError(f"model {text!r}: a base in {_show(ua)} needs a constant real exponent")
-    return unit_pow(ua, Fraction(p).limit_denominator(1000) if isinstance(p, float) else p)
+    return unit_pow(ua, _exact_exponent(p, ua, text))
+
+
+def _exact_exponent(p: Any, base: u.UnitBase, text: str) -> Fraction:
+    """The exponent of a dimensioned base as an exact fraction with denominator <= 1000, when
+    the float ``p`` is exactly that fraction's nearest float (``2``, ``0.5``, ``1/3``, ``0.1``);
+    anything else (``1.0004``) is refused, never rounded to a nearby fraction."""
+    exact = Fraction(float(p))
+    q = exact.limit_denominator(1000)
+    if q != exact and float(q) != float(p):
+        raise UnitError(f"model {text!r}: a base in {_show(base)} needs an exponent that is a fraction with a "
+                        f"denominator of at most 1000 (such as 2, 1/2, 1/3), got {float(p)!r}; its unit would "
+                        "not be exact")
+    return q
 
 
 def check_units(expr: Expression, param_units: dict[str, Any], axis_unit: u.UnitBase, data_unit: u.UnitBase,

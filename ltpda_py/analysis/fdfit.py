@@ -48,7 +48,20 @@ from ..core.normalize import name_arg, positive_float
 from ..core.registry import operation
 from ..core.series import FrequencySeries
 from . import _estimate, _expression
-from .xfit import _method_arg, _tol_arg, bounds_arg, check_p0, data_arrays, fixed_arg, p0_arg, solve, units_map_arg
+from .xfit import (
+    _method_arg,
+    _nfev_arg,
+    _tol_arg,
+    bounds_arg,
+    check_fit_chi2,
+    check_p0,
+    data_arrays,
+    fit_unit_factor,
+    fixed_arg,
+    p0_arg,
+    solve,
+    units_map_arg,
+)
 
 __all__ = ["fdfit", "relative_errors", "window_variance_factor"]
 
@@ -157,7 +170,7 @@ def _selection(spec: FrequencySeries, fmin: float | None, fmax: float | None, co
            normalize={"p0": p0_arg, "units": units_map_arg, "bounds": bounds_arg, "fixed": fixed_arg,
                       "weights": _weights_arg, "fmin": _fopt("fmin"), "fmax": _fopt("fmax"),
                       "variance_factor": positive_float("variance_factor"), "method": _method_arg,
-                      "ftol": _tol_arg("ftol"), "xtol": _tol_arg("xtol"), "name": name_arg})
+                      "ftol": _tol_arg("ftol"), "xtol": _tol_arg("xtol"), "max_nfev": _nfev_arg, "name": name_arg})
 def fdfit(data: FrequencySeries, model: str, p0: dict[str, float], units: dict[str, str] | None = None,
           bounds: dict[str, list[float | None]] | None = None, fixed: dict[str, float] | None = None,
           weights: str | None = None, fmin: float | None = None, fmax: float | None = None,
@@ -269,23 +282,37 @@ def fdfit(data: FrequencySeries, model: str, p0: dict[str, float], units: dict[s
 def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
     """Vectorised log-likelihood (parameter rows P) of a frequency-domain fit: Whittle (Gamma)
     for a model-weighted PSD fit, Gaussian with the data's errors otherwise; divided by
-    ``variance_factor``."""
+    ``variance_factor``. The spectrum is converted to the fit's unit and must reproduce the
+    fit's χ² at its values (the data it was made from)."""
     model = estimate.model
     if len(data) != 1 or not isinstance(data[0], FrequencySeries):
         raise ShapeError("data: an fdfit likelihood needs the one fitted FrequencySeries")
     spec = data[0]
     is_complex = spec.y.dtype.kind == "c"
+    data_arrays(spec, allow_complex=True)
     keep = _selection(spec, model["fmin"], model["fmax"], is_complex)
-    f, y = np.asarray(spec.f)[keep], np.asarray(spec.y)[keep]
+    if "n_used" in model and int(keep.sum()) != int(model["n_used"]):
+        raise ShapeError(f"data: {spec.name!r} has {int(keep.sum())} frequencies in the fit's band, the fit used "
+                         f"{model['n_used']}")
+    factor = fit_unit_factor(spec, model["yunits"], "data")
+    f, y = np.asarray(spec.f)[keep], np.asarray(spec.y)[keep] * factor
     g = _estimate.bound_model(estimate)
     vf = float(model["variance_factor"])
+    best = np.asarray(estimate.values, dtype=float)
     if is_complex:
-        sig = np.asarray(spec.dy)[keep] / math.sqrt(2.0)
+        if spec.dy is None:
+            raise ShapeError(f"data: transfer function {spec.name!r} has no dy; the fit was weighted by it")
+        sig = np.asarray(spec.dy)[keep] * factor / math.sqrt(2.0)
 
         def loglike(p: np.ndarray) -> np.ndarray:
             d = (y - g(p, f)) / sig
             return -0.5 * np.sum(d.real**2 + d.imag**2, axis=-1) / vf
 
+        def chi2() -> float:
+            d = (y - g(best, f)) / sig
+            return float(np.sum(d.real**2 + d.imag**2))
+
+        check_fit_chi2(chi2, estimate, float(np.sum(np.abs(y / sig) ** 2)), "data", loglike)
         return loglike
     rel = relative_errors(spec)[keep]
     if model["weights"] == "data":
@@ -295,7 +322,20 @@ def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
             d = (y - g(p, f)) / sig
             return -0.5 * np.sum(d * d, axis=-1) / vf
 
+        def chi2() -> float:
+            d = (y - np.real(g(best, f))) / sig
+            return float(d @ d)
+
+        check_fit_chi2(chi2, estimate, float(np.sum((y / sig) ** 2)), "data", loglike)
         return loglike
+    # model weights: the fit's χ² used the weights of the previous iteration (converged to 1e-9)
+    s0 = np.real(g(best, f))
+
+    def chi2_model() -> float:
+        d = (y - s0) / (rel * s0)
+        return float(d @ d)
+
+    check_fit_chi2(chi2_model, estimate, float(np.sum((y / (rel * s0)) ** 2)), "data", None, rtol=1e-6)
     kk = 1.0 / rel**2
 
     def loglike(p: np.ndarray) -> np.ndarray:

@@ -89,6 +89,16 @@ def _noise_psd(noise: Any, f: np.ndarray, want: Any, band: np.ndarray) -> np.nda
         pos = fn > 0
         if pos.sum() < 2:
             raise ShapeError("noise: a PSD table needs at least two positive frequencies")
+        if not np.all(np.diff(fn) > 0):
+            raise ShapeError(f"noise: the frequencies of PSD {noise.name!r} must be strictly increasing")
+        lo, hi = float(fn[pos][0]), float(fn[-1])
+        slack = 1e-9 * hi  # rounding of frequency grids computed in different ways
+        outside = band & (f > 0) & ((f < lo - slack) | (f > hi + slack))
+        if outside.any():
+            bad = f[outside]
+            raise ShapeError(f"noise: PSD {noise.name!r} is tabulated on {lo:g}..{hi:g} Hz, but the band has DFT "
+                             f"frequencies from {bad.min():g} to {bad.max():g} Hz outside it; the table is not "
+                             "extrapolated (restrict the band with fmin/fmax, or give the PSD there)")
         s = np.full(f.size, np.nan)
         inside = f > 0
         with np.errstate(divide="ignore"):
@@ -134,8 +144,9 @@ def fisher(design: Series, model: str, params: dict[str, float], units: dict[str
     sigma : float or Constant, optional
         White-noise standard deviation per sample in [y] (a Constant is converted).
     noise : FrequencySeries or ParameterEstimate, optional
-        Coloured noise: a one-sided PSD in [y]²/Hz (interpolated log-log onto the DFT grid) or
-        a PSD model from :func:`~ltpda_py.analysis.fdfit.fdfit`; needs a TimeSeries design.
+        Coloured noise: a one-sided PSD in [y]²/Hz (interpolated log-log onto the DFT grid; the
+        band must lie within its frequencies, it is not extrapolated) or a PSD model from
+        :func:`~ltpda_py.analysis.fdfit.fdfit`; needs a TimeSeries design.
     fmin, fmax : float, optional
         Band of the coloured-noise information, Hz.
     name : str

@@ -46,6 +46,7 @@ from ..core.normalize import name_arg
 from ..core.registry import operation
 from ..core.series import TimeSeries
 from ..core.units import conversion_factor, parse_unit
+from ..dsp.fit import start_gap
 from ..dsp.noise import _model_arg
 from ..ssm.family import family_of
 from ..ssm.model import StateSpaceModel
@@ -125,17 +126,49 @@ def _wall_rows(outputs: tuple[str, ...], axis: str) -> tuple[list[int], list[int
     return up, down
 
 
+class _Demean:
+    """Removal of the mean: the exact least-squares marginalisation of an unknown constant
+    (an intercept column) for unit weights; ``size`` is the number of independent residuals."""
+
+    def __init__(self, n: int) -> None:
+        self.size = n - 1
+
+    def __call__(self, r: np.ndarray) -> np.ndarray:
+        r = np.asarray(r, dtype=float)
+        return r - np.mean(r, axis=-1, keepdims=True)
+
+
+def _check_acceleration(acceleration: Any, ref: TimeSeries) -> None:
+    """The acceleration: a real, finite TimeSeries on the heaters' time grid (same absolute start)."""
+    if not isinstance(acceleration, TimeSeries):
+        raise ShapeError(f"acceleration: expected a TimeSeries, got {type(acceleration).__name__}")
+    if acceleration.y.dtype.kind == "c" or not np.all(np.isfinite(acceleration.y)):
+        raise ShapeError(f"acceleration: series {acceleration.name!r} must be real and finite (it contains NaN, inf "
+                         "or complex values)")
+    gap = start_gap(acceleration, ref)
+    if (len(acceleration) != len(ref) or not math.isclose(acceleration.fs, ref.fs, rel_tol=1e-12)
+            or abs(gap) > 1e-9 / ref.fs):
+        def start(ts: TimeSeries) -> str:
+            return f"t0 = {ts.t0!r} s" + ("" if ts.epoch is None else f" after {ts.epoch}")
+
+        raise ShapeError(f"acceleration: {len(acceleration)} samples at {acceleration.fs!r} Hz from "
+                         f"{start(acceleration)}; the heaters have {len(ref)} at {ref.fs!r} Hz from {start(ref)}"
+                         + (f" ({gap:g} s apart: not simultaneous)" if gap else ""))
+
+
 class _Design:
-    """Everything a force fit needs that does not depend on the thermal parameters."""
+    """Everything a force fit needs that does not depend on the thermal parameters.
+
+    ``static``: marginalise the static force also without a noise model (version 2 of
+    :func:`force_coefficients`; with a noise model the whitening always does).
+    """
 
     def __init__(self, acceleration: TimeSeries, heaters: Any, thermal: Any, forces: StateSpaceModel, axis: str,
-                 tm_mass: float, noise: Any, taper: float) -> None:
+                 tm_mass: float, noise: Any, taper: float, static: bool = True) -> None:
         self.fam, self.config, self.values, self.tnames, self.theta, self.tcov = _thermal(thermal)
         model = self.fam.build(self.values, **self.config)
         self.U, ref = _inputs_matrix(model, heaters)
-        if len(acceleration) != len(ref) or not math.isclose(acceleration.fs, ref.fs, rel_tol=1e-12):
-            raise ShapeError(f"acceleration: {len(acceleration)} samples at {acceleration.fs!r} Hz, the heaters have "
-                             f"{len(ref)} at {ref.fs!r} Hz")
+        _check_acceleration(acceleration, ref)
         try:
             factor = conversion_factor(acceleration.units, parse_unit("m s-2"))
         except UnitError:
@@ -156,7 +189,10 @@ class _Design:
         self.wall[down] = -1.0 / len(down)
         self.wall_rows = [i for i in range(len(model.outputs)) if self.wall[i] != 0]
         self.noise = None if noise is None else _model_arg(dict(noise))
-        self.whiten = Whitener(len(ref), ref.fs, self.noise, taper, True)
+        if self.noise is None and static:
+            self.whiten: Any = _Demean(len(ref))
+        else:
+            self.whiten = Whitener(len(ref), ref.fs, self.noise, taper, True)
         self.aw = self.whiten(self.a)
 
     def solve(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, np.ndarray,
@@ -200,7 +236,7 @@ def _principal(cov: np.ndarray, names: list[str], values: np.ndarray) -> dict[st
     }
 
 
-@operation("analysis.force_coefficients", 1, public_path="lp.analysis.force_coefficients", multi_output=True,
+@operation("analysis.force_coefficients", 2, public_path="lp.analysis.force_coefficients", multi_output=True,
            normalize={"name": name_arg})
 def force_coefficients(
     acceleration: TimeSeries,
@@ -219,7 +255,8 @@ def force_coefficients(
     Parameters
     ----------
     acceleration : TimeSeries
-        Measured TM acceleration along ``axis`` (m s⁻²).
+        Measured TM acceleration along ``axis`` (m s⁻²), real and finite, on the time grid of
+        the heaters (same length, ``fs`` and absolute start ``epoch + t0``).
     heaters : Collection or dict of TimeSeries
         Heater inputs of the thermal model (W).
     thermal : ParameterEstimate or StateSpaceModel
@@ -238,26 +275,64 @@ def force_coefficients(
     propagate : bool
         Add the thermal-parameter covariance (when ``thermal`` is an estimate).
     taper : float
-        Tukey fraction of the whitening (see :func:`~ltpda_py.analysis.tdfit`); the static
-        force (DC) is always marginalised.
+        Tukey fraction of the whitening (see :func:`~ltpda_py.analysis.tdfit`).
+
+    The static force (DC) is always marginalised: with ``noise`` by dropping the DC bin of the
+    whitened residuals, without it by an unknown constant fitted with the coefficients (the
+    ordinary least-squares fit with an intercept column; ν = n − 1 − k). Version 1 (kept for
+    replay, :func:`force_coefficients_v1`) did not remove it without ``noise``.
 
     Returns
     -------
     Collection
         ``effects`` (ParameterEstimate of the force family's parameters, with the degeneracy
         report in its ``model``), ``k_<axis>`` (ParameterEstimate of the total coefficient,
-        N/K) and ``fit:a_<axis>`` (the fitted acceleration, m s⁻²).
+        N/K) and ``fit:a_<axis>`` (the fitted acceleration without the static force, m s⁻²).
     """
+    return _force_coefficients(acceleration, heaters, thermal, forces, axis, tm_mass, noise, propagate, taper, name,
+                               static=True)
+
+
+@operation("analysis.force_coefficients", 1, public_path="lp.analysis.forces.force_coefficients_v1",
+           multi_output=True, normalize={"name": name_arg})
+def force_coefficients_v1(
+    acceleration: TimeSeries,
+    heaters: Any,
+    thermal: Any,
+    forces: StateSpaceModel,
+    axis: str = "x",
+    tm_mass: float = 1.96,
+    noise: Any = None,
+    propagate: bool = True,
+    taper: float = 0.1,
+    name: str = "",
+) -> Collection:
+    """Version 1 of :func:`force_coefficients`: without ``noise`` it did not marginalise the
+    static force (a constant acceleration offset biased the coefficients and inflated their
+    σ). Kept so that files holding version 1 replay; use :func:`force_coefficients`."""
+    return _force_coefficients(acceleration, heaters, thermal, forces, axis, tm_mass, noise, propagate, taper, name,
+                               static=False)
+
+
+def _force_coefficients(acceleration: Any, heaters: Any, thermal: Any, forces: StateSpaceModel, axis: str,
+                        tm_mass: float, noise: Any, propagate: bool, taper: float, name: str, *,
+                        static: bool) -> Collection:
+    """Both versions (``static``: version 2, the static force marginalised without ``noise`` too)."""
     if axis not in ("x", "y", "z"):
         raise ShapeError(f"axis: expected 'x', 'y' or 'z', got {axis!r}")
     if not isinstance(acceleration, TimeSeries):
         raise ShapeError(f"acceleration: expected a TimeSeries, got {type(acceleration).__name__}")
     if isinstance(tm_mass, bool) or not isinstance(tm_mass, (int, float)) or not tm_mass > 0:
         raise ShapeError(f"tm_mass: expected a mass > 0 kg, got {tm_mass!r}")
-    des = _Design(acceleration, heaters, thermal, forces, axis, tm_mass, noise, taper)
+    if not (isinstance(propagate, (bool, np.bool_)) or (type(propagate) is int and propagate in (0, 1))):
+        raise ShapeError(f"propagate: expected True or False, got {propagate!r}")
+    des = _Design(acceleration, heaters, thermal, forces, axis, tm_mass, noise, taper, static)
     p, cov, chi2, sing, k, ck, chi2k, fitted = des.solve(des.theta)
-    n_res = des.aw.size
+    n_res = des.whiten.size
     dof, dofk = n_res - p.size, n_res - 1
+    if dofk < 1 or dof < 1:
+        raise ShapeError(f"acceleration: {len(acceleration)} samples cannot determine {p.size} coefficients, the "
+                         "static force and a noise level")
     scaled = noise is None
     if scaled:
         cov, ck = cov * chi2 / dof, ck * chi2k / dofk
@@ -279,6 +354,8 @@ def force_coefficients(
             "covariance_scaled": scaled, "thermal_propagated": bool(propagate and des.tnames), "taper": taper,
             "singular_values": sing.tolist(),
             "sigma_noise_only": np.sqrt(np.diag(cov_noise)).tolist()}
+    if static:
+        info["static_force_marginalised"] = True
     est = make_estimate(p, cov, des.pnames, [""] * p.size, chi2=chi2, dof=dof, model={})
     info["correlation"] = _jsonable(correlation(est))
     info.update(_principal(cov, des.pnames, p))
@@ -288,6 +365,8 @@ def force_coefficients(
     kinfo = {"kind": "force_coefficient_total", "axis": axis,
              "regressor": f"dT_{axis} = mean(T_EH+{ax}) - mean(T_EH-{ax})", "covariance_scaled": scaled,
              "sigma_noise_only": float(np.sqrt(ck_noise[0, 0]))}
+    if static:
+        kinfo["static_force_marginalised"] = True
     total = make_estimate(k, ck, [f"k_{axis}"], ["N / K"], chi2=chi2k, dof=dofk, model=kinfo, name=f"k_{axis}",
                           description=f"total dT_{axis} -> F_{axis} coefficient")
     fit_ts = _ts(fitted, None, des.ref, "m s-2", f"fit:a_{axis}", f"fitted TM acceleration along {axis}")

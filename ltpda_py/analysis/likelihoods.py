@@ -150,7 +150,7 @@ def force_likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
                          f"(the arguments of force_coefficients), got {len(data)} objects")
     acceleration, heaters, thermal, forces = data
     des = _Design(acceleration, heaters, thermal, forces, info["axis"], info["tm_mass"], info["noise"],
-                  info.get("taper", 0.1))
+                  info.get("taper", 0.1), bool(info.get("static_force_marginalised", False)))
     p, _, chi2, *_ = des.solve(des.theta)
     best = np.asarray(estimate.values, dtype=float)
     sig = np.sqrt(np.diag(np.asarray(estimate.cov, dtype=float)))

@@ -42,7 +42,7 @@ from ..core.series import Series
 from ..core.units import unit_div, unit_str
 from ..dsp.fit import _names_arg, _same_axis
 from . import _estimate
-from .xfit import data_arrays
+from .xfit import check_fit_chi2, data_arrays, fit_unit_factor
 
 __all__ = ["linlsqsvd", "svd_solve"]
 
@@ -160,23 +160,52 @@ def linlsqsvd(y: Series, regressors: list[Series], constant: bool = False, names
 def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
     """Vectorised log L(P) = -χ²/2 (parameter rows P) of a linear fit (also of
     :func:`ltpda_py.dsp.fit.lscov`); ``data`` is ``[y, *regressors]``; unweighted fits use
-    σ² = χ²/ν of the fit."""
+    σ² = χ²/ν of the fit. ``y`` and the regressors are converted to the fit's units, must be
+    on one axis and must reproduce the fit's χ² at its values."""
     model = estimate.model
     n_reg = int(model["n_regressors"])
     if len(data) != n_reg + 1:
         raise ShapeError(f"data: a linear-fit likelihood needs [y, {n_reg} regressors], got {len(data)} objects")
-    _, yv, dy, _, _ = data_arrays(data[0], "data[0]")
-    cols = [r.y for r in data[1:]] + ([np.ones(yv.size)] if model.get("constant") else [])
-    a = np.column_stack(cols)
+    y = data[0]
+    _, yv, dy, _, _ = data_arrays(y, "data[0]")
+    k = len(estimate.names)
+    n = estimate.dof + int(model.get("rank", k)) if estimate.dof is not None else yv.size
+    if yv.size != n:
+        raise ShapeError(f"data[0]: {y.name!r} has {yv.size} points, the fit was made to {n}")
     if dy is None and model.get("weighted"):
         raise ShapeError("data[0]: the fit was weighted by dy, but this series has no dy")
-    sigma = math.sqrt(estimate.chi2 / estimate.dof) if dy is None else 1.0
-    w = 1.0 / (dy if dy is not None else np.full(yv.size, sigma))
+    if dy is not None and not model.get("weighted"):
+        raise ShapeError("data[0]: the fit was unweighted (its y had no dy), but this series has dy")
+    factor = fit_unit_factor(y, model["yunits"], "data[0]")
+    yv = yv * factor
+    dy = None if dy is None else dy * factor
+    cols = []
+    for i, (r, ru) in enumerate(zip(data[1:], model["regressor_units"]), start=1):
+        if not isinstance(r, Series):
+            raise TypeError(f"data[{i}]: expected a series (a regressor of the fit), got {type(r).__name__}")
+        _same_axis(y, r, f"data[{i}]")
+        if r.y.dtype.kind == "c" or not np.all(np.isfinite(r.y)):
+            raise ShapeError(f"data[{i}]: {r.name!r} must be real and finite")
+        cols.append(np.asarray(r.y, dtype=float) * fit_unit_factor(r, ru, f"data[{i}]"))
+    if model.get("constant"):
+        cols.append(np.ones(yv.size))
+    a = np.column_stack(cols)
+    w_fit = np.ones(yv.size) if dy is None else 1.0 / dy
+    if dy is None:  # the fit's noise level (a posterior keeps the fit's in noise_scale)
+        sigma = float(model["noise_scale"]) if "noise_scale" in model else math.sqrt(estimate.chi2 / estimate.dof)
+    else:
+        sigma = 1.0
+    w = w_fit / sigma
 
     def loglike(p: np.ndarray) -> np.ndarray:
         r = (yv - p @ a.T) * w
         return -0.5 * np.sum(r * r, axis=-1)
 
+    def chi2() -> float:
+        r = (yv - a @ np.asarray(estimate.values, dtype=float)) * w_fit
+        return float(r @ r)
+
+    check_fit_chi2(chi2, estimate, float(np.sum((yv * w_fit) ** 2)), "data", loglike)
     return loglike
 
 

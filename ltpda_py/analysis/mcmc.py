@@ -4,8 +4,11 @@
 1. The likelihood is rebuilt from the fit's ``model`` dict and the data it was fitted to, by
    the builder its estimator registered in :data:`ltpda_py.analysis._estimate.LIKELIHOODS`:
    Gaussian :math:`-\\chi^2/2` for xfit, linlsqsvd/lscov and transfer-function fdfit; the
-   Whittle (Gamma) likelihood for a model-weighted PSD fdfit. The prior is flat, restricted
-   to the box ``bounds`` when given (:math:`-\\infty` outside).
+   Whittle (Gamma) likelihood for a model-weighted PSD fdfit. The data are converted to the
+   units the fit was made in (a unit that does not convert is refused), must be on one axis,
+   and must reproduce the fit's χ² at its values: other data are refused, never sampled as if
+   they were the fit's. The prior is flat, restricted to the box ``bounds`` when given
+   (:math:`-\\infty` outside).
 2. The walkers start around the best fit, drawn from ``N(best, spread² C)`` with the fit's
    covariance ``C`` (so the ensemble starts at the posterior's scale and shape), and
    are advanced by :class:`emcee.EnsembleSampler` (affine-invariant stretch move; the
@@ -82,7 +85,7 @@ def mcmc(fit: ParameterEstimate, data: Any, nwalkers: int = 32, nsteps: int = 20
         values and errors place the walkers).
     data : series or list of series
         What the fit was made from: the data series (xfit, fdfit), or ``[y, *regressors]``
-        (linear fits).
+        (linear fits); in any units convertible to the fit's.
     nwalkers : int
         Number of walkers (at least twice the number of parameters).
     nsteps : int

@@ -94,7 +94,8 @@ def noise_projection(model: StateSpaceModel, inputs: Any, cross: Any = None, out
     Parameters
     ----------
     model : StateSpaceModel
-        Continuous or discrete model.
+        Continuous or discrete model (a discrete one only up to its Nyquist frequency
+        ``1/(2 dt)``).
     inputs : dict or Collection
         ``{input port: one-sided PSD}``, each a real FrequencySeries in (port unit)²/Hz (or
         convertible), all on one frequency grid (Hz). Ports not given carry no noise.
@@ -124,7 +125,8 @@ def noise_projection(model: StateSpaceModel, inputs: Any, cross: Any = None, out
         A spectrum whose unit does not convert to its port's.
     ShapeError
         Different frequency grids, negative or non-finite PSDs, a cross spectrum for an input
-        without a PSD, a cross-spectral matrix that is not positive semi-definite.
+        without a PSD, a cross-spectral matrix that is not positive semi-definite, frequencies
+        above the Nyquist frequency of a discrete model.
     """
     return _project(model, inputs, cross, outputs, output_cross, name, ltpda_convention=True)
 
@@ -190,6 +192,10 @@ def _project(model, inputs, cross, outputs, output_cross, name, *, ltpda_convent
             raise KeyError(f"outputs: model {model.name!r} has no output {o!r}; its outputs are: "
                            f"{', '.join(model.outputs)}")
         oi.append(model.outputs.index(o))
+    if model.dt is not None and np.any(f > 0.5 / model.dt * (1.0 + 1e-12)):
+        raise ShapeError(f"inputs: the spectra reach {float(np.max(f)):g} Hz, above the Nyquist frequency "
+                         f"{0.5 / model.dt:g} Hz of the discrete model {model.name!r} (dt = {model.dt:g} s); its "
+                         "response there is an alias of a lower frequency (cut the spectra at fs/2)")
     try:
         h = _analysis.frequency_response(model.A, model.B, model.C[oi, :], model.D[oi, :], f, model.dt)
     except ValueError as exc:

@@ -16,7 +16,8 @@ at the data's sampling time and simulated from rest.
    (V^{-1}B)\,u_k` run by :func:`scipy.signal.lfilter` — otherwise by the ZOH discretisation
    and the lifted kernel of :mod:`ltpda_py.ssm._simulate`. Both are the exact ZOH response.
 2. **Whitening** (optional, ``noise=``). With a one-sided noise PSD :math:`S_o(f)` per output
-   (a PSD model dict, :func:`ltpda_py.dsp.noise.psd_model`), :math:`W_o` maps a residual to its
+   (a PSD model dict, :func:`ltpda_py.dsp.noise.psd_model`, in the port unit²/Hz or in the
+   unit its ``"units"`` entry names, converted), :math:`W_o` maps a residual to its
    real DFT coefficients divided by their standard deviation under that noise:
    :math:`\mathrm{Re}\,X_k, \mathrm{Im}\,X_k` by :math:`\sqrt{n f_s S(f_k)/4}` for
    :math:`0 < k < n/2`, the Nyquist bin by :math:`\sqrt{n f_s S/2}` — ``n − 1`` unit-variance
@@ -24,17 +25,24 @@ at the data's sampling time and simulated from rest.
    offset per channel (a constant has only a DC coefficient). The DFT treats the record as
    periodic; for noise whose PSD varies slowly over a bin this is the usual, slightly
    approximate, frequency-domain likelihood (the pull study measures how good it is).
-   Without ``noise`` the residuals are used as they are (unit weights).
+   Without ``noise``, data that carry ``dy`` are weighted by :math:`1/dy` (absolute standard
+   uncertainties, no offsets fitted); otherwise the residuals are used as they are (unit
+   weights). (Version 1 of the operation ignored ``dy``.)
 3. **Minimisation**: :func:`scipy.optimize.least_squares` (trust-region reflective, bounds
-   from the family), forward-difference Jacobian during the iterations.
+   from the family), forward-difference Jacobian during the iterations. A run that stops at
+   ``max_nfev`` is refused (it has not converged).
 4. **Covariance**: at the solution the Jacobian :math:`J` of the whitened residuals is
-   recomputed by central differences, and :math:`C = (J^T J)^{-1}` (by SVD). With a noise
-   model the weights are absolute and :math:`C` is not scaled (``scale_covariance=False``, the
-   default then); without one, :math:`C` is scaled by :math:`\chi^2/\nu` (MATLAB ``lscov``
-   convention, :mod:`ltpda_py.dsp._lsq`). :math:`\nu` = number of residuals − number of
-   fitted parameters. Correlation, condition number, the optimiser's status and the
-   family, configuration and fixed parameters are kept in the estimate's ``model`` dict, so
-   :func:`predict` can rebuild the fitted model from the estimate alone.
+   recomputed by central differences (one-sided, into the interior, for a parameter on a
+   family bound; such parameters are listed in ``at_bound``), and :math:`C = (J^T J)^{-1}`
+   (by SVD). A Jacobian that cannot determine every parameter (the check of every fit here,
+   :func:`ltpda_py.analysis._estimate.covariance`) is refused, naming the combination. With a
+   noise model or ``dy`` the weights are absolute and :math:`C` is not scaled
+   (``scale_covariance=False``, the default then); with unit weights :math:`C` is scaled by
+   :math:`\chi^2/\nu` (MATLAB ``lscov`` convention, :mod:`ltpda_py.dsp._lsq`). :math:`\nu` =
+   number of residuals − number of fitted parameters. Correlation, condition number, the
+   optimiser's status and the family, configuration and fixed parameters are kept in the
+   estimate's ``model`` dict, so :func:`predict` can rebuild the fitted model from the
+   estimate alone.
 
 :func:`predict` evaluates the fitted model (any outputs, also non-observed ones, and linear
 combinations of outputs) with its uncertainty propagated from the covariance, linearised
@@ -52,19 +60,25 @@ from scipy.optimize import least_squares
 from scipy.signal import lfilter
 
 from ..core.collection import Collection, make_collection
-from ..core.errors import ShapeError, UnitError
+from ..core.errors import ShapeError
 from ..core.estimate import ParameterEstimate, make_estimate
 from ..core.normalize import name_arg, seed_arg
 from ..core.registry import operation
 from ..core.series import TimeSeries
-from ..core.units import conversion_factor, parse_unit, unit_str
-from ..dsp.noise import _model_arg
+from ..core.units import parse_unit, unit_str
 from ..ssm import _discretize, _simulate
 from ..ssm.family import ModelFamily, family, family_of
 from ..ssm.model import StateSpaceModel
-from .whiten import Whitener
+from . import _estimate
+from . import _tdfit_checks as _checks
+from ._tdfit_checks import fit_names as _fit_names
+from ._tdfit_checks import inputs_matrix as _inputs_matrix
+from ._tdfit_checks import series_map as _series_map
+from ._tdfit_checks import stack as _stack
+from .whiten import DiagonalWeights, Whitener
+from .xfit import _tol_arg
 
-__all__ = ["tdfit", "predict", "correlation", "Simulator", "Whitener"]
+__all__ = ["tdfit", "tdfit_v1", "predict", "correlation", "Simulator", "Whitener"]
 
 
 # ------------------------------------------------------------------------------ numerics
@@ -130,85 +144,92 @@ def correlation(estimate: ParameterEstimate) -> np.ndarray:
     return np.nan_to_num(_corr(estimate), nan=0.0)
 
 
-def covariance_from_jacobian(jac: np.ndarray, rcond: float = 1e-12) -> tuple[np.ndarray, float, int]:
-    """``(JᵀJ)⁻¹`` by SVD; returns the covariance, the condition number of J and its rank."""
+#: Largest column-scaled condition number of the covariance Jacobian that tdfit accepts. The
+#: Jacobian is a central difference (step 1e-5 relative), accurate to ~1e-11 relative (rounding
+#: ε/h), so a singular value below 1e-9 of the largest cannot be told from 0: an exactly
+#: degenerate pair of parameters shows as ~1e-12, and would get a finite (too small) sigma.
+FD_CONDITION_LIMIT = 1e9
+
+
+def covariance_from_jacobian(jac: np.ndarray, rcond: float = 1e-12, names: Sequence[str] | None = None,
+                             hint: str = "") -> tuple[np.ndarray, float, int]:
+    """``(JᵀJ)⁻¹`` by SVD; returns the covariance, the condition number of J and its rank.
+
+    With ``names``, a Jacobian that does not determine every parameter is refused first: by the
+    check of every fit of this package (:func:`ltpda_py.analysis._estimate.covariance`: a zero
+    column, or a column-scaled condition number of ``1/(n ε)`` or more), and by
+    :data:`FD_CONDITION_LIMIT` for a finite-difference Jacobian; the message names the parameter
+    or the combination the data cannot separate (``hint`` appended). A Jacobian that passes but
+    whose unscaled singular values span more than ``1/rcond`` (parameters of very different
+    scales) gets the column-scaled covariance of that check, never a truncated pseudo-inverse
+    (which would give a direction zero variance).
+    """
+    scaled = None
+    if names is not None:
+        try:
+            scaled, diag = _estimate.covariance(jac, list(names))
+        except ShapeError as exc:
+            raise ShapeError(f"fit: {exc}{hint}") from None
+        if not diag["condition"] < FD_CONDITION_LIMIT:
+            colscale = np.linalg.norm(jac, axis=0)
+            v = np.linalg.svd(jac / colscale, full_matrices=False)[2][-1] / colscale
+            v = v / np.max(np.abs(v))
+            combo = " + ".join(f"{c:.3g}*{nm}" for c, nm in zip(v, names) if abs(c) > 1e-3)
+            raise ShapeError(f"fit: degenerate fit: the data cannot separate the parameter combination {combo} "
+                             f"(condition number {diag['condition']:.3g} of the finite-difference Jacobian, "
+                             f"limit {FD_CONDITION_LIMIT:.0e}); fix a parameter{hint}")
     _, s, vt = np.linalg.svd(jac, full_matrices=False)
     keep = s > rcond * s[0] if s.size and s[0] > 0 else np.zeros(s.shape, bool)
+    cond = float(s[0] / s[-1]) if s.size and s[-1] > 0 else math.inf
+    if scaled is not None and not keep.all():
+        return scaled, cond, int(s.size)
     inv = np.where(keep, 1.0 / np.where(keep, s, 1.0) ** 2, 0.0)
     cov = (vt.T * inv) @ vt
-    cond = float(s[0] / s[-1]) if s.size and s[-1] > 0 else math.inf
     return 0.5 * (cov + cov.T), cond, int(keep.sum())
 
 
-# ------------------------------------------------------------------------------ argument checks
-def _series_map(value: Any, argument: str) -> dict[str, TimeSeries]:
-    if isinstance(value, (Collection, Mapping)):
-        pairs = dict(value.items())
-    elif isinstance(value, (list, tuple)):
-        pairs = {getattr(ts, "name", ""): ts for ts in value}
-    else:
-        raise ShapeError(f"{argument}: expected a Collection or dict of TimeSeries by port name, "
-                         f"got {type(value).__name__}")
-    if not pairs:
-        raise ShapeError(f"{argument}: no series given")
-    for key, ts in pairs.items():
-        if not isinstance(ts, TimeSeries):
-            raise ShapeError(f"{argument}[{key!r}]: expected a TimeSeries, got {type(ts).__name__}")
-        if ts.y.dtype.kind == "c" or not np.all(np.isfinite(ts.y)):
-            raise ShapeError(f"{argument}[{key!r}]: series {ts.name!r} must be real and finite")
-    return pairs
+def jacobian_at(residual: Any, theta: np.ndarray, r0: np.ndarray, lower: np.ndarray,
+                upper: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """Jacobian of ``residual`` at ``theta`` for the covariance, inside the bounds.
 
-
-def _stack(series: Mapping[str, TimeSeries], ports: Sequence[str], units: Sequence[Any], argument: str,
-           ref: TimeSeries) -> np.ndarray:
-    """Rows of ``series`` in port order, converted to the port units, on ``ref``'s time axis."""
-    out = np.empty((len(ports), len(ref)))
-    for i, (port, unit) in enumerate(zip(ports, units)):
-        ts = series[port]
-        if len(ts) != len(ref) or not math.isclose(ts.fs, ref.fs, rel_tol=1e-12) or abs(ts.t0 - ref.t0) > 1e-9 / ref.fs:
-            raise ShapeError(f"{argument}[{port!r}]: {len(ts)} samples at {ts.fs!r} Hz from t0 = {ts.t0!r} s; "
-                             f"expected {len(ref)} samples at {ref.fs!r} Hz from t0 = {ref.t0!r} s like the others")
-        try:
-            factor = 1.0 if ts.units == unit else conversion_factor(ts.units, unit)
-        except UnitError:
-            raise UnitError(f"{argument}[{port!r}]: series {ts.name!r} is in [{unit_str(ts.units) or '1'}], the "
-                            f"model port expects [{unit_str(unit) or '1'}]") from None
-        out[i] = ts.y * factor
-    return out
-
-
-def _inputs_matrix(model: StateSpaceModel, inputs: Any) -> tuple[np.ndarray, TimeSeries]:
-    series = _series_map(inputs, "inputs")
-    unknown = sorted(set(series) - set(model.inputs))
-    missing = [p for p in model.inputs if p not in series]
-    if unknown or missing:
-        raise ShapeError(f"inputs: the model's inputs are {list(model.inputs)}; missing {missing}, unknown {unknown}")
-    ref = series[model.inputs[0]]
-    return _stack(series, model.inputs, model.input_units, "inputs", ref), ref
-
-
-def _noise_per_output(noise: Any, outputs: Sequence[str]) -> dict[str, Any]:
-    if noise is None:
-        return dict.fromkeys(outputs)
-    if isinstance(noise, Mapping) and "kind" in noise:
-        model = _model_arg(dict(noise))
-        return dict.fromkeys(outputs, model)
-    if not isinstance(noise, Mapping):
-        raise ShapeError(f"noise: expected a PSD model dict or a dict output -> PSD model, got {type(noise).__name__}")
-    missing = [o for o in outputs if o not in noise]
-    unknown = sorted(set(noise) - set(outputs))
-    if missing or unknown:
-        raise ShapeError(f"noise: give a PSD model for every fitted output; missing {missing}, unknown {unknown}")
-    return {o: _model_arg(dict(noise[o])) for o in outputs}
+    Central differences with step ``1e-5 max(|θ|, 1e-3)``, shrunk to half the distance to a
+    near bound; where such a step would still leave the bounds (θ within 1e-12 of a bound, or
+    on it), the second-order one-sided difference :math:`(-3 r_0 + 4 r(θ+h) - r(θ+2h))/(2h)`
+    into the interior. Returns the Jacobian and the indices of the one-sided columns.
+    """
+    steps = 1e-5 * np.maximum(np.abs(theta), 1e-3)
+    steps = np.minimum(steps, 0.5 * np.minimum(theta - lower, upper - theta).clip(min=1e-12))
+    cols, one_sided = [], []
+    for i, h in enumerate(steps):
+        e = np.zeros_like(theta)
+        if lower[i] <= theta[i] - h and theta[i] + h <= upper[i]:
+            e[i] = h
+            cols.append((residual(theta + e) - residual(theta - e)) / (2.0 * h))
+            continue
+        up, down = upper[i] - theta[i], theta[i] - lower[i]
+        side = 1.0 if up >= down else -1.0
+        h = min(1e-5 * max(abs(theta[i]), 1e-3), 0.5 * max(up, down))
+        if not h > 0:
+            raise ShapeError(f"fit: parameter {i} has no room between its bounds [{lower[i]}, {upper[i]}]")
+        e[i] = side * h
+        cols.append(side * (-3.0 * r0 + 4.0 * residual(theta + e) - residual(theta + 2.0 * e)) / (2.0 * h))
+        one_sided.append(i)
+    return np.column_stack(cols), one_sided
 
 
 # ------------------------------------------------------------------------------ the fit
 class _Problem:
-    """Residual function of a tdfit: rebuild, simulate, subtract, whiten."""
+    """Residual function of a tdfit: rebuild, simulate, subtract, whiten.
+
+    ``noise``: None (unit weights), ``"dy"`` (weights ``1/dy`` of the data) or PSD model(s)
+    (frequency-domain whitening). ``strict``: version-2 unit rules of the PSD models
+    (:func:`~ltpda_py.analysis._tdfit_checks.noise_per_output`).
+    """
 
     def __init__(self, model: StateSpaceModel, data: Mapping[str, TimeSeries], inputs: Any, fit: Sequence[str],
                  noise: Any, taper: float = 0.1, offsets: bool = True,
-                 source: tuple[ModelFamily, dict[str, Any], dict[str, float]] | None = None) -> None:
+                 source: tuple[ModelFamily, dict[str, Any], dict[str, float]] | None = None,
+                 strict: bool = False) -> None:
         self.family, self.config, self.base = family_of(model) if source is None else source
         self.fit = list(fit)
         self.U, ref = _inputs_matrix(model, inputs)
@@ -217,12 +238,25 @@ class _Problem:
         self.rows = [model.output_index(o) for o in self.outputs]
         units = [model.output_units[r] for r in self.rows]
         self.D = _stack(data, self.outputs, units, "data", ref)
-        per = _noise_per_output(noise, self.outputs)
+        self.units = units
+        dy = isinstance(noise, str) and noise == "dy"
+        lost = not dy and noise is not None and offsets
+        n = self.U.shape[1]
+        if len(self.outputs) * (n - lost) <= len(self.fit):
+            raise ShapeError(f"data: {len(self.outputs) * (n - lost)} residuals ({n} samples per output"
+                             f"{', less the DC bin of each for the offsets' if lost else ''}) cannot determine "
+                             f"{len(self.fit)} parameters")
+        if dy:
+            inv = _checks.dy_weights(data, self.outputs, units)
+            self.noise: Any = "dy"
+            self.whiteners: list[Any] = [DiagonalWeights(row) for row in inv]
+            self.batch: Any = DiagonalWeights(inv)
+            return
+        per = _checks.noise_per_output(noise, data, self.outputs, units, strict)
         self.noise = per
-        self.whiteners = [Whitener(self.U.shape[1], ref.fs, per[o], taper, offsets) for o in self.outputs]
+        self.whiteners = [Whitener(n, ref.fs, per[o], taper, offsets) for o in self.outputs]
         same = all(per[o] == per[self.outputs[0]] for o in self.outputs)
         self.batch = self.whiteners[0] if same else None
-        self.units = units
 
     def values(self, theta: np.ndarray) -> dict[str, float]:
         vals = dict(self.base)
@@ -239,27 +273,6 @@ class _Problem:
             return self.batch(r).ravel()
         return np.concatenate([w(ri) for w, ri in zip(self.whiteners, r)])
 
-    def jacobian(self, theta: np.ndarray, steps: np.ndarray) -> np.ndarray:
-        cols = []
-        for i, h in enumerate(steps):
-            e = np.zeros_like(theta)
-            e[i] = h
-            cols.append((self.residual(theta + e) - self.residual(theta - e)) / (2.0 * h))
-        return np.column_stack(cols)
-
-
-def _fit_names(fam: ModelFamily, fit: Any) -> list[str]:
-    if fit is None:
-        return list(fam.names)
-    if isinstance(fit, str) or not isinstance(fit, Sequence) or not fit:
-        raise ShapeError(f"fit: expected a non-empty list of parameter names of {fam.name!r}, got {fit!r}")
-    unknown = [n for n in fit if n not in fam.names]
-    if unknown:
-        raise ShapeError(f"fit: family {fam.name!r} has no parameter(s) {unknown}; its parameters: {list(fam.names)}")
-    if len(set(fit)) != len(fit):
-        raise ShapeError(f"fit: duplicate parameter names in {list(fit)}")
-    return [n for n in fam.names if n in fit]
-
 
 def _jsonable(value: Any) -> Any:
     if isinstance(value, Mapping):
@@ -275,7 +288,11 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-@operation("analysis.tdfit", 1, public_path="lp.analysis.tdfit", normalize={"name": name_arg})
+_TDFIT_NORMALIZE = {"name": name_arg, "xtol": _tol_arg("xtol"), "ftol": _tol_arg("ftol"),
+                    "scale_covariance": _checks.bool_or_none_arg("scale_covariance")}
+
+
+@operation("analysis.tdfit", 2, public_path="lp.analysis.tdfit", normalize=_TDFIT_NORMALIZE)
 def tdfit(
     model: StateSpaceModel,
     data: Any,
@@ -299,7 +316,9 @@ def tdfit(
         A model made by a family operation (e.g. :func:`ltpda_py.lpf.families.eh_thermal`);
         it fixes the family, its configuration and the values of the parameters not fitted.
     data : Collection or dict of TimeSeries
-        Measured outputs by output port name (units convertible to the port units).
+        Measured outputs by output port name (units convertible to the port units). Without
+        ``noise``, data that carry ``dy`` (all of them, or none) are weighted by ``1/dy``, taken
+        as absolute standard uncertainties (as ``curve_fit(sigma=dy, absolute_sigma=True)``).
     inputs : Collection or dict of TimeSeries
         Measured inputs, one per model input, same time axis as ``data``.
     fit : list of str, optional
@@ -307,18 +326,24 @@ def tdfit(
     start : dict, optional
         Start values of fitted parameters (default: the values of ``model``).
     noise : dict, optional
-        One-sided noise PSD model (:func:`ltpda_py.dsp.noise.psd_model` dict, output units²/Hz)
-        for all outputs, or a dict output -> PSD model: residuals are whitened (module notes).
+        One-sided noise PSD model (:func:`ltpda_py.dsp.noise.psd_model` dict) for all outputs,
+        or a dict output -> PSD model: residuals are whitened (module notes); the data's ``dy``
+        is then not used. A model may carry its unit, ``"units": "mK2 / Hz"``, converted to the
+        port unit²/Hz; without one it is taken in the port unit²/Hz, which is refused for data
+        in another unit (ambiguous). ``"dy"``: weight by the data's ``dy`` (the default when
+        the data carry it).
     scale_covariance : bool, optional
-        Scale the covariance by χ²/ν; default: only when no ``noise`` is given.
+        Scale the covariance by χ²/ν; default: only with unit weights (no ``noise``, no ``dy``).
     taper : float
         Tukey-window fraction applied before the DFT of the whitening (0.1: 5 % cosine
         tapers at each end; against spectral leakage of strongly coloured noise).
     offsets : bool
-        With ``noise``: marginalise an unknown constant offset per output (weighted mean
+        With a noise PSD: marginalise an unknown constant offset per output (weighted mean
         removed, DC bin dropped). ``False`` keeps the DC bin (needs a PSD finite at 0 Hz).
-    xtol, ftol, max_nfev
-        Tolerances and evaluation budget of :func:`scipy.optimize.least_squares`.
+    xtol, ftol : float
+        Tolerances of :func:`scipy.optimize.least_squares`, in (0, 1).
+    max_nfev : int
+        Evaluation budget; a fit that exhausts it is refused (not converged).
     name : str
         Name of the estimate (default ``tdfit(<model name>)``).
 
@@ -327,15 +352,77 @@ def tdfit(
     ParameterEstimate
         Fitted values, covariance, χ², ν; ``model`` holds ``kind="tdfit"``, the family and its
         configuration, the fixed parameters, the correlation matrix, the condition number of
-        the Jacobian and the optimiser's report.
+        the Jacobian, the optimiser's report, ``weights`` (``"unit"``, ``"dy"`` or
+        ``"noise PSD"``; ``whitened`` is True for the last two; ``noise`` holds the PSD models
+        converted to the port unit²/Hz, named in ``noise_units``) and ``at_bound``: parameters
+        that ended on a family bound (their uncertainty is not meaningful there; the
+        covariance uses one-sided differences into the interior for them).
 
     Raises
     ------
     ShapeError
-        A model not made by a family, unknown parameter names, mismatched series, bad noise model.
+        A model not made by a family, unknown parameter names, mismatched series, bad noise
+        model, bad options, too few residuals, a fit that did not converge within
+        ``max_nfev``, or a degenerate one (the parameter combination the data cannot separate
+        is named).
     UnitError
-        Series whose units do not convert to the model's ports.
+        Series whose units do not convert to the model's ports, or a noise PSD whose unit does
+        not (or is ambiguous, see ``noise``).
     """
+    return _tdfit(model, data, inputs, fit, start, noise, scale_covariance, taper, offsets, xtol, ftol, max_nfev,
+                  name, 2)
+
+
+@operation("analysis.tdfit", 1, public_path="lp.analysis.tdfit.v1", normalize=_TDFIT_NORMALIZE)
+def tdfit_v1(
+    model: StateSpaceModel,
+    data: Any,
+    inputs: Any,
+    fit: list[str] | None = None,
+    start: dict[str, float] | None = None,
+    noise: Any = None,
+    scale_covariance: bool | None = None,
+    taper: float = 0.1,
+    offsets: bool = True,
+    xtol: float = 1e-10,
+    ftol: float = 1e-10,
+    max_nfev: int = 200,
+    name: str = "",
+) -> ParameterEstimate:
+    """Version 1 of :func:`tdfit` (``lp.analysis.tdfit.v1``): the data's ``dy`` is not used (unit
+    weights without ``noise``), and a noise PSD model without ``units`` is taken in the port
+    unit²/Hz whatever the data's unit. Kept so that files holding version 1 replay bit-exactly;
+    use :func:`tdfit`. The refusals of version 2 (no convergence, degenerate fit, bad options)
+    apply."""
+    return _tdfit(model, data, inputs, fit, start, noise, scale_covariance, taper, offsets, xtol, ftol, max_nfev,
+                  name, 1)
+
+
+tdfit.v1 = tdfit_v1  # type: ignore[attr-defined]  # the public path of version 1
+
+
+def _weights_of(noise: Any, data: Mapping[str, TimeSeries], version: int) -> tuple[Any, str, list[str]]:
+    """(noise argument of _Problem, weighting, outputs whose dy is not used)."""
+    carry = [o for o, ts in data.items() if ts.dy is not None]
+    if isinstance(noise, str):
+        if noise != "dy" or version < 2:
+            raise ShapeError(f"noise: expected a PSD model dict, a dict output -> PSD model, 'dy' or None, "
+                             f"got {noise!r}")
+        return "dy", "dy", []
+    if noise is not None:
+        return noise, "noise PSD", carry
+    if version < 2 or not carry:
+        return None, "unit", carry
+    bare = [o for o in data if o not in carry]
+    if bare:
+        raise ShapeError(f"data: {carry} carry dy but {bare} do not; give dy for every fitted output (weights "
+                         "1/dy) or for none (unit weights), or give noise=")
+    return "dy", "dy", []
+
+
+def _tdfit(model: StateSpaceModel, data: Any, inputs: Any, fit: Any, start: Any, noise: Any, scale_covariance: Any,
+           taper: Any, offsets: Any, xtol: float, ftol: float, max_nfev: Any, name: str,
+           version: int) -> ParameterEstimate:
     fam, _, base = family_of(model)
     names = _fit_names(fam, fit)
     data_map = _series_map(data, "data")
@@ -347,29 +434,28 @@ def tdfit(
         if unknown:
             raise ShapeError(f"start: {unknown} are not fitted parameters ({names})")
     x0 = np.array([fam.values(start or {}, base=base, argument="start")[k] for k in names])
-    for key, bad in (("xtol", xtol), ("ftol", ftol)):
-        if not (isinstance(bad, (int, float)) and bad > 0):
-            raise ShapeError(f"{key}: expected a tolerance > 0, got {bad!r}")
     if isinstance(max_nfev, bool) or not isinstance(max_nfev, int) or max_nfev < 1:
         raise ShapeError(f"max_nfev: expected an int >= 1, got {max_nfev!r}")
     if not isinstance(offsets, (bool, np.bool_)):
         raise ShapeError(f"offsets: expected True or False, got {offsets!r}")
-    prob = _Problem(model, data_map, inputs, names, noise, taper, bool(offsets))
+    how, weights, unused = _weights_of(noise, data_map, version)
+    prob = _Problem(model, data_map, inputs, names, how, taper, bool(offsets), strict=version >= 2)
     lower = np.array([fam.parameter(k).lower for k in names])
     upper = np.array([fam.parameter(k).upper for k in names])
     sol = least_squares(prob.residual, x0, bounds=(lower, upper), method="trf", jac="2-point", x_scale="jac",
                         xtol=xtol, ftol=ftol, gtol=1e-12, max_nfev=max_nfev)
+    if sol.status <= 0:
+        raise ShapeError(f"max_nfev: the fit did not converge: {sol.message} (after {sol.nfev} evaluations, "
+                         f"max_nfev={max_nfev}); raise max_nfev or start nearer the optimum")
     theta = sol.x
     r = prob.residual(theta)
     chi2 = float(r @ r)
     dof = r.size - theta.size
-    if dof <= 0:
-        raise ShapeError(f"data: {r.size} residuals cannot determine {theta.size} parameters")
-    steps = 1e-5 * np.maximum(np.abs(theta), 1e-3)
-    steps = np.minimum(steps, 0.5 * np.minimum(theta - lower, upper - theta).clip(min=1e-12))
-    jac = prob.jacobian(theta, steps)
-    cov, cond, rank = covariance_from_jacobian(jac)
-    whitened = noise is not None
+    jac, one_sided = jacobian_at(prob.residual, theta, r, lower, upper)
+    at_bound = [k for i, k in enumerate(names) if sol.active_mask[i] != 0 or i in one_sided]
+    hint = f" (the fit ended on the bound of {', '.join(at_bound)})" if at_bound else ""
+    cov, cond, rank = covariance_from_jacobian(jac, names=names, hint=hint)
+    whitened = weights != "unit"
     scaled = (not whitened) if scale_covariance is None else bool(scale_covariance)
     if scaled:
         cov = cov * (chi2 / dof)
@@ -381,11 +467,15 @@ def tdfit(
         "fixed": fixed, "start": dict(zip(names, x0.tolist())), "outputs": prob.outputs, "inputs": list(model.inputs),
         "output_units": [unit_str(x) for x in prob.units], "noise": _jsonable(prob.noise), "whitened": whitened,
         "covariance_scaled": scaled, "residuals_per_output": prob.whiteners[0].size, "taper": taper,
-        "offsets_marginalised": bool(offsets and whitened),
+        "offsets_marginalised": bool(offsets and weights == "noise PSD"),
         "correlation": _jsonable(correlation(est)), "condition_number": cond if math.isfinite(cond) else None,
         "rank": rank, "nfev": int(sol.nfev), "status": int(sol.status), "message": str(sol.message),
         "optimality": float(sol.optimality),
     }
+    if version >= 2:
+        info.update({"weights": weights, "dy_unused": unused, "at_bound": at_bound})
+        if weights == "noise PSD":
+            info["noise_units"] = {o: _checks.psd_unit(u) for o, u in zip(prob.outputs, prob.units)}
     return make_estimate(theta, cov, names, units, chi2=chi2, dof=dof, model=info,
                          name=name or f"tdfit({model.name})", description=f"time-domain fit of {fam.name}")
 
@@ -405,27 +495,6 @@ def fitted_family(estimate: ParameterEstimate) -> tuple[ModelFamily, dict[str, A
     values = dict(info["fixed"])
     values.update(zip(estimate.names, (float(v) for v in estimate.values)))
     return fam, dict(info["config"]), fam.values(values, argument="estimate")
-
-
-def _combination_matrix(combinations: Any, outputs: Sequence[str], model: StateSpaceModel) -> tuple[list[str], Any]:
-    if combinations is None:
-        return [], np.zeros((0, len(outputs)))
-    if not isinstance(combinations, Mapping):
-        raise ShapeError("combinations: expected a dict name -> {output: weight}")
-    rows = []
-    for cname, weights in combinations.items():
-        if not isinstance(weights, Mapping) or not weights:
-            raise ShapeError(f"combinations[{cname!r}]: expected a non-empty dict output -> weight")
-        row = np.zeros(len(outputs))
-        for o, w in weights.items():
-            if o not in outputs:
-                raise ShapeError(f"combinations[{cname!r}]: {o!r} is not among the predicted outputs")
-            row[outputs.index(o)] = float(w)
-        rows.append(row)
-    units = {model.output_units[model.output_index(o)] for c in combinations.values() for o in c}
-    if len(units) > 1:
-        raise ShapeError(f"combinations: outputs of one combination must share a unit, got {sorted(map(str, units))}")
-    return list(combinations), np.array(rows)
 
 
 @operation("analysis.predict", 1, public_path="lp.analysis.predict", multi_output=True,
@@ -452,7 +521,8 @@ def predict(
         Outputs to predict (default all), observed or not (e.g. the EH facet temperatures).
     combinations : dict, optional
         Named linear combinations of the predicted outputs, ``{name: {output: weight}}``
-        (e.g. face-mean differences), predicted with their own propagated uncertainty.
+        (e.g. face-mean differences; weights are finite real numbers), predicted with their
+        own propagated uncertainty.
     uncertainty : bool
         Give each series ``dy`` = linearised standard uncertainty
         :math:`\\sqrt{\\mathrm{diag}(S\\,C\\,S^T)}`, with :math:`S` the central-difference
@@ -477,7 +547,7 @@ def predict(
         model.output_index(o)
     if isinstance(n_samples, bool) or not isinstance(n_samples, int) or n_samples < 0:
         raise ShapeError(f"n_samples: expected an int >= 0, got {n_samples!r}")
-    cnames, cmat = _combination_matrix(combinations, outs, model)
+    cnames, cmat = _checks.combination_matrix(combinations, outs, model)
     U, ref = _inputs_matrix(model, inputs)
     dt = 1.0 / ref.fs
     rows = [model.output_index(o) for o in outs]

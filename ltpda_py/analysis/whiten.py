@@ -44,7 +44,7 @@ from . import _estimate
 from .fdfit import fdfit, window_variance_factor
 from .xfit import bounds_arg, fixed_arg, p0_arg, units_map_arg
 
-__all__ = ["whiten1D", "whitening_filter", "minimum_phase_taps", "Whitener", "psd_on_grid"]
+__all__ = ["whiten1D", "whitening_filter", "minimum_phase_taps", "Whitener", "DiagonalWeights", "psd_on_grid"]
 
 
 def _int_arg(argument: str, lo: int, hi: int):
@@ -99,7 +99,8 @@ class Whitener:
     ``Whitener(n, fs, psd, taper, offsets)(r)`` maps an array ``(..., n)`` to ``(..., n - 1)``
     numbers (``n`` with ``offsets=False``) of unit variance under the noise; ``psd=None`` is the
     identity. ``taper`` is the Tukey fraction (0: none); ``offsets=True`` removes the
-    window-weighted mean and drops the DC bin (an unknown constant per channel).
+    window-weighted mean and drops the DC bin (an unknown constant per channel). A window that
+    is zero everywhere (a record of 2 samples with a taper) is refused.
     """
 
     def __init__(self, n: int, fs: float, psd: Mapping[str, Any] | None, taper: float = 0.1,
@@ -117,6 +118,9 @@ class Whitener:
             raise ShapeError("offsets=False: the noise PSD model must be finite and > 0 at 0 Hz "
                              "(fit the offsets, offsets=True, for a 1/f-type model)")
         self.window = tukey(n, taper) if taper > 0 else np.ones(n)
+        if not np.any(self.window):
+            raise ShapeError(f"taper: a Tukey window of fraction {taper!r} over {n} samples is zero everywhere; "
+                             "the record is too short to whiten (use more samples or taper=0)")
         self.wsum = self.window.sum()
         var = n * fs * s * np.mean(self.window**2) / 4.0  # variance of Re X_k, Im X_k for 0 < k < n/2
         self.nyquist = n % 2 == 0
@@ -141,6 +145,27 @@ class Whitener:
             r = r - (np.einsum("...k,k->...", r, self.window) / self.wsum)[..., None]
         x = np.fft.rfft(self.window * r, axis=-1)
         return np.concatenate([x.real[..., self.start:] * self.re, x.imag[..., 1:self.stop] * self.im], axis=-1)
+
+
+class DiagonalWeights:
+    """Weighting of residuals by their standard uncertainties: ``DiagonalWeights(inv)(r) = r * inv``
+    with ``inv = 1/dy`` of shape ``(n,)`` (one channel) or ``(channels, n)`` (all of them): the
+    whitening of independent errors of known standard deviations ``dy`` (used by
+    :func:`~ltpda_py.analysis.tdfit.tdfit` for data that carry ``dy``)."""
+
+    psd = "dy"
+
+    def __init__(self, inv: np.ndarray) -> None:
+        self.inv = np.asarray(inv, dtype=float)
+        self.n = self.inv.shape[-1]
+
+    @property
+    def size(self) -> int:
+        """Number of weighted values per channel."""
+        return self.n
+
+    def __call__(self, r: np.ndarray) -> np.ndarray:
+        return np.asarray(r, dtype=float) * self.inv
 
 
 @operation("analysis.whitening_filter", 1, public_path="lp.analysis.estimators.whitening_filter",

@@ -24,12 +24,12 @@ from typing import Any
 
 import numpy as np
 
-from ..core.errors import ShapeError
+from ..core.errors import ShapeError, UnitError
 from ..core.estimate import ParameterEstimate
 from ..core.normalize import name_arg
 from ..core.registry import operation
 from ..core.series import Series
-from ..core.units import parse_unit, unit_str
+from ..core.units import conversion_factor, parse_unit, unit_str
 from . import _estimate, _expression
 
 __all__ = ["xfit", "p0_arg", "fixed_arg", "units_map_arg", "bounds_arg", "check_p0", "solve", "data_arrays"]
@@ -149,6 +149,51 @@ def data_arrays(data: Any, argument: str = "data", *, allow_complex: bool = Fals
     return x, data.y, data.dy, xu, var
 
 
+def fit_unit_factor(data: Any, unit: str, argument: str, what: str = "values") -> float:
+    """Factor converting the ``what`` of series ``data`` (in ``data.units``, or its x units for
+    ``what="x"``) to the unit ``unit`` a fit was made in; a unit that does not convert is refused."""
+    have = data.xunits if what == "x" else data.units
+    want = parse_unit(unit)
+    if have == want:
+        return 1.0
+    try:
+        return conversion_factor(have, want)
+    except UnitError:
+        raise UnitError(f"{argument}: the {what} of {data.name!r} are in [{unit_str(have) or '1'}], the fit was made "
+                        f"in [{unit_str(want) or '1'}]") from None
+
+
+def check_fit_chi2(chi2: Any, estimate: ParameterEstimate, size: float, argument: str, loglike: Any,
+                   rtol: float = 1e-8) -> None:
+    """Refuse data that are not the ones the fit was made from: their χ² at the estimate's
+    values (``chi2()``, in the fit's weights) must be the fit's. For an :func:`mcmc` posterior
+    (whose ``chi2`` is ``-2 ln L`` at its best sample) ``-2 loglike`` at that sample is checked
+    instead (nothing, when the posterior has no ``chi2``). ``size``: the squared norm of the
+    weighted data, the scale of the rounding error of a recomputed χ²."""
+    if estimate.chi2 is None:
+        if "sampler" in estimate.model:
+            return
+        raise ShapeError(f"{argument}: the estimate {estimate.name!r} has no chi2 to check the data against")
+    posterior = "sampler" in estimate.model
+    if posterior:
+        got = -2.0 * float(np.asarray(loglike(np.asarray([estimate.model["best_sample"]], dtype=float)))[0])
+    else:
+        got = float(chi2())
+    if not abs(got - estimate.chi2) <= rtol * estimate.chi2 + 1e-12 * size:
+        where = "the posterior's best sample" if posterior else "the fit's values"
+        raise ShapeError(f"{argument}: chi2 at {where} is {got:.10g} with these data, the estimate has "
+                         f"{estimate.chi2:.10g}; these are not the data the fit was made from")
+
+
+def _nfev_arg(value: Any) -> int | None:
+    """Normaliser of ``max_nfev``: None or an int >= 1 (not a bool)."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ShapeError(f"max_nfev: expected an int >= 1 (number of model evaluations) or None, got {value!r}")
+    return int(value)
+
+
 def solve(resid: Any, jac: Any, x0: np.ndarray, lo: np.ndarray, hi: np.ndarray, method: str, ftol: float,
           xtol: float, max_nfev: int | None) -> Any:
     """Run :func:`scipy.optimize.least_squares` and refuse a failed run with its message."""
@@ -168,7 +213,8 @@ def solve(resid: Any, jac: Any, x0: np.ndarray, lo: np.ndarray, hi: np.ndarray, 
 
 @operation("analysis.xfit", 1, public_path="lp.analysis.estimators.xfit",
            normalize={"p0": p0_arg, "units": units_map_arg, "bounds": bounds_arg, "method": _method_arg,
-                      "fixed": fixed_arg, "ftol": _tol_arg("ftol"), "xtol": _tol_arg("xtol"), "name": name_arg})
+                      "fixed": fixed_arg, "ftol": _tol_arg("ftol"), "xtol": _tol_arg("xtol"), "max_nfev": _nfev_arg,
+                      "name": name_arg})
 def xfit(data: Series, model: str, p0: dict[str, float], units: dict[str, str] | None = None,
          bounds: dict[str, list[float | None]] | None = None, fixed: dict[str, float] | None = None,
          method: str = "trf", ftol: float = 1e-10,
@@ -249,20 +295,37 @@ def xfit(data: Series, model: str, p0: dict[str, float], units: dict[str, str] |
 
 def _likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
     """Vectorised log L(P) = -χ²/2 of an xfit for parameter rows P (unweighted data: σ = the
-    fit's noise scale)."""
+    fit's noise scale). The data are converted to the fit's units (axis and values) and must
+    reproduce the fit's χ² at its values."""
     model = estimate.model
     if len(data) != 1:
         raise ShapeError(f"data: an xfit likelihood needs the one fitted series, got {len(data)} objects")
-    x, y, dy, _, _ = data_arrays(data[0])
+    series = data[0]
+    x, y, dy, _, _ = data_arrays(series)
+    n = estimate.dof + len(estimate.names) if estimate.dof is not None else y.size
+    if y.size != n:
+        raise ShapeError(f"data: {series.name!r} has {y.size} points, the fit was made to {n}")
     if dy is None and model.get("weighted"):
         raise ShapeError("data: the fit was weighted by dy, but this series has no dy")
+    if dy is not None and not model.get("weighted"):
+        raise ShapeError("data: the fit was unweighted (its data had no dy), but this series has dy")
+    factor = fit_unit_factor(series, model["yunits"], "data")
+    y = y * factor
+    if hasattr(series, "xunits"):
+        x = x * fit_unit_factor(series, model["xunits"], "data", "x")
     f = _estimate.bound_model(estimate)
-    w = 1.0 / (dy if dy is not None else np.full(y.size, model["noise_scale"]))
+    w = 1.0 / (dy * factor if dy is not None else np.full(y.size, model["noise_scale"]))
+    w_fit = w if dy is not None else np.ones(y.size)  # the fit's own weights (its χ²)
 
     def loglike(p: np.ndarray) -> np.ndarray:
         r = (y - f(p, x)) * w
         return -0.5 * np.sum(r * r, axis=-1)
 
+    def chi2() -> float:
+        r = (y - f(np.asarray(estimate.values, dtype=float), x)) * w_fit
+        return float(r @ r)
+
+    check_fit_chi2(chi2, estimate, float(np.sum((y * w_fit) ** 2)), "data", loglike)
     return loglike
 
 

@@ -21,6 +21,7 @@ import astropy.units as u
 import numpy as np
 
 from ..core.ao import frozen
+from ..core.epoch import epoch_ns, same_epoch
 from ..core.errors import ShapeError, UnitError
 from ..core.estimate import ParameterEstimate, make_estimate
 from ..core.registry import operation
@@ -123,15 +124,32 @@ def polyfit(data: Series, order: int = 1) -> ParameterEstimate:
                      f"polyfit({data.name})", "")
 
 
+def start_gap(a: TimeSeries, b: TimeSeries) -> float:
+    """Seconds from the first sample of ``b`` to that of ``a`` on the absolute time line.
+
+    The start of a series is ``epoch + t0``. A series without an epoch is on a relative time
+    axis and takes its partner's epoch (as in arithmetic), so then only the ``t0`` differ.
+    """
+    gap = float(a.t0) - float(b.t0)
+    if a.epoch is not None and b.epoch is not None and not same_epoch(a.epoch, b.epoch):
+        gap += (epoch_ns(a.epoch) - epoch_ns(b.epoch)) / 10**9
+    return gap
+
+
+def _start_text(ts: TimeSeries) -> str:
+    return f"t0={ts.t0} s" + ("" if ts.epoch is None else f" after {ts.epoch}")
+
+
 def _same_axis(ref: Series, other: Any, argument: str) -> None:
     if type(other) is not type(ref):
         raise TypeError(f"{argument}: expected a {type(ref).__name__} like y, got {type(other).__name__}")
     if len(other) != len(ref):
         raise ShapeError(f"{argument}: {other.name!r} has {len(other)} samples, y {ref.name!r} has {len(ref)}")
     if isinstance(ref, TimeSeries):
-        if other.fs != ref.fs or abs(other.t0 - ref.t0) * ref.fs > 1e-6:
-            raise ShapeError(f"{argument}: {other.name!r} (fs={other.fs} Hz, t0={other.t0} s) is not on the time "
-                             f"grid of y {ref.name!r} (fs={ref.fs} Hz, t0={ref.t0} s)")
+        if other.fs != ref.fs or abs(start_gap(other, ref)) * ref.fs > 1e-6:
+            raise ShapeError(f"{argument}: {other.name!r} (fs={other.fs} Hz, {_start_text(other)}) is not on the "
+                             f"time grid of y {ref.name!r} (fs={ref.fs} Hz, {_start_text(ref)}): the samples are not "
+                             "simultaneous")
     else:
         x0, _, _ = _axis(ref, "y")
         x1, xu, _ = _axis(other, argument)

@@ -68,8 +68,13 @@ def heater_inputs(
         One TimeSeries in W per heater group (``per="group"``) or per physical heater
         (``per="heater"``: ``H1_1, H1_2, ...``).
     """
+    if heaters is None:
+        heaters = ["H1", "H2"]
+    elif isinstance(heaters, str) or not isinstance(heaters, (list, tuple)):
+        raise ShapeError(f"heaters: expected a list of heater-group names such as ['H1', 'H2'] (or None), "
+                         f"got {heaters!r}")
     try:
-        exp = HeaterExperiment(housing=housing, heaters=tuple(heaters or ("H1", "H2")), amplitude=amplitude,
+        exp = HeaterExperiment(housing=housing, heaters=tuple(heaters), amplitude=amplitude,
                                heaters_per_group=heaters_per_group, period=period, duty=duty, start=start,
                                duration=duration, total=total, fs=fs)
         powers = exp.heater_powers(per=per)
