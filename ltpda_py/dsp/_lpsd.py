@@ -99,7 +99,7 @@ from ._lpsd_plan import (  # noqa: F401  (re-exported: the plan's historical imp
     lpsd_frequencies,
 )
 from ._uncertainty import lpsd_relvar
-from ._welch import check_choice, check_data, check_fs, check_order, check_pair
+from ._welch import check_choice, check_data, check_fs, check_order, check_pair, check_segment_order
 from .windows import canonical_name, kaiser_alpha, kaiser_rov, window_info
 
 __all__ = [
@@ -190,6 +190,7 @@ def _setup(
         n, fs, olap_, Kdes=Kdes, Jdes=Jdes, Lmin=Lmin, bmin=bmin, grid=grid,
         Kmin=Kmin, fmin=fmin, fmax=fmax,
     )  # fmt: skip
+    check_segment_order(order, int(plan.L.min()), "L (the shortest LPSD segment)")
     return _Setup(fs, plan, win, psll, olap_, order, grid, bool(v1_starts))
 
 
@@ -304,7 +305,8 @@ _PARAMS = """
     olap : float, optional
         Overlap fraction in [0, 1); default: the window's recommended overlap.
     detrend_order : int, default 0
-        Polynomial removed from each segment: -1 none, 0 mean, 1..9.
+        Polynomial removed from each segment: -1 none, 0 mean, 1..9; every segment of the
+        plan must be longer than ``detrend_order + 1`` samples.
     Kdes, Jdes, Lmin, bmin, grid, Kmin, fmin, fmax
         Frequency plan, see :func:`lpsd_frequencies`.
     v1_starts : bool, default False

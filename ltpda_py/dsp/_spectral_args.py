@@ -9,20 +9,22 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import ShapeError
+from ._args import real_values
 from .windows import canonical_name
 
 __all__: list[str] = []
 
 
 def _window_arg(value: Any) -> Any:
-    """Window names to their canonical spelling ("Hann" -> "hanning"); arrays pass through."""
+    """Window names to their canonical spelling ("Hann" -> "hanning"); arrays of real weights to
+    float64 (complex samples, a Quantity and text are refused, naming ``window``)."""
     if isinstance(value, str):
         try:
             return canonical_name(value)
         except ValueError as exc:
             raise ShapeError(f"window: {exc}") from None
-    if isinstance(value, (np.ndarray, list, tuple)):
-        return np.asarray(value, dtype=np.float64)
+    if isinstance(value, (np.ndarray, list, tuple)):  # real weights; a Quantity or a complex part is refused
+        return real_values(value, "window", "window samples (weights without a unit)")
     raise ShapeError(f"window: expected a window name or an array of samples, got {type(value).__name__}")
 
 

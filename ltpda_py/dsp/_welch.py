@@ -116,6 +116,16 @@ def check_order(order: int, name: str = "detrend_order") -> int:
     return int(order)
 
 
+def check_segment_order(order: int, length: int, what: str) -> None:
+    """ValueError if segments of ``length`` samples cannot leave a residual after removing a
+    polynomial of degree ``order``: with ``length <= order + 1`` the fit passes through every
+    sample and the spectrum is rounding noise (about 1e-32 of the true level)."""
+    if order >= 0 and length <= order + 1:
+        raise ValueError(f"detrend_order: a polynomial of degree {order} fitted to segments of {what}={length} "
+                         f"samples leaves no residual (the segments need more than {order + 1} samples); use "
+                         "a longer segment or a lower detrend_order")
+
+
 def check_choice(value: str, name: str, choices: tuple[str, ...]) -> str:
     if value not in choices:
         raise ValueError(f"{name} must be one of {choices}, got {value!r}")
@@ -156,6 +166,8 @@ def _resolve_window(
         key = canonical_name(window)
         rov = recommended_overlap(key, psll)
         return get_window(key, nfft, psll=psll), rov
+    if np.iscomplexobj(window):
+        raise ValueError("window array must be real (its samples are weights), got complex values")
     w = np.asarray(window, dtype=np.float64)
     if w.ndim != 1 or w.size != nfft:
         raise ValueError(f"window array must be 1-D of length nfft={nfft}, got shape {w.shape}")
@@ -259,6 +271,7 @@ def _setup(
     check_choice(average, "average", ("mean", "median"))
     check_choice(scaling, "scaling", ("density", "spectrum"))
     nfft_, noverlap, win = _plan(n, nfft, window, overlap, psll)
+    check_segment_order(order, nfft_, "nfft")
     return _Setup(fs, nfft_, noverlap, win, order, average, scaling)
 
 
@@ -283,7 +296,8 @@ _DOC_PARAMS = """
         recommended overlap (0.5 for a window array). The overlap in samples is
         ``round(overlap * nfft)``.
     detrend_order : int, default 0
-        Polynomial removed from each segment: -1 none, 0 mean, 1 linear, ..., 9.
+        Polynomial removed from each segment: -1 none, 0 mean, 1 linear, ..., 9; ``nfft``
+        must exceed ``detrend_order + 1``.
     average : {"mean", "median"}, default "mean"
         How the segment periodograms are combined (median is bias-corrected).
     scaling : {"density", "spectrum"}, default "density"

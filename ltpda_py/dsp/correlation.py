@@ -62,9 +62,10 @@ def xcorr(x: TimeSeries, y: TimeSeries | None = None, maxlag: int | None = None,
     XYData
         ``x``: lags in s; ``y``: the correlation in [x][y] (dimensionless for ``"coeff"``).
     """
-    for arg, s in (("x", x), ("y", y)):
-        if s is not None and not isinstance(s, TimeSeries):
-            raise TypeError(f"{arg}: expected a TimeSeries, got {type(s).__name__}")
+    if not isinstance(x, TimeSeries):  # only y may be None (the autocorrelation)
+        raise TypeError(f"x: expected a TimeSeries, got {type(x).__name__}")
+    if y is not None and not isinstance(y, TimeSeries):
+        raise TypeError(f"y: expected a TimeSeries or None, got {type(y).__name__}")
     y_ = x if y is None else y
     if x.fs != y_.fs or len(x) != len(y_):
         raise ShapeError(f"xcorr: x {x.name!r} and y {y_.name!r} need the same fs and length "

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import astropy.units as u
 import numpy as np
 
 from ..core.ao import frozen
@@ -19,6 +20,7 @@ from ..core.errors import ShapeError
 from ..core.registry import operation
 from ..core.series import FrequencySeries, TimeSeries
 from ..core.units import unit_div
+from ._args import in_unit, real_values
 from ._spectral_args import _int, _window_name
 from ._welch import MAX_ORDER, detrend_segments
 from .spectral import _pair, _psll
@@ -28,10 +30,8 @@ __all__ = ["dtfe"]
 
 
 def _freqs(value: Any) -> list[float]:
-    try:
-        arr = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise ShapeError(f"f: expected frequencies in Hz, got {value!r}") from None
+    """Frequencies in Hz as a list; a Quantity is converted to Hz (and recorded as plain numbers)."""
+    arr = real_values(in_unit(value, u.Hz, "f"), "f", "frequencies in Hz", quantity_array=True).reshape(-1)
     if arr.size < 1 or not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise ShapeError("f: frequencies must be finite and >= 0 Hz")
     if arr.size > 1 and np.any(np.diff(arr) <= 0):
@@ -49,7 +49,8 @@ def dtfe(x: TimeSeries, y: TimeSeries, f: Any, window: str = "bh92", detrend_ord
     x, y : TimeSeries
         Input and output, real, finite, same fs, length and t0.
     f : array_like
-        Frequencies in Hz (>= 0, increasing; below fs/2 for a meaningful estimate).
+        Frequencies in Hz (>= 0, increasing; below fs/2 for a meaningful estimate); an astropy
+        Quantity is converted to Hz.
     window : str, default "bh92"
         LTPDA window name (symmetric role for both series; it cancels in the ratio for a
         linear system).
@@ -63,8 +64,9 @@ def dtfe(x: TimeSeries, y: TimeSeries, f: Any, window: str = "bh92", detrend_ord
     """
     x, y = _pair(x, y, "dtfe")
     n = len(x)
-    if n <= max(detrend_order, 0):
-        raise ShapeError(f"detrend_order: {detrend_order} needs more than {detrend_order} samples, got {n}")
+    if detrend_order >= 0 and n <= detrend_order + 1:  # a polynomial through every sample leaves nothing
+        raise ShapeError(f"detrend_order: a polynomial of degree {detrend_order} needs more than "
+                         f"{detrend_order + 1} samples to leave a residual, got {n}")
     w = get_window(window, n, psll=_psll(window, None))
     xd = detrend_segments(np.asarray(x.y, dtype=np.float64)[None, :], detrend_order)[0] * w
     yd = detrend_segments(np.asarray(y.y, dtype=np.float64)[None, :], detrend_order)[0] * w

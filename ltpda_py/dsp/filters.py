@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import astropy.units as u
 import numpy as np
 
 from ..core.ao import AnalysisObject, frozen
@@ -26,6 +27,7 @@ from ..core.normalize import name_arg, positive_float
 from ..core.registry import operation
 from ..core.series import FrequencySeries, TimeSeries
 from ..core.units import DIMENSIONLESS
+from ._args import hz_arg, in_unit, real_values
 from .windows import canonical_name, get_window
 
 __all__ = ["Filter", "iir", "fir", "response", "filter", "filtfilt", "poles", "check_stable"]
@@ -171,8 +173,12 @@ Filter._constructor = _filter_literal
 
 # ------------------------------------------------------------------------- design
 def _fc_arg(value: Any) -> Any:
+    """A cut-off in Hz or a pair of band edges; a Quantity is converted to Hz (recorded as the
+    plain number, so ``10 * u.mHz`` records and replays as ``0.01``)."""
+    value = in_unit(value, u.Hz, "fc")
     if isinstance(value, (list, tuple, np.ndarray)):
-        vals = [float(v) for v in np.asarray(value, dtype=float).ravel()]
+        arr = real_values(value, "fc", "a cut-off frequency in Hz or a pair [f1, f2]", quantity_array=True)
+        vals = [float(v) for v in arr.ravel()]
         return vals[0] if len(vals) == 1 else vals
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ShapeError(f"fc: expected a cut-off frequency in Hz or a pair [f1, f2], got {value!r}")
@@ -225,6 +231,7 @@ def iir(order: int, fc: Any, fs: float, kind: str = "butter", btype: str = "lowp
     fc : float or [f1, f2]
         Cut-off frequency in Hz (-3 dB for Butterworth; edge of the ripple band for
         Chebyshev I and elliptic; start of the stop band for Chebyshev II), or band edges.
+        An astropy Quantity is converted to Hz (``10 * u.mHz`` is 0.01 Hz).
     fs : float
         Sampling frequency in Hz.
     kind : {"butter", "cheby1", "cheby2", "ellip", "bessel"}
@@ -305,7 +312,8 @@ def fir(numtaps: int, fc: Any, fs: float, btype: str = "lowpass", window: str = 
     numtaps : int
         Number of taps (filter length); odd for high-pass and band-stop filters.
     fc : float or [f1, f2]
-        Cut-off frequency in Hz (-6 dB point), or band edges.
+        Cut-off frequency in Hz (-6 dB point), or band edges. An astropy Quantity is
+        converted to Hz.
     fs : float
         Sampling frequency in Hz.
     btype : {"lowpass", "highpass", "bandpass", "bandstop"}
@@ -342,10 +350,8 @@ def _freqs(f: Any, fs: float) -> np.ndarray:
         if f < 2:
             raise ShapeError(f"f: expected at least 2 frequencies, got {f}")
         return np.linspace(0.0, fs / 2.0, int(f))
-    try:
-        arr = np.array(f, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise ShapeError(f"f: expected frequencies in Hz, a count, or a FrequencySeries, got {f!r}") from None
+    arr = np.array(real_values(f, "f", "frequencies in Hz, a count, or a FrequencySeries",
+                               quantity_array=True)).reshape(-1)
     if arr.size < 1 or not np.all(np.isfinite(arr)) or np.any(arr < 0) or np.any(np.diff(arr) <= 0):
         raise ShapeError("f: frequencies must be finite, >= 0 Hz and strictly increasing")
     return arr
@@ -362,7 +368,7 @@ def frequency_response(flt: Filter, f: np.ndarray) -> np.ndarray:
     return h
 
 
-@operation("dsp.response", 1)
+@operation("dsp.response", 1, normalize={"f": hz_arg("f")})
 def response(flt: Filter, f: Any = None) -> FrequencySeries:
     """Complex frequency response of a filter.
 
@@ -370,8 +376,9 @@ def response(flt: Filter, f: Any = None) -> FrequencySeries:
     ----------
     flt : Filter
     f : array_like, int, FrequencySeries or None
-        Frequencies in Hz; a count ``n`` (``n`` points from 0 to fs/2); a FrequencySeries
-        (its frequencies); None: 1024 points from 0 to fs/2.
+        Frequencies in Hz (an astropy Quantity is converted to Hz); a count ``n`` (``n``
+        points from 0 to fs/2); a FrequencySeries (its frequencies); None: 1024 points from 0
+        to fs/2.
 
     Returns
     -------

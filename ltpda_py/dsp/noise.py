@@ -17,6 +17,7 @@ from ..core.registry import operation
 from ..core.series import FrequencySeries, TimeSeries
 from ..core.units import conversion_factor, parse_unit, unit_div, unit_pow, unit_str
 from . import _noise
+from ._args import in_unit, real_values, refuse_quantity
 from .waveform import _series, time_axis
 
 __all__ = ["white", "colored", "coloured", "psd_model"]
@@ -74,6 +75,7 @@ _MODEL_KINDS = ("powerlaw", "table", "sum")
 
 
 def _num(value: Any, where: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    refuse_quantity(value, where, "a number")
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ShapeError(f"{where}: expected a number, got {value!r}")
     x = float(value)
@@ -90,7 +92,7 @@ def _check_model(model: Any, where: str = "psd") -> None:
     kind = model["kind"]
     allowed = {"powerlaw": {"kind", "level", "exponent", "f0", "fmin", "fmax"},
                "table": {"kind", "f", "psd"}, "sum": {"kind", "terms"}}
-    if kind not in allowed:
+    if not isinstance(kind, str) or kind not in allowed:
         raise ShapeError(f"{where}: unknown model kind {kind!r}; known kinds: {', '.join(_MODEL_KINDS)}")
     extra = sorted(set(model) - allowed[kind])
     if extra:
@@ -105,8 +107,8 @@ def _check_model(model: Any, where: str = "psd") -> None:
             if model.get(key) is not None:
                 _num(model[key], f"{where}[{key!r}]", positive=True)
     elif kind == "table":
-        f = np.asarray(model.get("f"), dtype=float)
-        p = np.asarray(model.get("psd"), dtype=float)
+        f = real_values(model.get("f"), f"{where}['f']", "a list of frequencies in Hz")
+        p = real_values(model.get("psd"), f"{where}['psd']", "a list of PSD values in units²/Hz")
         if f.ndim != 1 or f.shape != p.shape or f.size < 2:
             raise ShapeError(f"{where}: a table model needs 'f' and 'psd' lists of equal length >= 2")
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(p))) or np.any(f <= 0) or np.any(np.diff(f) <= 0):
@@ -150,10 +152,30 @@ def psd_model(model: dict[str, Any], f: np.ndarray) -> np.ndarray:
     return np.sum([psd_model(t, f) for t in model["terms"]], axis=0)
 
 
+#: Keys of a model that hold frequencies (an astropy Quantity there is converted to Hz).
+_FREQ_KEYS = {"powerlaw": ("f0", "fmin", "fmax"), "table": ("f",)}
+
+
+def _model_hz(model: Any, where: str = "psd") -> Any:
+    """``model`` with the Quantities of its frequency keys converted to Hz (other values as given)."""
+    if not isinstance(model, dict):
+        return model
+    out = dict(model)
+    kind = model.get("kind")
+    for key in _FREQ_KEYS.get(kind, ()) if isinstance(kind, str) else ():
+        if key in out:
+            out[key] = in_unit(out[key], u.Hz, f"{where}[{key!r}]")
+    if model.get("kind") == "sum" and isinstance(model.get("terms"), (list, tuple)):
+        out["terms"] = [_model_hz(t, f"{where}['terms'][{i}]") for i, t in enumerate(model["terms"])]
+    return out
+
+
 def _model_arg(value: Any) -> Any:
-    """Model dicts: tuples to lists and numbers to floats, so equal models record alike."""
+    """Model dicts: frequencies given as Quantities to Hz, tuples to lists and numbers to floats,
+    so equal models record alike."""
     if isinstance(value, FrequencySeries):
         return value
+    value = _model_hz(value)
     _check_model(value)
 
     def canon(v: Any) -> Any:
@@ -205,7 +227,10 @@ def colored(
         (``units``)²/Hz) is interpolated log-log at the synthesis frequencies (held constant
         beyond its range; a 0 Hz point is ignored). Or a model given as data, see
         :func:`psd_model`: ``{"kind": "powerlaw", "level": S0, "exponent": a}`` is
-        ``S0 (f / 1 Hz)^a`` in (``units``)²/Hz.
+        ``S0 (f / 1 Hz)^a`` in (``units``)²/Hz. The frequencies of a model (``f0``,
+        ``fmin``, ``fmax``, a table's ``f``) may be astropy Quantities, converted to Hz; the
+        PSD values (``level``, a table's ``psd``) are plain numbers in (``units``)²/Hz (a
+        Quantity there is refused).
     units : str
         Units of the output.
     seed : int or None

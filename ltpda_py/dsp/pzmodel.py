@@ -29,6 +29,7 @@ from ..core.normalize import name_arg, positive_float
 from ..core.registry import operation
 from ..core.series import FrequencySeries, TimeSeries
 from ..core.units import DIMENSIONLESS
+from ._args import hz_arg, real_values
 from .filters import Filter, _check_pair, _finite_output, _make_filter, frequency_response
 
 __all__ = ["pzresp", "pzfilter", "impresp", "fftfilt", "filterbank"]
@@ -93,7 +94,7 @@ def _analog_response(poles: list[Any], zeros: list[Any], gain: float, f: np.ndar
 _PZ_NORM = {"poles": _roots_arg("poles"), "zeros": _roots_arg("zeros"), "gain": positive_float("gain")}
 
 
-@operation("dsp.pzresp", 1, normalize=_PZ_NORM)
+@operation("dsp.pzresp", 1, normalize={**_PZ_NORM, "f": hz_arg("f")})
 def pzresp(f: Any, poles: list[Any] | None = None, zeros: list[Any] | None = None,
            gain: float = 1.0) -> FrequencySeries:
     """Complex response of an analogue pole/zero model (LTPDA ``pzmodel/resp``).
@@ -101,7 +102,7 @@ def pzresp(f: Any, poles: list[Any] | None = None, zeros: list[Any] | None = Non
     Parameters
     ----------
     f : array_like
-        Frequencies [Hz], finite, >= 0, increasing.
+        Frequencies [Hz], finite, >= 0, increasing (an astropy Quantity is converted to Hz).
     poles, zeros : list
         Real roots ``f`` [Hz] and complex pairs ``[f, Q]`` (module docstring).
     gain : float
@@ -112,7 +113,7 @@ def pzresp(f: Any, poles: list[Any] | None = None, zeros: list[Any] | None = Non
     FrequencySeries
         Complex, dimensionless ``pzresp``.
     """
-    freqs = np.asarray(f, dtype=np.float64).reshape(-1)
+    freqs = real_values(f, "f", "frequencies in Hz", quantity_array=True).reshape(-1)
     if freqs.size < 1 or not np.all(np.isfinite(freqs)) or np.any(freqs < 0) or np.any(np.diff(freqs) <= 0):
         raise ShapeError("f: frequencies must be finite, >= 0 Hz and strictly increasing")
     h = _analog_response(poles, zeros, gain, freqs)

@@ -9,11 +9,12 @@ import numpy as np
 
 from ..core.collection import make_collection
 from ..core.errors import ShapeError, UnitError
+from ..core.normalize import name_arg
 from ..core.registry import operation
 from ..core.series import TimeSeries
 from ._axes import check_epochs
 
-__all__ = ["split", "join"]
+__all__ = ["split", "join", "join_v1"]
 
 
 def _is_interval(value: Any) -> bool:
@@ -101,13 +102,11 @@ def split(ts: TimeSeries, times: Any = None, samples: Any = None) -> Any:
 
 
 
-@operation("dsp.join", 1)
-def join(series: list[TimeSeries], name: str | None = None) -> TimeSeries:
-    """Concatenate contiguous time series in time order.
+def _name_or_none(value: Any) -> str | None:
+    return None if value is None else name_arg(value)
 
-    All series need the same fs, units and kind of data; each must start where the previous
-    one ends (to 1e-6 of a sample). Uncertainties are kept if every series has them.
-    """
+
+def _join(series: Any, name: str | None, partner_epoch: bool) -> TimeSeries:
     if not isinstance(series, (list, tuple)) or not series:
         raise ShapeError("series: expected a non-empty list of TimeSeries")
     for i, s in enumerate(series):
@@ -129,4 +128,41 @@ def join(series: list[TimeSeries], name: str | None = None) -> TimeSeries:
             raise ShapeError(f"join: {nxt.name!r} (t0={nxt.t0} s) {kind} {prev.name!r} (ends at {expected} s)")
     y = np.concatenate([s.y for s in ordered])
     dy = np.concatenate([s.dy for s in ordered]) if all(s.dy is not None for s in ordered) else None
-    return first._replace(y=y, dy=dy, name=name if name is not None else first.name)
+    name = name if name is not None else first.name
+    if not partner_epoch:  # version 1: the epoch of the earliest series only
+        return first._replace(y=y, dy=dy, name=name)
+    epoch = next((s.epoch for s in ordered if s.epoch is not None), None)
+    return first._replace(y=y, dy=dy, name=name, epoch=epoch)
+
+
+@operation("dsp.join", 2, normalize={"name": _name_or_none})
+def join(series: list[TimeSeries], name: str | None = None) -> TimeSeries:
+    """Concatenate contiguous time series in time order.
+
+    All series need the same fs, units and kind of data; each must start where the previous
+    one ends (to 1e-6 of a sample). Uncertainties are kept if every series has them. Epochs
+    follow arithmetic: series with epochs must name the same instant, and a series without
+    an epoch (a relative time axis) takes its partners', so the result has the epoch of any
+    series that has one.
+
+    Parameters
+    ----------
+    series : list of TimeSeries
+        The pieces, in any order.
+    name : str, optional
+        Name of the result (default: the earliest piece's).
+
+    Returns
+    -------
+    TimeSeries
+        The joined series, from the earliest ``t0``.
+    """
+    return _join(series, name, partner_epoch=True)
+
+
+@operation("dsp.join", 1, public_path="lp.dsp.select.join_v1")
+def join_v1(series: list[TimeSeries], name: str | None = None) -> TimeSeries:
+    """Version 1 of :func:`join`, kept so that files holding it replay: the result has the
+    epoch of the earliest series only (None when that one has none, even if a later piece
+    has one), and ``name`` is not checked. Use :func:`join`."""
+    return _join(series, name, partner_epoch=False)

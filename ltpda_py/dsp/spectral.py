@@ -257,7 +257,9 @@ _WELCH_DOC = """
     overlap : float, optional
         Segment overlap fraction in [0, 1); default the window's recommended overlap (ROV).
     detrend_order : int, default 0
-        Polynomial removed from each segment: -1 none, 0 mean, 1 linear, ..., 9 (as LTPDA).
+        Polynomial removed from each segment: -1 none, 0 mean, 1 linear, ..., 9 (as LTPDA);
+        the segments need more than ``detrend_order + 1`` samples (refused otherwise: the
+        fit would leave only rounding noise).
     average : {"mean", "median"}
         Mean of the periodograms, or their median corrected for its bias.
     drop_window_samples : bool, default True
@@ -442,7 +444,8 @@ _LPSD_DOC = """
     olap : float, optional
         Segment overlap fraction in [0, 1); default the window's recommended overlap.
     detrend_order : int, default 0
-        Polynomial removed from each segment: -1 none, 0 mean, 1..9 (as LTPDA).
+        Polynomial removed from each segment: -1 none, 0 mean, 1..9 (as LTPDA); every
+        segment of the plan needs more than ``detrend_order + 1`` samples.
     window : str, default "kaiser"
         LTPDA window name.
     psll : float, optional

@@ -26,7 +26,7 @@ from ..core.units import DIMENSIONLESS, conversion_factor, unit_mul
 from ._axes import check_epochs
 from .timeops import _METHODS, _interp, _series
 
-__all__ = ["downsample", "upsample", "zeropad", "fixfs", "consolidate", "lincom", "heterodyne"]
+__all__ = ["downsample", "upsample", "zeropad", "fixfs", "consolidate", "lincom", "lincom_v1", "heterodyne"]
 
 
 def _fresh(y: np.ndarray) -> np.ndarray:
@@ -193,35 +193,21 @@ def consolidate(series: list[TimeSeries], fs: float | None = None, method: str =
 
 
 # ----------------------------------------------------------------------------- combinations
-def _coef(c: Any, i: int) -> tuple[complex | float, Any]:
+def _coef(c: Any, i: int) -> tuple[complex | float, Any, float | None]:
+    """Value, units and standard uncertainty (None: exact) of coefficient ``i``."""
     if isinstance(c, Constant):
         if np.ndim(c.value) != 0:
             raise ShapeError(f"coefficients[{i}]: expected a scalar Constant, got shape {np.shape(c.value)}")
-        return c.value[()], c.units
+        dc = None if c.dy is None else float(np.asarray(c.dy).reshape(-1)[0])
+        return c.value[()], c.units, dc
     if isinstance(c, bool) or not isinstance(c, (int, float, complex, np.number)):
         raise ShapeError(f"coefficients[{i}]: expected a number or a scalar Constant, got {type(c).__name__}")
     if not np.isfinite(c):
         raise ShapeError(f"coefficients[{i}]: expected a finite number, got {c!r}")
-    return c, DIMENSIONLESS
+    return c, DIMENSIONLESS, None
 
 
-@operation("dsp.lincom", 1)
-def lincom(series: list[TimeSeries], coefficients: list[Any]) -> TimeSeries:
-    """Linear combination ``Σ c_i x_i`` (LTPDA ``ao/lincom``).
-
-    Parameters
-    ----------
-    series : list of TimeSeries
-        Series on one grid (same fs, t0 and length; see :func:`consolidate`).
-    coefficients : list of numbers or Constants
-        One per series; Constants carry units. Every term ``c_i x_i`` must be convertible to
-        the units of the first term (the result's units).
-
-    Returns
-    -------
-    TimeSeries
-        ``lincom(<names>)``; ``dy = sqrt(Σ (c_i dy_i)²)`` when every series has ``dy``.
-    """
+def _lincom(series: Any, coefficients: Any, version: int) -> TimeSeries:
     if not isinstance(series, (list, tuple)) or not series:
         raise ShapeError("series: expected a non-empty list of TimeSeries")
     if not isinstance(coefficients, (list, tuple)) or len(coefficients) != len(series):
@@ -230,13 +216,14 @@ def lincom(series: list[TimeSeries], coefficients: list[Any]) -> TimeSeries:
     check_epochs(series, "lincom")
     y = None
     var = np.zeros(len(first))
+    uncertain = False  # version 2: some series or coefficient has an uncertainty
     units = None
     for i, (s, c) in enumerate(zip(series, coefficients)):
         s = _series(s, f"series[{i}]")
         if s.fs != first.fs or len(s) != len(first) or abs(s.t0 - first.t0) * s.fs > 1e-6:
             raise ShapeError(f"series[{i}]: {s.name!r} is not on the grid of {first.name!r} (fs, t0, length); "
                              "use dsp.consolidate first")
-        value, cu = _coef(c, i)
+        value, cu, dc = _coef(c, i)
         term_units = unit_mul(cu, s.units)
         if units is None:
             units, factor = term_units, 1.0
@@ -248,13 +235,59 @@ def lincom(series: list[TimeSeries], coefficients: list[Any]) -> TimeSeries:
                                 f"term's [{units}]") from None
         term = (value * factor) * s.y
         y = term if y is None else y + term
-        if s.dy is not None and var is not None:
+        if version == 1:  # dy only when every series has one; coefficients exact
+            if s.dy is not None and var is not None:
+                var = var + (abs(value * factor) * s.dy) ** 2
+            else:
+                var = None
+            continue
+        if s.dy is not None:  # first order: (c dx)² + (x dc)², a missing uncertainty is 0 (as arithmetic)
             var = var + (abs(value * factor) * s.dy) ** 2
-        else:
-            var = None
+            uncertain = True
+        if dc is not None:
+            var = var + (np.abs(s.y) * (abs(factor) * dc)) ** 2
+            uncertain = True
+    if version != 1 and not uncertain:
+        var = None
     dy = None if var is None else _fresh(np.sqrt(var))
     label = ",".join(s.name for s in series)
-    return first._replace(y=_fresh(y), dy=dy, units=units, name=f"lincom({label})")
+    if version == 1:  # the epoch of the first series only
+        return first._replace(y=_fresh(y), dy=dy, units=units, name=f"lincom({label})")
+    epoch = next((s.epoch for s in series if s.epoch is not None), None)
+    return first._replace(y=_fresh(y), dy=dy, units=units, epoch=epoch, name=f"lincom({label})")
+
+
+@operation("dsp.lincom", 2)
+def lincom(series: list[TimeSeries], coefficients: list[Any]) -> TimeSeries:
+    """Linear combination ``Σ c_i x_i`` (LTPDA ``ao/lincom``).
+
+    Parameters
+    ----------
+    series : list of TimeSeries
+        Series on one grid (same fs, t0 and length; see :func:`consolidate`). Epochs follow
+        arithmetic: series with epochs must name the same instant, and a series without one
+        takes its partners' (the result has the epoch of any series that has one).
+    coefficients : list of numbers or Constants
+        One per series; Constants carry units and may carry an uncertainty ``dy``. Every term
+        ``c_i x_i`` must be convertible to the units of the first term (the result's units).
+
+    Returns
+    -------
+    TimeSeries
+        ``lincom(<names>)`` with the first-order uncertainty of uncorrelated errors,
+        ``dy = sqrt(Σ (c_i dy_i)² + (x_i dc_i)²)``, as arithmetic propagates it (a series or
+        coefficient without an uncertainty counts as exact); None when neither any series
+        nor any coefficient has one.
+    """
+    return _lincom(series, coefficients, 2)
+
+
+@operation("dsp.lincom", 1, public_path="lp.dsp.timegrid.lincom_v1")
+def lincom_v1(series: list[TimeSeries], coefficients: list[Any]) -> TimeSeries:
+    """Version 1 of :func:`lincom`, kept so that files holding it replay: the uncertainty of a
+    Constant coefficient was ignored, ``dy`` was None unless every series had one, and the
+    result had the epoch of the first series only. Use :func:`lincom`."""
+    return _lincom(series, coefficients, 1)
 
 
 @operation("dsp.heterodyne", 1, normalize={"f0": finite_float("f0"), "phase": finite_float("phase")})

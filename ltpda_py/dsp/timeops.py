@@ -29,11 +29,13 @@ from ..core.normalize import finite_float, positive_float
 from ..core.registry import operation
 from ..core.series import TimeSeries, XYData
 from ..core.units import unit_div, unit_mul, unit_pow
+from ._args import in_unit, real_values
 from ._axes import check_epochs
+from ._spectral_args import _bool
 from .windows import canonical_name, get_window
 
-__all__ = ["detrend", "resample", "interpolate", "window", "differentiate", "diff", "integrate", "delay",
-           "timeshift", "mean", "std", "rms"]
+__all__ = ["detrend", "resample", "interpolate", "interpolate_v1", "window", "differentiate", "diff", "integrate",
+           "delay", "timeshift", "mean", "std", "rms"]
 
 _S = u.s
 
@@ -83,6 +85,8 @@ def detrend(ts: TimeSeries, order: int = 1) -> TimeSeries:
         Finite series (real or complex).
     order : int
         Polynomial degree -1..9, as LTPDA: -1 removes nothing, 0 the mean, 1 a line, ...
+        The series needs more than ``order + 1`` samples (a polynomial through every sample
+        would leave nothing but rounding errors).
 
     Returns
     -------
@@ -91,9 +95,9 @@ def detrend(ts: TimeSeries, order: int = 1) -> TimeSeries:
     """
     ts = _series(ts)
     n = len(ts)
-    if n <= order or n == 0:
-        raise ShapeError(f"order: a polynomial of degree {order} needs more than {max(order, 0)} samples, "
-                         f"got {n}")
+    if order >= 0 and n <= order + 1:  # a polynomial through every sample leaves only rounding errors
+        raise ShapeError(f"order: a polynomial of degree {order} needs more than {order + 1} samples to leave "
+                         f"a residual, got {n}")
     if order < 0:
         y = np.array(ts.y)
     elif order == 0:
@@ -174,8 +178,12 @@ def _interp(x: np.ndarray, y: np.ndarray, xn: np.ndarray, method: str) -> np.nda
     return fn(xn)
 
 
-@operation("dsp.interpolate", 1, normalize={"fs_new": lambda v: None if v is None else positive_float("fs_new")(v),
-                                            "method": _choice("method", _METHODS)})
+_INTERP_NORM_V1 = {"fs_new": lambda v: None if v is None else positive_float("fs_new")(v),
+                   "method": _choice("method", _METHODS)}
+_INTERP_NORM = {**_INTERP_NORM_V1, "t": lambda v: in_unit(v, _S, "t")}
+
+
+@operation("dsp.interpolate", 2, normalize=_INTERP_NORM)
 def interpolate(ts: TimeSeries, fs_new: float | None = None, t: Any = None, method: str = "linear") -> Any:
     """Interpolate onto a new time grid (no extrapolation).
 
@@ -186,17 +194,31 @@ def interpolate(ts: TimeSeries, fs_new: float | None = None, t: Any = None, meth
     fs_new : float, optional
         New sampling frequency in Hz: the grid ``t0 + k / fs_new`` up to the last sample time.
     t : array_like or TimeSeries, optional
-        New sample times in s (strictly increasing, within the series), or a TimeSeries
-        whose grid to use. Give exactly one of ``fs_new`` and ``t``.
+        New sample times in s (strictly increasing, within the series; an astropy Quantity is
+        converted to s), or a TimeSeries whose grid to use. Give exactly one of ``fs_new`` and
+        ``t``.
     method : {"linear", "nearest", "cubic", "pchip"}
         Linear, nearest sample, not-a-knot cubic spline, or shape-preserving cubic (PCHIP).
 
     Returns
     -------
     TimeSeries or XYData
-        A TimeSeries for ``fs_new`` or a TimeSeries ``t`` (its fs and t0); an XYData (x in s)
-        for an array of times. Name ``interpolate(<name>)``; ``dy`` dropped.
+        A TimeSeries for ``fs_new`` or a TimeSeries ``t`` (its fs and t0, and the epoch of
+        ``ts``, or of ``t`` when ``ts`` has none, as arithmetic takes a partner's epoch); an
+        XYData (x in s) for an array of times. Name ``interpolate(<name>)``; ``dy`` dropped.
     """
+    return _interpolate(ts, fs_new, t, method, 2)
+
+
+@operation("dsp.interpolate", 1, normalize=_INTERP_NORM_V1, public_path="lp.dsp.timeops.interpolate_v1")
+def interpolate_v1(ts: TimeSeries, fs_new: float | None = None, t: Any = None, method: str = "linear") -> Any:
+    """Version 1 of :func:`interpolate`, kept so that files holding it replay: onto a
+    TimeSeries grid ``t`` the result kept the epoch of ``ts`` only (None when ``ts`` had none,
+    even if ``t`` had one). Use :func:`interpolate`."""
+    return _interpolate(ts, fs_new, t, method, 1)
+
+
+def _interpolate(ts: Any, fs_new: float | None, t: Any, method: str, version: int) -> Any:
     ts = _series(ts)
     if (fs_new is None) == (t is None):
         raise ShapeError("interpolate: give exactly one of fs_new and t")
@@ -216,10 +238,7 @@ def interpolate(ts: TimeSeries, fs_new: float | None = None, t: Any = None, meth
         check_epochs([ts, t], "interpolate")  # t's times count from its epoch
         xn = t.t
     else:
-        try:
-            xn = np.asarray(t, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ShapeError(f"t: expected an array of times in s or a TimeSeries, got {type(t).__name__}") from None
+        xn = real_values(t, "t", "an array of times in s or a TimeSeries", quantity_array=True)
         if xn.ndim != 1 or xn.size < 1 or not np.all(np.isfinite(xn)):
             raise ShapeError("t: expected a non-empty 1-D array of finite times in s")
         if xn.size > 1 and not np.all(np.diff(xn) > 0):
@@ -229,14 +248,15 @@ def interpolate(ts: TimeSeries, fs_new: float | None = None, t: Any = None, meth
                          f"{ts.name!r} (no extrapolation)")
     yn = _interp(x, ts.y, np.clip(xn, first, last), method)
     if isinstance(t, TimeSeries):
-        return ts._replace(y=_fresh(yn), dy=None, fs=t.fs, t0=t.t0, name=name)
+        epoch = ts.epoch if (version == 1 or ts.epoch is not None) else t.epoch
+        return ts._replace(y=_fresh(yn), dy=None, fs=t.fs, t0=t.t0, epoch=epoch, name=name)
     return XYData._make(x=_fresh(xn.copy()), y=_fresh(yn), dy=None, xunits=_S, units=ts.units, name=name,
                         description="")
 
 
 # ----------------------------------------------------------------------------- window
 @operation("dsp.window", 1, normalize={"win": lambda v: _window_name(v), "psll": lambda v: v if v is None
-                                       else positive_float("psll")(v)})
+                                       else positive_float("psll")(v), "sym": _bool("sym")})
 def window(ts: TimeSeries, win: str = "hanning", psll: float | None = None, sym: bool = True) -> TimeSeries:
     """Multiply the series by an LTPDA window (taper); ``dy`` is scaled alike.
 
@@ -248,7 +268,7 @@ def window(ts: TimeSeries, win: str = "hanning", psll: float | None = None, sym:
     psll : float, optional
         Kaiser side-lobe level in dB (required for "kaiser").
     sym : bool
-        Symmetric window (default, for tapering) or periodic (DFT-even).
+        Symmetric window (default, for tapering) or periodic (DFT-even); True or False only.
     """
     ts = _series(ts)
     try:
@@ -388,6 +408,10 @@ def delay(ts: TimeSeries, seconds: float, method: str = "fft", order: int = 7) -
     order : int
         Lagrange interpolation order (1 = linear, default 7).
 
+    A fractional delay of the whole record length or more (``|seconds| fs >= n``) gives zeros
+    with "lagrange" and is refused (ShapeError) with "fft", whose result there would be only
+    the wrap-around of its padding.
+
     Edge handling: data are taken as zero outside the record. The first ``ceil(delay fs)``
     samples (last ones for an advance) come from outside and are zero for a whole-sample
     delay; for a fractional one they carry the filter's response to the record's edge.
@@ -410,6 +434,11 @@ def delay(ts: TimeSeries, seconds: float, method: str = "fft", order: int = 7) -
     if method == "fft":
         import scipy.fft as sp_fft
 
+        if abs(d) >= n:  # checked before the padded FFT (n + |d| samples) is allocated
+            raise ShapeError(f"seconds: a fractional delay of {seconds!r} s ({d!r} samples) shifts the whole record "
+                             f"of {n} samples out of it; the FFT method would return only the wrap-around of its "
+                             "padding. Use method='lagrange' (zeros here), a whole-sample delay, or a shorter delay")
+
         m = sp_fft.next_fast_len(n + int(np.ceil(abs(d))) + 64, real=True)
         spec = sp_fft.rfft(ts.y, n=m)
         f = np.arange(spec.size) / m  # cycles per sample
@@ -419,9 +448,11 @@ def delay(ts: TimeSeries, seconds: float, method: str = "fft", order: int = 7) -
     kf = int(np.floor(d))
     frac = d - kf
     centre = int(np.floor(order / 2 - frac + 0.5))  # FIR delay centre + frac closest to order / 2
+    shift = kf - centre
+    if shift >= n or -shift >= n + order:  # every output sample is outside the stencil's reach: zeros
+        return ts._replace(y=_fresh(np.zeros(n)), dy=None, name=name)  # (as the code below, without allocating)
     taps = _lagrange_taps(centre + frac, order)
     conv = np.convolve(ts.y, taps)  # delays by centre + frac samples
-    shift = kf - centre
     full = np.concatenate([np.zeros(max(shift, 0)), conv])
     start = max(-shift, 0)
     y = full[start:start + n]

@@ -13,6 +13,7 @@ from ..core.normalize import finite_float, name_arg, positive_float, units_arg
 from ..core.registry import operation
 from ..core.series import TimeSeries
 from ..core.units import parse_unit
+from ._args import hz_arg, real_values
 
 __all__ = ["square", "sine", "chirp", "step", "ramp", "sawtooth", "gaussian_pulse", "zeros", "ones", "impulse",
            "time_axis"]
@@ -107,7 +108,7 @@ def square(
     return _series(y, fs, t0, units, name, description)
 
 
-@operation("waveform.sine", 1, normalize=_BASE_NORM)
+@operation("waveform.sine", 1, normalize={**_BASE_NORM, "f": hz_arg("f")})
 def sine(
     fs: float,
     nsecs: float,
@@ -123,9 +124,12 @@ def sine(
 ) -> TimeSeries:
     """Sum of sinusoids ``Σ A_i sin(2π f_i (t - start) + φ_i)`` (zero outside the active window).
 
-    ``f`` (Hz), ``amplitude`` and ``phase`` (rad) may be scalars or equal-length lists.
+    ``f`` (Hz), ``amplitude`` and ``phase`` (rad) may be scalars or equal-length lists; ``f``
+    may be an astropy Quantity (converted to Hz).
     """
-    fr, amp, ph = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (f, amplitude, phase))
+    fr, amp, ph = (np.atleast_1d(real_values(v, arg, what)) for v, arg, what in (
+        (f, "f", "frequencies in Hz"), (amplitude, "amplitude", "amplitudes"),
+        (phase, "phase", "phases in rad")))
     try:
         fr, amp, ph = np.broadcast_arrays(fr, amp, ph)
     except ValueError:
