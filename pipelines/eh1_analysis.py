@@ -245,9 +245,9 @@ def figures(results: lp.Collection, outdir: Path) -> list[Path]:
     fig, axes = plt.subplots(2, len(sensors) // 2 + 1, figsize=(15, 6.5))
     for ax, k in zip(axes.ravel(), sensors + ["a_x"]):
         data, model = results[k], results[f"fit:{k}"]
-        scale = 1e3 if k.startswith("TS_") else 1e12
-        ax.plot(data.t, scale * data.y, lw=0.6, label="data")
-        ax.plot(model.t, scale * model.y, "k", lw=1.0, label="fitted model")
+        unit = "mK" if k.startswith("TS_") else "pm s-2"  # converted: a label's unit is never assumed
+        ax.plot(data.t, data.to(unit).y, lw=0.6, label="data")
+        ax.plot(model.t, model.to(unit).y, "k", lw=1.0, label="fitted model")
         ax.set(title=k, xlabel="t [s]", ylabel="mK" if k.startswith("TS_") else "1e-12 m s$^{-2}$")
         ax.legend(fontsize=7)
     for ax in axes.ravel()[len(sensors) + 1:]:
@@ -257,11 +257,11 @@ def figures(results: lp.Collection, outdir: Path) -> list[Path]:
     fig, axes = plt.subplots(1, 2, figsize=(13, 4))
     for k in sensors:
         r = results[f"res:{k}"]
-        axes[0].plot(r.t, 1e6 * r.y, lw=0.5, label=k)
+        axes[0].plot(r.t, r.to("uK").y, lw=0.5, label=k)
     axes[0].set(title="sensor residuals", xlabel="t [s]", ylabel="µK")
     axes[0].legend(fontsize=7)
     r = results["res:a_x"]
-    axes[1].plot(r.t, r.y, lw=0.4)
+    axes[1].plot(r.t, r.to("m s-2").y, lw=0.4)
     axes[1].set(title="a_x residual", xlabel="t [s]", ylabel="m s$^{-2}$")
     paths.append(_save(fig, outdir / "residuals.png"))
 
@@ -285,11 +285,11 @@ def figures(results: lp.Collection, outdir: Path) -> list[Path]:
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     for ax, axis in zip(axes, "xyz"):
         p, t = results[f"resim:dT_{axis}"], results[f"true:dT_{axis}"]
-        ax.plot(p.t, 1e3 * p.y, label="re-simulated (identified model)")
-        ax.plot(t.t, 1e3 * t.y, "k--", lw=0.8, label="truth (not observable)")
+        ax.plot(p.t, p.to("mK").y, label="re-simulated (identified model)")
+        ax.plot(t.t, t.to("mK").y, "k--", lw=0.8, label="truth (not observable)")
         ax2 = ax.twinx()
-        ax2.plot(p.t, 1e6 * p.dy, "g", lw=0.7, label="σ (linear)")
-        ax2.plot(p.t, 1e6 * results[f"resim:sigma_mc:dT_{axis}"].y, "m:", lw=0.9, label="σ (sampled)")
+        ax2.plot(p.t, p.to("uK").dy, "g", lw=0.7, label="σ (linear)")
+        ax2.plot(p.t, results[f"resim:sigma_mc:dT_{axis}"].to("uK").y, "m:", lw=0.9, label="σ (sampled)")
         ax2.set_ylabel("σ [µK]")
         ax.set(title=f"ΔT_{axis}", xlabel="t [s]", ylabel="mK")
         ax.legend(fontsize=7, loc="upper left")
