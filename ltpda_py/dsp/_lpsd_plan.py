@@ -214,7 +214,11 @@ def _segment_starts(n: int, length: int, olap: float, grid: str, v1_starts: bool
     ovfact = 1.0 / (1.0 - (olap * 100.0) / 100.0)
     navg = int(_round_half_up((n - length) * ovfact / length + 1.0))
     shift = 1.0 if navg == 1 else (n - length) / (navg - 1)
-    shift = max(shift, 1.0)
+    if shift < 1.0:
+        # more segments asked than there are distinct starts (segments of a sample or two, at
+        # the top of a coarse grid): LTPDA's loop would read beyond the data with a shift of 1;
+        # here every start is used once, shift 1 (only these plans change: they used to fail)
+        shift, navg = 1.0, n - length + 1
     if v1_starts:
         acc = np.cumsum(np.full(navg, shift)) - shift
         acc[0] = 0.0

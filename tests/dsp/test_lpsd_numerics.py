@@ -222,3 +222,22 @@ def test_bad_inputs(noise) -> None:
         lpsd(x, FS, grid="paper", fmin=1.0, fmax=0.5)
     with pytest.raises(ValueError, match="fs"):
         lpsd(x, -1.0)
+
+
+@pytest.mark.parametrize("jdes", [2, 5, 10])
+def test_coarse_grids_with_segments_shorter_than_the_overlap_factor(jdes) -> None:
+    """A coarse grid (small Jdes) ends in segments of a few samples, for which LTPDA's number
+    of averages exceeds the distinct starts (shift < 1): the plan ran past the data and lpsd
+    failed ("segment_products: starts/cols do not fit the data"). Every start is used once now.
+    Oracle: the direct evaluation of Tröbs & Heinzel over the starts 0 … n − L."""
+    x = np.random.default_rng(3).normal(0, 1, 1000)
+    r = lpsd(x, 1.0, Jdes=jdes)
+    olap = kaiser_rov(kaiser_alpha(200))
+    short = [j for j in range(r.f.size) if r.L[j] < 1 / (1 - olap)]
+    assert short, "the grid must reach the clamped case"
+    for j in range(r.f.size):
+        L = int(r.L[j])
+        starts = list(range(x.size - L + 1)) if j in short else _ltpda_starts(x.size, L, olap)
+        assert r.navs[j] == len(starts)
+        ref = _direct(x, 1.0, r.f[j], L, starts, "kaiser", 200.0, 0)
+        assert r.values[j] == pytest.approx(ref, rel=1e-9)
