@@ -110,7 +110,12 @@ def tdfit_likelihood(estimate: ParameterEstimate, data: list[Any]) -> Any:
     """Vectorised ``ln L(P)`` (parameter rows ``P``) of a :func:`tdfit` estimate (module notes)."""
     prob = _tdfit_problem(estimate, data)
     info = estimate.model
-    scale = estimate.chi2 / estimate.dof if info.get("covariance_scaled") and not info.get("whitened") else 1.0
+    # the likelihood's scale is the quoted covariance's: a scaled covariance (χ²/ν) widens the
+    # likelihood alike. A version-1 estimate (no "weights" entry) scaled it only for unit
+    # weights, so a noise-model fit with scale_covariance=True had a posterior narrower than its
+    # covariance; kept for those, so that their stored mcmc runs replay
+    scaled = info.get("covariance_scaled") and ("weights" in info or not info.get("whitened"))
+    scale = estimate.chi2 / estimate.dof if scaled else 1.0
     white_data = prob.batch(prob.D).ravel() if prob.batch is not None else np.concatenate(
         [w(d) for w, d in zip(prob.whiteners, prob.D)])
     fam = prob.family

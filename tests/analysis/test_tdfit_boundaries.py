@@ -277,3 +277,25 @@ def test_data_recorded_on_another_day_than_the_inputs_are_refused():
     np.testing.assert_array_equal(est.values, plain.values)
     relative = lp.analysis.tdfit(rc(), {"T": T0}, {"P": P})  # no epoch: takes the partner's
     np.testing.assert_array_equal(relative.values, plain.values)
+
+
+# ------------------------------------------------------------------------------ likelihood scale
+@pytest.mark.parametrize("scale_covariance", [False, True])
+def test_the_mcmc_likelihood_has_the_curvature_of_the_quoted_covariance(scale_covariance):
+    """With a noise model and ``scale_covariance=True`` the estimate quotes C scaled by χ²/ν, but
+    the mcmc likelihood was not scaled, so the posterior was narrower than the covariance (noted
+    by the tdfit fix in session 13). Oracle: for a near-linear model, ln L at θ̂ + C e_i/√C_ii
+    is ½ below its maximum (δᵀ C⁻¹ δ = 1) when L and C agree."""
+    from ltpda_py.analysis.likelihoods import tdfit_likelihood
+
+    noise = {"kind": "powerlaw", "level": 8e-8 * 9.0, "exponent": 0.0}  # 3 sigma: chi2/nu ~ 1/9
+    est = lp.analysis.tdfit(rc(), {"T": T0}, {"P": P0}, noise=noise, scale_covariance=scale_covariance)
+    assert est.model["covariance_scaled"] is scale_covariance
+    like = tdfit_likelihood(est, [{"T": T0}, {"P": P0}])
+    theta = np.asarray(est.values, dtype=float)
+    C = np.asarray(est.cov, dtype=float)
+    top = like(theta)[0]
+    for i in range(theta.size):
+        step = C[:, i] / np.sqrt(C[i, i])
+        for sign in (1.0, -1.0):
+            assert top - like(theta + sign * step)[0] == pytest.approx(0.5, rel=0.02)
