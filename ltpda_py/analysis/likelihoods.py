@@ -5,8 +5,10 @@ r"""MCMC likelihoods of the EH1-loop estimates: :func:`~ltpda_py.analysis.tdfit`
 * **tdfit** (``mcmc(est, [data, inputs])``): :math:`\ln L(\theta) = -\chi^2(\theta)/2` with
   :math:`\chi^2` the whitened residual objective that tdfit minimised, the model *rebuilt from its
   family* at every :math:`\theta` (configuration, fixed parameters, noise model, taper and offsets
-  all read from the estimate's ``model``). Without a noise model the fit's unit weights are scaled
-  by :math:`\hat\sigma^2 = \chi^2_{min}/\nu` (the convention of its scaled covariance). Parameter
+  all read from the estimate's ``model``). A scaled covariance (unit weights, or
+  ``scale_covariance=True`` with a noise model or ``dy``) scales the likelihood alike, by
+  :math:`\hat\sigma^2 = \chi^2_{min}/\nu`, so the posterior's width is the quoted one (a
+  version-1 estimate: for unit weights only, as it was recorded). Parameter
   vectors outside the family's declared bounds have :math:`\ln L = -\infty`. What is computed
   once: the inputs and data matrices, the whitening factors (window, weights; one real FFT per
   channel per call) and the whitened data; per call: the family build, its eigendecomposition and
