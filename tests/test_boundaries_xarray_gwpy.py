@@ -215,3 +215,15 @@ def test_real_gwpy_timeseries():
     np.testing.assert_array_equal(ts.y, g.value)
     mm = lp.TimeSeries(g, units="mm")
     np.testing.assert_allclose(mm.y, g.to_value("mm"), rtol=1e-15)
+
+
+@pytest.mark.parametrize("description", ["", "T", "heater H1 power"])
+def test_timeseries_round_trip_through_xarray_keeps_the_description(description):
+    """A description equal to the name was lost (``long_name`` carries either, and the reader
+    takes a long_name equal to the name as no description). Oracle: the object's own fields."""
+    ts = lp.TimeSeries([1.0, 2.0, 3.0], fs=2.0, t0=0.5, units="W", name="T", description=description,
+                       epoch="2016-04-01T00:00:00")
+    back = lp.TimeSeries.from_xarray(ts.to_xarray())
+    assert (back.name, back.description, back.fs, back.t0, back.epoch) == (
+        ts.name, ts.description, ts.fs, ts.t0, ts.epoch)
+    assert back.y.tobytes() == ts.y.tobytes() and back.units == ts.units

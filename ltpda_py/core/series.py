@@ -172,8 +172,8 @@ class TimeSeries(Series):
     def to_xarray(self) -> Any:
         """An :class:`xarray.DataArray` with a ``t`` coordinate in s and CF attributes.
 
-        ``fs``, ``t0`` and ``epoch`` (when set) are attributes, ``dy`` (when set) a coordinate
-        along ``t``: :meth:`from_xarray` reads all of them back exactly.
+        ``fs``, ``t0``, ``epoch`` and the description (when set) are attributes, ``dy`` (when
+        set) a coordinate along ``t``: :meth:`from_xarray` reads all of them back exactly.
         """
         import xarray as xr
 
@@ -184,6 +184,8 @@ class TimeSeries(Series):
         attrs = {**units, "long_name": self._description or self._name, "fs": self._fs, "t0": self._t0}
         if self._epoch is not None:
             attrs["epoch"] = self._epoch
+        if self._description:  # also when it equals the name (long_name alone cannot tell)
+            attrs["description"] = self._description
         return xr.DataArray(np.array(self._y), dims=("time",), coords=coords, name=self._name or None, attrs=attrs)
 
     @classmethod
