@@ -113,12 +113,24 @@ class Constant(AnalysisObject):
         return to(self, units)
 
     def to_xarray(self) -> Any:
-        """An :class:`xarray.DataArray` of the value."""
+        """An :class:`xarray.DataArray` of the value, with the CF unit attributes, ``long_name``
+        and the description (when set); ``dy`` (when set) is a coordinate of the value's shape
+        in the same units."""
         import xarray as xr
 
         from .cf_units import unit_attrs
 
-        return xr.DataArray(np.array(self._value), name=self._name or None, attrs=unit_attrs(self._units))
+        value = np.array(self._value)
+        dims = tuple(f"dim_{i}" for i in range(value.ndim))
+        units = unit_attrs(self._units)
+        attrs: dict[str, Any] = {**units, "long_name": self._description or self._name}
+        if self._description:
+            attrs["description"] = self._description
+        coords: dict[str, Any] = {}
+        if self._dy is not None:
+            dy = np.array(np.broadcast_to(self._dy, value.shape))
+            coords["dy"] = (dims, dy, {**units, "long_name": "standard uncertainty"})
+        return xr.DataArray(value, dims=dims, coords=coords, name=self._name or None, attrs=attrs)
 
 
 @operation("Constant", 1, public_path="lp.Constant", normalize={"units": units_arg, "name": name_arg})

@@ -127,7 +127,11 @@ def _gwpy_axis(y: Any, given: dict[str, Any]) -> dict[str, Any]:
     whole = math.floor(gps)
     from astropy.time import Time
 
-    epoch = canonical_epoch(Time(whole, format="gps"), "y.t0")
+    start = Time(whole, format="gps")
+    if start.utc.ymdhms.second == 60:  # a leap second has no UTC label of its own: the next second's,
+        whole += 1  # with t0 in (-1, 0] (the time axis is continuous, so epoch + t0 is the same instant)
+        start = Time(whole, format="gps")
+    epoch = canonical_epoch(start, "y.t0")
     out = {"fs": fs, "t0": gps - whole, "epoch": epoch}
     name = getattr(y, "name", None)
     if name is None:  # GWpy names a series after its channel when it has one
@@ -159,7 +163,25 @@ def _timeseries(a: dict[str, Any]) -> None:
         a["dy"] = _uncertainty(a["dy"], a.get("units"))
 
 
+def _gwpy_frequencies(a: dict[str, Any]) -> None:
+    """``lp.FrequencySeries(gwpy_series)``: the GWpy FrequencySeries given as ``f`` brings its
+    frequencies (Hz), its data with their unit, and its name."""
+    g = a["f"]
+    if not hasattr(g, "frequencies"):
+        raise ShapeError("f: a GWpy TimeSeries; use lp.TimeSeries(series), or give a FrequencySeries' frequencies")
+    if a.get("y") is not None:
+        raise ShapeError("f: a GWpy FrequencySeries carries its own frequencies and data; pass it alone "
+                         "(lp.FrequencySeries(series)), or give f=series.frequencies, y=series")
+    a["f"] = _scalar_in(g.frequencies, u.Hz, "f.frequencies")
+    a["y"] = u.Quantity(np.array(g.value), g.unit)
+    name = getattr(g, "name", None)
+    if "name" not in a and name is not None:
+        a["name"] = str(name)
+
+
 def _frequencyseries(a: dict[str, Any]) -> None:
+    if is_gwpy_series(a.get("f")):
+        _gwpy_frequencies(a)
     y = a.get("y")
     _refuse_xarray(y, "y", "FrequencySeries")
     if isinstance(y, u.Quantity):

@@ -482,15 +482,19 @@ class XYData(Series):
                          units=parse_unit(units), name=name, description=description)
 
     def to_xarray(self) -> Any:
-        """An :class:`xarray.DataArray` with an ``x`` coordinate, and ``dy`` (when set) a
-        coordinate along ``x`` in the units of the data."""
+        """An :class:`xarray.DataArray` with an ``x`` coordinate, ``dy`` (when set) a coordinate
+        along ``x`` in the units of the data, and the CF ``long_name`` and the description
+        (when set) as attributes."""
         import xarray as xr
 
         units = unit_attrs(self._units)
         coords: dict[str, Any] = {"x": ("x", np.array(self._x), unit_attrs(self._xunits))}
         if self._dy is not None:
             coords["dy"] = ("x", np.array(self._dy), {**units, "long_name": "standard uncertainty"})
-        return xr.DataArray(np.array(self._y), dims=("x",), coords=coords, name=self._name or None, attrs=units)
+        attrs: dict[str, Any] = {**units, "long_name": self._description or self._name}
+        if self._description:
+            attrs["description"] = self._description
+        return xr.DataArray(np.array(self._y), dims=("x",), coords=coords, name=self._name or None, attrs=attrs)
 
 
 @operation("XYData", 1, public_path="lp.XYData",

@@ -23,6 +23,7 @@ from ..core.errors import LtpdaError, ShapeError
 from ..core.estimate import ParameterEstimate
 from ..core.series import FrequencySeries, Series, TimeSeries
 from ..core.units import unit_str
+from ._layout import group_name
 
 __all__ = ["AXIS", "to_quantity", "to_pandas", "to_gwpy", "to_dataset", "estimate_to_xarray",
            "collection_to_xarray", "gps_start"]
@@ -57,9 +58,12 @@ def to_quantity(obj: Series | Constant) -> Any:
 def to_pandas(obj: Series) -> Any:
     """A :class:`pandas.Series` indexed by the axis (``time`` in s, ``f`` in Hz, or ``x``).
 
-    ``attrs`` carries ``units``, ``axis_units``, ``name`` and the history id; ``dy`` becomes a
-    second column when :func:`to_pandas` is given a series with uncertainties (a DataFrame
-    with columns ``y`` and ``dy``).
+    ``attrs`` carries ``units``, ``axis_units``, ``name``, ``description`` and the history id,
+    and the axis metadata the index does not hold: for a TimeSeries ``fs`` (Hz), ``t0`` (s) and
+    ``epoch`` (the ISO instant the index's seconds count from, or None for a relative axis);
+    for a FrequencySeries ``fs``, ``enbw`` (Hz) and ``navs`` (scalars, or numpy arrays when per
+    frequency, as from ``lpsd``). ``dy`` becomes a second column when :func:`to_pandas` is
+    given a series with uncertainties (a DataFrame with columns ``y`` and ``dy``).
     """
     import pandas as pd
 
@@ -70,12 +74,23 @@ def to_pandas(obj: Series) -> Any:
     else:
         out = pd.DataFrame({"y": np.array(obj.y), "dy": np.array(obj.dy)}, index=index)
     out.attrs.update(units=unit_str(obj.units) or "1", axis_units=axis_units, name=obj.name,
-                     history_id=obj.history.id if obj.history is not None else "")
+                     description=obj.description, history_id=obj.history.id if obj.history is not None else "")
+    if isinstance(obj, TimeSeries):
+        out.attrs.update(fs=obj.fs, t0=obj.t0, epoch=obj.epoch)
+    elif isinstance(obj, FrequencySeries):
+        out.attrs.update({k: (np.array(v) if isinstance(v, np.ndarray) else v)
+                          for k, v in (("fs", obj.fs), ("enbw", obj.enbw), ("navs", obj.navs))})
     return out
 
 
 def to_gwpy(obj: TimeSeries | FrequencySeries) -> Any:
     """A GWpy ``TimeSeries`` or ``FrequencySeries`` with the same units and axis.
+
+    GWpy's series hold data, unit, axis and name only: the uncertainty ``dy`` and a
+    FrequencySeries' ``enbw``, ``navs`` and ``fs`` have no place there and are **not carried**
+    (take them from the object beside the result, or use :meth:`to_xarray`, which keeps them,
+    for a lossless export). ``lp.TimeSeries(gwpy_series)`` / ``lp.FrequencySeries(gwpy_series)``
+    read data, unit, axis and name back.
 
     Raises
     ------
@@ -149,15 +164,20 @@ def estimate_to_xarray(obj: ParameterEstimate) -> Any:
 
 
 def collection_to_xarray(obj: Collection) -> Any:
-    """An :class:`xarray.DataTree` with one node per member (nested collections nest)."""
+    """An :class:`xarray.DataTree` with one node per member (nested collections nest).
+
+    Node and variable names are the member names percent-encoded as in the files
+    (:func:`~ltpda_py.io._layout.group_name`: ``/`` → ``%2F``, ``%`` → ``%25``), since xarray
+    forbids ``/`` in them."""
     import xarray as xr
 
     children = {}
     for key, member in obj.items():
         conv = to_dataset(member)
+        node = group_name(key)  # xarray forbids "/" in node and variable names: the files' encoding
         if isinstance(conv, xr.DataTree):
-            children[key] = conv
+            children[node] = conv
         else:
-            ds = conv.to_dataset(name=member.name or "value") if isinstance(conv, xr.DataArray) else conv
-            children[key] = xr.DataTree(dataset=ds)
-    return xr.DataTree(children=children, name=obj.name or None)
+            ds = conv.to_dataset(name=group_name(member.name or "value")) if isinstance(conv, xr.DataArray) else conv
+            children[node] = xr.DataTree(dataset=ds)
+    return xr.DataTree(children=children, name=group_name(obj.name) if obj.name else None)
