@@ -148,7 +148,7 @@ class HeaterExperiment:
             )
         for field in ("amplitude", "period", "duty", "start", "duration", "total", "fs"):
             value = getattr(self, field)
-            if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+            if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
                 raise ValueError(f"{field} must be a real number, got {value!r}")
             if not math.isfinite(float(value)):
                 raise ValueError(f"{field} must be finite, got {value!r}")

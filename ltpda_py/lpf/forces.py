@@ -27,6 +27,8 @@ bit-exactly):
 
 from __future__ import annotations
 
+import math
+import os
 from functools import lru_cache
 from typing import Any
 
@@ -35,7 +37,8 @@ import numpy as np
 from ..core.errors import ShapeError
 from ..core.registry import operation
 from ..ssm.model import StateSpaceModel, make_ssm
-from .exchange import DEFAULT_H, radiation_pressure_gains, radiometer_gains
+from .exchange import DEFAULT_H, DEFAULT_LEVELS, radiation_pressure_gains, radiometer_gains
+from .exchange.mesh import build_mesh
 from .exchange.solve import caller_blas_solve, solve_threads
 from .geometry import SurfaceOptics
 from .thermal_model import geometry_from
@@ -53,6 +56,29 @@ DEFAULT_OPTICS: dict[str, float] = {
     "p": 1e-5, "T0": 293.0,
 }
 
+
+#: Radiometer formulations (``variant``), see :func:`~ltpda_py.lpf.exchange.radiometer_gains`.
+VARIANTS: tuple[str, ...] = ("accommodation", "paper_equivalent_emissivity")
+#: Bytes of exchange operators per (cell / 8)² of the finest Richardson level (nine n × n float64
+#: matrices per symmetry block at its peak): the estimate :func:`gain_matrix` compares with the
+#: machine's physical memory before it allocates anything (the default 12 mm mesh, 19 968 cells:
+#: ≈ 0.4 GiB; 6 mm, 68 224 cells: ≈ 4.9 GiB).
+OPERATOR_BYTES_PER_CELL2: float = 72.0
+
+
+def _physical_memory() -> float | None:
+    """Bytes of physical memory of this machine, or None where the OS does not say."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE")) * float(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _max_mesh_cells() -> float:
+    """Largest finest-level cell count whose operator estimate fits the physical memory (80 000,
+    ≈ 6.7 GiB, where the OS does not say)."""
+    mem = _physical_memory()
+    return 80_000.0 if not mem else 8.0 * math.sqrt(mem / OPERATOR_BYTES_PER_CELL2)
 
 #: The gain scheme of each ``lpf.force_block`` version: (radiosity-mesh grading, edge crossings
 #: in the shadow quadrature), see :func:`~ltpda_py.lpf.exchange.radiation_pressure_gains`.
@@ -112,12 +138,75 @@ def gain_matrix(effect: str = "total", geometry: dict[str, Any] | None = None, o
         raise ShapeError(f"version: expected one of {sorted(SCHEMES)}, got {version!r}")
     if effect not in EFFECTS:
         raise ShapeError(f"effect: expected one of {sorted(EFFECTS)}, got {effect!r}")
-    if not (isinstance(mesh, (int, float)) and np.isfinite(mesh) and mesh > 0):
+    if isinstance(mesh, (bool, np.bool_)) or not (isinstance(mesh, (int, float)) and np.isfinite(mesh) and mesh > 0):
         raise ShapeError(f"mesh: expected a radiosity-mesh size > 0 m, got {mesh!r}")
+    if not isinstance(variant, str) or variant not in VARIANTS:
+        raise ShapeError(f"variant: expected one of {list(VARIANTS)}, got {variant!r}")
     geo = geometry_from(geometry)
+    opt = _optics(optics)
+    _check_optics(effect, opt, variant)
+    _check_mesh_size(geo, float(mesh), SCHEMES[version][0])
     key = (geo.side, tuple(geo.gaps), geo.n)
-    return _gains_cached(effect, key, tuple(sorted(_optics(optics).items())), float(mesh), variant, solve_threads(),
+    return _gains_cached(effect, key, tuple(sorted(opt.items())), float(mesh), variant, solve_threads(),
                          SCHEMES[version])
+
+
+def _check_optics(effect: str, o: dict[str, float], variant: str) -> None:
+    """Range checks of the optics an effect uses, naming the public ``optics`` keys."""
+    def unit(*keys: str) -> None:
+        for k in keys:
+            if not (0.0 <= o[k] <= 1.0):
+                raise ShapeError(f"optics[{k!r}]: expected a value in [0, 1], got {o[k]!r}")
+
+    def pair(eps: str, rho: str, surface: str, tol: float) -> None:
+        if o[eps] + o[rho] > 1.0 + tol:
+            raise ShapeError(f"optics[{eps!r}] + optics[{rho!r}] ({surface} emissivity + reflectivity): "
+                             f"expected <= 1, got {o[eps]!r} + {o[rho]!r} = {o[eps] + o[rho]!r}")
+
+    if not o["T0"] > 0:
+        raise ShapeError(f"optics['T0']: expected a temperature > 0 K, got {o['T0']!r}")
+    if effect in ("radiation_pressure", "total"):
+        unit("eps_tm", "rho_tm", "eps_eh", "rho_eh")
+        pair("eps_tm", "rho_tm", "TM", 1e-12)
+        pair("eps_eh", "rho_eh", "EH", 1e-12)
+    if effect in ("radiometer", "total"):
+        if not o["p"] >= 0:
+            raise ShapeError(f"optics['p']: expected a pressure >= 0 Pa, got {o['p']!r}")
+        unit("rm_rho_tm", "rm_rho_eh", "rm_eps_tm", "rm_eps_eh")
+        if variant == "paper_equivalent_emissivity":
+            pair("rm_eps_tm", "rm_rho_tm", "TM radiometer", 0.0)
+            pair("rm_eps_eh", "rm_rho_eh", "EH radiometer", 0.0)
+
+
+@lru_cache(maxsize=64)
+def _finest_cells(geo: Any, h: float, grading: str) -> tuple[float, str]:
+    r2 = max(DEFAULT_LEVELS) ** 2
+    ext = geo.eh_half
+    area = 8.0 * (ext[0] * ext[1] + ext[1] * ext[2] + ext[0] * ext[2]) + 24.0 * geo.half ** 2
+    bound = r2 * area / h ** 2
+    if bound > _max_mesh_cells():
+        return bound, "at least"
+    return r2 * build_mesh.__wrapped__(geo, h, grading, 0, 1).size, ""
+
+
+def _check_mesh_size(geo: Any, h: float, grading: str) -> None:
+    """Refuse a radiosity mesh whose finest Richardson level's operators would not fit in the
+    machine's physical memory (:data:`OPERATOR_BYTES_PER_CELL2`; a raw MemoryError, or the
+    kernel's out-of-memory kill, otherwise).
+
+    Checked before anything is allocated: first a lower bound (every face axis of length
+    ``L`` gets at least ``L / h`` cells), then the exact count of the ``refine = 1`` mesh,
+    which the level ``refine = r`` multiplies by ``r²``.
+    """
+    cells, what = _finest_cells(geo, h, grading)
+    limit = _max_mesh_cells()
+    if cells > limit:
+        gib = OPERATOR_BYTES_PER_CELL2 * (cells / 8.0) ** 2 / 2 ** 30
+        mem = _physical_memory()
+        have = f"this machine has {mem / 2 ** 30:.3g} GiB" if mem else "the limit is 80000 cells"
+        raise ShapeError(f"mesh: {h!r} m gives {what}{' ' if what else ''}{cells:.0f} radiosity cells on the finest "
+                         f"Richardson level (refine {max(DEFAULT_LEVELS)}): the operators would need ~{gib:.3g} GiB "
+                         f"and {have}; use a larger mesh (default {DEFAULT_H} m)")
 
 
 @operation("lpf.force_block", 3, public_path="lp.lpf.force_block")

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import functools
 import numbers
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -190,10 +191,12 @@ class Geometry:
             raise TypeError(f"side must be a positive real number (m), got {self.side!r}")
         if not (np.isfinite(self.side) and self.side > 0):
             raise ValueError(f"side must be a finite number > 0 (m), got {self.side!r}")
-        try:
-            gaps = tuple(float(g) for g in self.gaps)
-        except (TypeError, ValueError):
-            raise TypeError(f"gaps must be 3 positive numbers (m), got {self.gaps!r}") from None
+        if isinstance(self.gaps, (str, bytes)) or not isinstance(self.gaps, Iterable):
+            raise TypeError(f"gaps must be 3 positive numbers (m), got {self.gaps!r}")
+        raw = tuple(self.gaps)
+        if any(isinstance(g, (bool, np.bool_)) or not isinstance(g, numbers.Real) for g in raw):
+            raise TypeError(f"gaps must be 3 positive real numbers (m), not bools or strings, got {self.gaps!r}")
+        gaps = tuple(float(g) for g in raw)
         if len(gaps) != 3:
             raise ValueError(f"gaps must have 3 entries (x, y, z), got {len(gaps)}")
         if not all(np.isfinite(g) and g > 0 for g in gaps):

@@ -72,6 +72,8 @@ def _spec(value: Mapping[str, Any] | None, default: Mapping[str, float], argumen
         if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v) \
                 or v < 0:
             raise ShapeError(f"{argument}[{key!r}]: expected a finite number >= 0, got {v!r}")
+        if key == "f_knee" and v == 0:
+            raise ShapeError(f"{argument}[{key!r}]: expected a frequency > 0 Hz, got {v!r}")
         out[key] = float(v)
     return out
 

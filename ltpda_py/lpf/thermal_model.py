@@ -34,7 +34,15 @@ def geometry_from(geometry: dict[str, Any] | None) -> Geometry:
         if unknown:
             raise ShapeError(f"geometry: unknown keys {unknown}; expected side, gaps, n")
         spec.update(geometry)
-    return Geometry(side=spec["side"], gaps=tuple(spec["gaps"]), n=spec["n"])
+    gaps = spec["gaps"]
+    if isinstance(gaps, (str, bytes, dict)) or not isinstance(gaps, (list, tuple, np.ndarray)) or len(gaps) != 3:
+        raise ShapeError(f"geometry['gaps']: expected 3 gaps in m (x, y, z), got {gaps!r}")
+    try:
+        return Geometry(side=spec["side"], gaps=tuple(gaps), n=spec["n"])
+    except (TypeError, ValueError) as exc:
+        msg = str(exc)
+        key = next((k for k in ("side", "gaps", "n") if msg.startswith(k)), None)
+        raise ShapeError(f"geometry[{key!r}]: {msg}" if key else f"geometry: {msg}") from None
 
 
 def _ops_value_error(exc: ValueError) -> ShapeError:

@@ -199,7 +199,7 @@ def build_mesh(
         and different ``refine`` subdivide the same graded map uniformly in its parameter,
         which is what makes Richardson extrapolation in ``1/refine`` clean.
     """
-    if not (isinstance(h, (int, float)) and np.isfinite(h) and h > 0):
+    if isinstance(h, (bool, np.bool_)) or not (isinstance(h, (int, float)) and np.isfinite(h) and h > 0):
         raise ValueError(f"h (radiosity mesh size, m) must be a finite number > 0, got {h!r}")
     if grading not in ("graded", "blended", "uniform", "cosine"):
         raise ValueError(f"grading must be 'graded', 'blended', 'uniform' or 'cosine', got {grading!r}")

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from ltpda_py.lpf.geometry import IN_PLANE_AXES
 
-from .parameters import ThermalParameters
+from .parameters import PACKAGED_N, ThermalParameters, _packaged_placements
 
 __all__ = ["ArrayLikeFloat", "ThermalNetwork", "build_network"]
 
@@ -269,6 +269,29 @@ def _check_closed_box(
             )
 
 
+def _check_packaged_placements(geometry: Any, params: ThermalParameters) -> None:
+    """Refuse the packaged heaters and sensors on a geometry whose facets they were not named for.
+
+    Their facet names (``"EH+X_00"``, …) denote the quarters of a wall only in the 2 × 2 split;
+    with another ``n`` the same names are other (smaller) facets elsewhere on the wall.
+    """
+    n = getattr(geometry, "n", PACKAGED_N)
+    if n == PACKAGED_N:
+        return
+    heaters, sensors = _packaged_placements()
+    for kind, items, packaged in (("heater", params.heaters, heaters), ("sensor", params.sensors, sensors)):
+        for item in items:
+            if item in packaged:
+                raise ValueError(
+                    f"geometry n={n}: the packaged {kind} {item.name!r} (facet {item.facet!r}, "
+                    f"data/eh1_thermal.json) is placed for the {PACKAGED_N} x {PACKAGED_N} facet split "
+                    f"(n={PACKAGED_N}); on this geometry that name denotes another part of the wall "
+                    f"(or no facet). Use n={PACKAGED_N}, "
+                    f"or pass heaters and sensors placed on this geometry's facets "
+                    f"(parameters={{'heaters': [...], 'sensors': [...]}}, thermal= for the families)"
+                )
+
+
 def build_network(
     geometry: Any,
     params: ThermalParameters | None = None,
@@ -325,6 +348,9 @@ def build_network(
     m = int(subdivisions)
     if inputs not in ("groups", "heaters"):
         raise ValueError(f"inputs must be 'groups' or 'heaters', got {inputs!r}")
+    if not isinstance(include_tm_outputs, bool | np.bool_):
+        raise ValueError(f"include_tm_outputs: expected True or False, got {include_tm_outputs!r}")
+    _check_packaged_placements(geometry, params)
 
     table = geometry.facets()
     names = tuple(str(n) for n in table.names)

@@ -9,6 +9,7 @@ choices behind the values are in :mod:`ltpda_py.lpf.thermal_network`.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -20,12 +21,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["STEFAN_BOLTZMANN", "HeaterSpec", "SensorSpec", "ThermalParameters"]
+__all__ = ["PACKAGED_N", "STEFAN_BOLTZMANN", "HeaterSpec", "SensorSpec", "ThermalParameters"]
 
 #: Stefan–Boltzmann constant, W m⁻² K⁻⁴ (CODATA 2018, exact).
 STEFAN_BOLTZMANN = 5.670374419e-8
 
 _DATA_FILE = "eh1_thermal.json"
+#: Facets per edge (``Geometry.n``) of the split the packaged heater and sensor facets are named for.
+PACKAGED_N = 2
 
 #: Scalar parameters: JSON key → (unit string, lower bound, lower bound inclusive, upper bound).
 _SCALARS: dict[str, tuple[str, float, bool, float]] = {
@@ -92,12 +95,18 @@ class SensorSpec:
             v = getattr(self, f)
             if not isinstance(v, str) or not v:
                 raise ValueError(f"sensor {f} must be a non-empty string, got {v!r}")
-        try:
-            pos = tuple(float(x) for x in self.position)
-        except (TypeError, ValueError):
+        if (
+            isinstance(self.position, str | bytes | Mapping)
+            or not isinstance(self.position, Sequence | np.ndarray)
+            or any(
+                isinstance(x, bool | np.bool_) or not isinstance(x, int | float | np.integer | np.floating)
+                for x in self.position
+            )
+        ):
             raise ValueError(
-                f"sensor {self.name!r} position must be two numbers, got {self.position!r}"
-            ) from None
+                f"sensor {self.name!r} position must be two real numbers in [0, 1], got {self.position!r}"
+            )
+        pos = tuple(float(x) for x in self.position)
         if len(pos) != 2 or not all(0.0 <= x <= 1.0 for x in pos):
             raise ValueError(
                 f"sensor {self.name!r} position must be two fractions in [0, 1], "
@@ -123,7 +132,7 @@ def _as_sensor(s: Any) -> SensorSpec:
         return SensorSpec(
             name=s.get("name", ""),
             facet=s.get("facet", ""),
-            position=tuple(s.get("position", (0.5, 0.5))),
+            position=s.get("position", (0.5, 0.5)),
         )
     raise ValueError(f"sensors must be SensorSpec or mappings, got {s!r}")
 
@@ -189,7 +198,7 @@ class ThermalParameters:
     def __post_init__(self) -> None:
         for name, (_, lo, lo_incl, hi) in _SCALARS.items():
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float | np.number):
+            if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
                 raise ValueError(f"{name} must be a real number, got {v!r}")
             v = float(v)
             if not math.isfinite(v):
@@ -309,3 +318,10 @@ class ThermalParameters:
     def tm_effective_emissivity(self) -> float:
         """Parallel-plate effective emissivity ``1 / (1/ε_EH + 1/ε_TM − 1)``."""
         return 1.0 / (1.0 / self.eh_emissivity + 1.0 / self.tm_emissivity - 1.0)
+
+
+@functools.lru_cache(maxsize=1)
+def _packaged_placements() -> tuple[tuple[HeaterSpec, ...], tuple[SensorSpec, ...]]:
+    """The heaters and sensors of the packaged data file (placed on the ``n = 2`` facets)."""
+    p = ThermalParameters.default()
+    return p.heaters, p.sensors

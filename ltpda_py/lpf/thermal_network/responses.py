@@ -10,8 +10,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import astropy.units as u
 import numpy as np
 from numpy.typing import NDArray
+
+from ltpda_py.core.errors import ShapeError, UnitError
 
 from .network import ArrayLikeFloat, ThermalNetwork, _symmetric_eig
 
@@ -53,6 +56,17 @@ class TransferFunctionSamples:
         return self.response[self.output_names.index(output), self.input_names.index(input)]
 
 
+def _names(argument: str, names: object) -> tuple[str, ...]:
+    """A tuple of port names; refuses one string (it would be split into characters) and repeats."""
+    if isinstance(names, str | bytes) or not isinstance(names, Sequence | np.ndarray):
+        raise ShapeError(f"{argument}: expected a list of names such as ['TS_+X_1'] or ['H1'], got {names!r}")
+    out = tuple(names)
+    dup = sorted({str(n) for n in out if out.count(n) > 1})
+    if dup:
+        raise ShapeError(f"{argument}: names given more than once: {dup}")
+    return out
+
+
 def sample_transfer_functions(
     network: ThermalNetwork,
     f: ArrayLikeFloat,
@@ -81,11 +95,16 @@ def sample_transfer_functions(
     TransferFunctionSamples
         Responses in K/W.
     """
+    if isinstance(f, u.Quantity):
+        try:
+            f = f.to_value(u.Hz)
+        except u.UnitConversionError:
+            raise UnitError(f"f: expected frequencies in Hz (or a unit convertible to Hz), got unit {f.unit}") from None
     fr = np.atleast_1d(np.asarray(f, dtype=float))
     if fr.ndim != 1 or fr.size == 0 or not np.all(np.isfinite(fr)) or np.any(fr < 0):
         raise ValueError("f must be a non-empty 1-D array of finite frequencies >= 0 Hz")
-    out_names = tuple(network.output_names if outputs is None else outputs)
-    in_names = tuple(network.input_names if inputs is None else inputs)
+    out_names = _names("outputs", network.output_names if outputs is None else outputs)
+    in_names = _names("inputs", network.input_names if inputs is None else inputs)
     rows = [network.output_index(o) for o in out_names]
     cols = [network.input_index(i) for i in in_names]
     lam, v = _symmetric_eig(network.capacitance, network.conductance)
