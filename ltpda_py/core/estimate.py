@@ -61,7 +61,8 @@ class ParameterEstimate(AnalysisObject):
         return float(self._values[i]), float(np.sqrt(self._cov[i, i]))
 
     def _summary(self) -> str:
-        return ", ".join(f"{n}={v:.4g}±{e:.2g}" for n, v, e in zip(self._names, self._values, self.errors))
+        return ", ".join(f"{n}={v:.4g}±{e:.2g} {unit_str(pu)}".rstrip()
+                         for n, v, e, pu in zip(self._names, self._values, self.errors, self._units))
 
     def _data_arrays(self) -> dict[str, np.ndarray]:
         return {"values": self._values, "cov": self._cov}

@@ -167,7 +167,12 @@ class TimeSeries(Series):
         return meta
 
     def _summary(self) -> str:
-        return f"n={len(self)} fs={self._fs:g} Hz t0={self._t0:g} s"
+        def exact(x: float) -> str:  # shortest round-trip decimal: different t0 look different
+            text = repr(float(x))
+            return text[:-2] if text.endswith(".0") else text
+
+        epoch = f" since {self._epoch}" if self._epoch is not None else ""
+        return f"n={len(self)} fs={exact(self._fs)} Hz t0={exact(self._t0)} s{epoch}"
 
     def to_xarray(self) -> Any:
         """An :class:`xarray.DataArray` with a ``t`` coordinate in s and CF attributes.

@@ -328,7 +328,12 @@ class StateSpaceModel(AnalysisObject):
 
     def _summary(self) -> str:
         kind = f"dt={self._dt:g} s" if self._dt is not None else "continuous"
-        return f"{self.n_states} states, {len(self._inputs)} in, {len(self._outputs)} out, {kind}"
+        def ports(names: tuple[str, ...], units: tuple[Any, ...], most: int = 4) -> str:
+            shown = [f"{n} [{unit_str(x)}]" if unit_str(x) else n for n, x in zip(names[:most], units)]
+            return ", ".join(shown + (["…"] if len(names) > most else []))
+
+        return (f"{self.n_states} states, {len(self._inputs)} in ({ports(self._inputs, self._input_units)}), "
+                f"{len(self._outputs)} out ({ports(self._outputs, self._output_units)}), {kind}")
 
     # --- storage ---------------------------------------------------------------------------
     def _data_arrays(self) -> dict[str, np.ndarray]:

@@ -46,6 +46,17 @@ def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
 
+def _exact(x: float) -> str:
+    """The shortest decimal that reads back as ``x`` (``10`` for 10.0): values that differ look different."""
+    text = repr(float(x))
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _with_unit(name: str, unit: Any) -> str:
+    text = unit_str(unit)
+    return f"{name} [{text}]" if text else name
+
+
 def _axis_rows(obj: Any) -> list[tuple[str, str]]:
     kind = type(obj).__name__
     rows: list[tuple[str, str]] = []
@@ -60,8 +71,8 @@ def _axis_rows(obj: Any) -> list[tuple[str, str]]:
         else:
             rows.append(("shape", str(value.shape)))
     elif kind == "TimeSeries":
-        rows += [("length", f"{len(obj)} samples"), ("fs", f"{_fmt(obj.fs)} Hz"),
-                 ("t0", f"{_fmt(obj.t0)} s"), ("duration", f"{_fmt(obj.nsecs)} s")]
+        rows += [("length", f"{len(obj)} samples"), ("fs", f"{_exact(obj.fs)} Hz"),
+                 ("t0", f"{_exact(obj.t0)} s"), ("duration", f"{_exact(obj.nsecs)} s")]
         if obj.epoch:
             rows.append(("epoch", obj.epoch))
     elif kind in ("FrequencySeries", "XYData"):
@@ -69,15 +80,19 @@ def _axis_rows(obj: Any) -> list[tuple[str, str]]:
         xu = "Hz" if kind == "FrequencySeries" else (unit_str(obj.xunits) or "1")
         rows.append(("length", f"{len(obj)} points"))
         if len(x):
-            rows.append(("range", f"{_fmt(float(x[0]))} … {_fmt(float(x[-1]))} {xu}"))
+            finite = x[np.isfinite(x)]
+            if finite.size:  # min … max (XYData x need not be sorted)
+                rows.append(("range", f"{_fmt(float(finite.min()))} … {_fmt(float(finite.max()))} {xu}"))
     elif kind == "Collection":
         rows.append(("members", ", ".join(obj.names) or "—"))
     elif kind == "ParameterEstimate":
-        rows += [(n, f"{_fmt(v)} ± {_fmt(e)}") for n, v, e in zip(obj.names, obj.values, obj.errors)]
+        rows += [(n, f"{_fmt(v)} ± {_fmt(e)} {unit_str(pu)}".rstrip())
+                 for n, v, e, pu in zip(obj.names, obj.values, obj.errors, obj.units)]
         if obj.reduced_chi2 is not None:
             rows.append(("χ²/dof", _fmt(obj.reduced_chi2)))
     elif kind == "StateSpaceModel":
-        rows += [("inputs", ", ".join(obj.inputs)), ("outputs", ", ".join(obj.outputs)),
+        rows += [("inputs", ", ".join(_with_unit(n, x) for n, x in zip(obj.inputs, obj.input_units))),
+                 ("outputs", ", ".join(_with_unit(n, x) for n, x in zip(obj.outputs, obj.output_units))),
                  ("states", str(len(obj.states))),
                  ("time", "continuous" if obj.dt is None else f"dt = {_fmt(obj.dt)} s")]
     dy = getattr(obj, "dy", None)
