@@ -399,3 +399,12 @@ def test_nested_lists_and_numpy_integers_are_checked_too():
     with pytest.raises(ShapeError, match="cannot be held exactly"):
         lp.Constant([[0.5, 1.0], [np.int64(2**60 + 1), 2.0]])
     assert lp.Constant([[0.5, 1.0], [np.int64(2**60), 2.0]]).value[1, 0] == 2.0**60
+
+
+def test_dsp_array_arguments_check_listed_integers_too():
+    """dsp's array arguments (``dsp._args.real_values``) go through the same list check."""
+    from ltpda_py.dsp._args import real_values
+
+    with pytest.raises(ShapeError, match="cannot be held exactly"):
+        real_values([2**60 + 1, 0.5], "t", "times in s")
+    assert real_values([2**60, 0.5], "t", "times in s")[0] == 2.0**60

@@ -19,7 +19,7 @@ from ..core.collection import Collection
 from ..core.errors import ShapeError, UnitError
 from ..core.series import TimeSeries
 from ..core.units import conversion_factor, parse_unit, unit_div, unit_pow, unit_str
-from ..dsp.fit import start_gap
+from ..dsp.fit import start_gap, start_text
 from ..dsp.noise import _model_arg
 from ..ssm.family import ModelFamily
 from ..ssm.model import StateSpaceModel
@@ -69,10 +69,6 @@ def _factor(ts: TimeSeries, unit: Any, argument: str, port: str) -> float:
                         f"model port expects [{unit_str(unit) or '1'}]") from None
 
 
-def _start(ts: TimeSeries) -> str:
-    return f"t0 = {ts.t0!r} s" + ("" if ts.epoch is None else f" after {ts.epoch}")
-
-
 def stack(series: Mapping[str, TimeSeries], ports: Sequence[str], units: Sequence[Any], argument: str,
           ref: TimeSeries) -> np.ndarray:
     """Rows of ``series`` in port order, converted to the port units, on ``ref``'s time axis."""
@@ -81,8 +77,8 @@ def stack(series: Mapping[str, TimeSeries], ports: Sequence[str], units: Sequenc
         ts = series[port]
         if (len(ts) != len(ref) or not math.isclose(ts.fs, ref.fs, rel_tol=1e-12)
                 or abs(start_gap(ts, ref)) > 1e-9 / ref.fs):  # absolute starts: epoch + t0
-            raise ShapeError(f"{argument}[{port!r}]: {len(ts)} samples at {ts.fs!r} Hz from {_start(ts)}; "
-                             f"expected {len(ref)} samples at {ref.fs!r} Hz from {_start(ref)} like the others")
+            raise ShapeError(f"{argument}[{port!r}]: {len(ts)} samples at {ts.fs!r} Hz from {start_text(ts)}; "
+                             f"expected {len(ref)} samples at {ref.fs!r} Hz from {start_text(ref)} like the others")
         out[i] = ts.y * _factor(ts, unit, argument, port)
     return out
 

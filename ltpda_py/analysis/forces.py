@@ -46,7 +46,7 @@ from ..core.normalize import name_arg
 from ..core.registry import operation
 from ..core.series import TimeSeries
 from ..core.units import conversion_factor, parse_unit
-from ..dsp.fit import start_gap
+from ..dsp.fit import start_gap, start_text
 from ..dsp.noise import _model_arg
 from ..ssm.family import family_of
 from ..ssm.model import StateSpaceModel
@@ -148,11 +148,9 @@ def _check_acceleration(acceleration: Any, ref: TimeSeries) -> None:
     gap = start_gap(acceleration, ref)
     if (len(acceleration) != len(ref) or not math.isclose(acceleration.fs, ref.fs, rel_tol=1e-12)
             or abs(gap) > 1e-9 / ref.fs):
-        def start(ts: TimeSeries) -> str:
-            return f"t0 = {ts.t0!r} s" + ("" if ts.epoch is None else f" after {ts.epoch}")
-
         raise ShapeError(f"acceleration: {len(acceleration)} samples at {acceleration.fs!r} Hz from "
-                         f"{start(acceleration)}; the heaters have {len(ref)} at {ref.fs!r} Hz from {start(ref)}"
+                         f"{start_text(acceleration)}; the heaters have {len(ref)} at {ref.fs!r} Hz from "
+                         f"{start_text(ref)}"
                          + (f" ({gap:g} s apart: not simultaneous)" if gap else ""))
 
 

@@ -20,6 +20,13 @@ from .units import parse_unit, unit_str
 __all__ = ["Series", "TimeSeries", "FrequencySeries", "XYData"]
 
 
+def exact_decimal(x: float) -> str:
+    """The shortest decimal that reads back as ``x`` (``10`` for 10.0): values that differ look
+    different (reprs and HTML of the objects)."""
+    text = repr(float(x))
+    return text[:-2] if text.endswith(".0") else text
+
+
 class Series(AnalysisObject):
     """Common base of 1-D series: data ``y`` with ``units`` and optional uncertainty ``dy``."""
 
@@ -167,12 +174,8 @@ class TimeSeries(Series):
         return meta
 
     def _summary(self) -> str:
-        def exact(x: float) -> str:  # shortest round-trip decimal: different t0 look different
-            text = repr(float(x))
-            return text[:-2] if text.endswith(".0") else text
-
         epoch = f" since {self._epoch}" if self._epoch is not None else ""
-        return f"n={len(self)} fs={exact(self._fs)} Hz t0={exact(self._t0)} s{epoch}"
+        return f"n={len(self)} fs={exact_decimal(self._fs)} Hz t0={exact_decimal(self._t0)} s{epoch}"
 
     def to_xarray(self) -> Any:
         """An :class:`xarray.DataArray` with a ``t`` coordinate in s and CF attributes.

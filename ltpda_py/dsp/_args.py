@@ -20,7 +20,7 @@ import astropy.units as u
 import numpy as np
 
 from ..core.errors import ShapeError, UnitError
-from ..core.exact import to_float64
+from ..core.exact import check_listed_integers, to_float64
 from ..core.units import conversion_factor, refuse_function_unit, unit_str
 
 __all__ = ["in_unit", "hz_arg", "real_values", "refuse_quantity"]
@@ -92,4 +92,5 @@ def real_values(value: Any, argument: str, expected: str, *, quantity_array: boo
     if arr.dtype.kind not in "iuf":
         what = "complex numbers" if arr.dtype.kind == "c" else f"dtype {arr.dtype}"
         raise ShapeError(f"{argument}: expected {expected} as real numbers, got {what}: {reprlib.repr(value)}")
+    check_listed_integers(value, arr, argument)  # [2**60 + 1, 0.5]: numpy made it float64 already
     return to_float64(arr, argument)

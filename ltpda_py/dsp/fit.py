@@ -136,8 +136,9 @@ def start_gap(a: TimeSeries, b: TimeSeries) -> float:
     return gap
 
 
-def _start_text(ts: TimeSeries) -> str:
-    return f"t0={ts.t0} s" + ("" if ts.epoch is None else f" after {ts.epoch}")
+def start_text(ts: TimeSeries) -> str:
+    """The start of ``ts`` for messages: ``t0 = 1.5 s`` or ``t0 = 1.5 s after <epoch>``."""
+    return f"t0 = {ts.t0!r} s" + ("" if ts.epoch is None else f" after {ts.epoch}")
 
 
 def _same_axis(ref: Series, other: Any, argument: str) -> None:
@@ -147,8 +148,8 @@ def _same_axis(ref: Series, other: Any, argument: str) -> None:
         raise ShapeError(f"{argument}: {other.name!r} has {len(other)} samples, y {ref.name!r} has {len(ref)}")
     if isinstance(ref, TimeSeries):
         if other.fs != ref.fs or abs(start_gap(other, ref)) * ref.fs > 1e-6:
-            raise ShapeError(f"{argument}: {other.name!r} (fs={other.fs} Hz, {_start_text(other)}) is not on the "
-                             f"time grid of y {ref.name!r} (fs={ref.fs} Hz, {_start_text(ref)}): the samples are not "
+            raise ShapeError(f"{argument}: {other.name!r} (fs={other.fs} Hz, {start_text(other)}) is not on the "
+                             f"time grid of y {ref.name!r} (fs={ref.fs} Hz, {start_text(ref)}): the samples are not "
                              "simultaneous")
     else:
         x0, _, _ = _axis(ref, "y")

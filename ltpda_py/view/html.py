@@ -18,6 +18,7 @@ from ..core.collection import Collection
 from ..core.histdiff import HistoryDiff
 from ..core.history import History
 from ..core.methods import attach
+from ..core.series import exact_decimal
 from ..core.units import unit_str
 
 __all__ = ["facts", "object_html", "history_html", "diff_html"]
@@ -46,12 +47,6 @@ def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
 
-def _exact(x: float) -> str:
-    """The shortest decimal that reads back as ``x`` (``10`` for 10.0): values that differ look different."""
-    text = repr(float(x))
-    return text[:-2] if text.endswith(".0") else text
-
-
 def _with_unit(name: str, unit: Any) -> str:
     text = unit_str(unit)
     return f"{name} [{text}]" if text else name
@@ -71,8 +66,8 @@ def _axis_rows(obj: Any) -> list[tuple[str, str]]:
         else:
             rows.append(("shape", str(value.shape)))
     elif kind == "TimeSeries":
-        rows += [("length", f"{len(obj)} samples"), ("fs", f"{_exact(obj.fs)} Hz"),
-                 ("t0", f"{_exact(obj.t0)} s"), ("duration", f"{_exact(obj.nsecs)} s")]
+        rows += [("length", f"{len(obj)} samples"), ("fs", f"{exact_decimal(obj.fs)} Hz"),
+                 ("t0", f"{exact_decimal(obj.t0)} s"), ("duration", f"{exact_decimal(obj.nsecs)} s")]
         if obj.epoch:
             rows.append(("epoch", obj.epoch))
     elif kind in ("FrequencySeries", "XYData"):
