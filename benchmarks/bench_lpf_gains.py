@@ -22,10 +22,10 @@ Prints, for the default 48-facet geometry, with a cold operator cache each time:
    0.1.x (shadow split quadrature and block folding in numpy, the compiled split and fold
    kernels switched off), timed alternately with the default (2 rounds each); the gains must
    agree bit for bit (correctness assertion) and the ratio of the best times is printed.
-   Also in the same rounds: the scheme of ``lpf.force_block`` version 2 (``"graded"`` mesh,
-   the shadow quadrature with the edge crossings), the default until session 8; its gains
-   must be those of ``gain_matrix(version=2)`` bit for bit and differ from the default's by
-   less than 2e-4 of the largest entry (its own error, docs/performance.md).
+   Also in the same rounds: the scheme of ``lpf.force_block`` version 3 (every level
+   assembled, ``economy=False``), the default until session 14; its gains must be those of
+   ``gain_matrix(version=3)`` bit for bit and differ from the default's by less than 1e-5 of
+   the largest entry (docs/performance.md, session 14).
 2. **Reference** (``--no-reference`` skips it; a few minutes): the same extrapolation from
    M = 4, 5, 6 (meshes up to 2.25× finer per axis). The convergence of the default is
    ``max|G − G_ref| / max|G_ref|`` over the force rows and over the torque rows, and the
@@ -73,10 +73,11 @@ def _cold(fn, *a, **k):
     return out, time.perf_counter() - t
 
 
-def _default_gains(g, compiled: bool = True, scheme: tuple[str, bool] | None = None):
+def _default_gains(g, compiled: bool = True, scheme: tuple[str, bool, bool] | None = None):
     """Both effects' default gains, cold operator cache; ``compiled=False``: the 0.1.x array
-    code (numpy split quadrature and folding); ``scheme``: ``(grading, edge_crossings)``
-    instead of the defaults.  Returns ``(rp, rm), wall, cpu``."""
+    code (numpy split quadrature and folding); ``scheme``: ``(grading, edge_crossings,
+    economy)`` (:data:`ltpda_py.lpf.forces.SCHEMES`) instead of the defaults.  Returns
+    ``(rp, rm), wall, cpu``."""
     from ltpda_py.lpf.exchange import operators
     from ltpda_py.lpf.viewfactors import grid_obstruction
 
@@ -84,7 +85,7 @@ def _default_gains(g, compiled: bool = True, scheme: tuple[str, bool] | None = N
     grid_obstruction._USE_SPLIT_KERNEL = operators._USE_FOLD_KERNEL = compiled
     try:
         c = time.process_time()
-        kw = {} if scheme is None else {"grading": scheme[0], "edge_crossings": scheme[1]}
+        kw = {} if scheme is None else {"grading": scheme[0], "edge_crossings": scheme[1], "economy": scheme[2]}
         out, wall = _cold(lambda: (exchange.radiation_pressure_gains(g, **kw), exchange.radiometer_gains(g, **kw)))
         return out, wall, time.process_time() - c
     finally:
@@ -168,11 +169,11 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     if not args.no_peer:
         from ltpda_py.lpf.forces import SCHEMES, gain_matrix
 
-        walls, cpus = {True: [t_def], False: [], "v2": []}, {True: [c_def], False: [], "v2": []}
-        v2 = None
-        for mode in (False, "v2", True, False, "v2", True, True):
-            if mode == "v2":
-                v2, t, c = _default_gains(g, True, SCHEMES[2])
+        walls, cpus = {True: [t_def], False: [], "v3": []}, {True: [c_def], False: [], "v3": []}
+        v3 = None
+        for mode in (False, "v3", True, False, "v3", True, True):
+            if mode == "v3":
+                v3, t, c = _default_gains(g, True, SCHEMES[3])
             else:
                 (p_rp, p_rm), t, c = _default_gains(g, mode)
                 assert np.array_equal(p_rp, rp) and np.array_equal(p_rm, rm), \
@@ -185,21 +186,21 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         t_peer, c_peer = min(walls[False]), min(cpus[False])
         print(f"0.1.x array code (peer, same run): {t_peer:.1f} s wall, {c_peer:.1f} s CPU; the "
               f"same gains bit for bit")
-        assert np.array_equal(v2[0], gain_matrix("radiation_pressure", version=2)), "not version 2's gains"
-        assert np.array_equal(v2[1], gain_matrix("radiometer", version=2)), "not version 2's gains"
-        d_v2 = max(float(np.abs(a - b).max() / np.abs(a).max()) for a, b in zip(v2, (rp, rm), strict=True))
-        assert d_v2 < 2e-4, d_v2
-        print(f"scheme of lpf.force_block version 2 (graded, edge crossings; same run): "
-              f"{min(walls['v2']):.1f} s wall, {min(cpus['v2']):.1f} s CPU; its gains differ from the "
-              f"default's by {d_v2:.1e} of the largest entry")
+        assert np.array_equal(v3[0], gain_matrix("radiation_pressure", version=3)), "not version 3's gains"
+        assert np.array_equal(v3[1], gain_matrix("radiometer", version=3)), "not version 3's gains"
+        d_v3 = max(float(np.abs(a - b).max() / np.abs(a).max()) for a, b in zip(v3, (rp, rm), strict=True))
+        assert d_v3 < 1e-5, d_v3
+        print(f"scheme of lpf.force_block version 3 (every level assembled; same run): runs "
+              f"{', '.join(f'{t:.2f}' for t in walls['v3'])} s wall, best {min(cpus['v3']):.1f} s CPU; its "
+              f"gains differ from the default's by {d_v3:.1e} of the largest entry")
         out["peer_seconds"] = t_peer
-        out["v2_seconds"] = min(walls["v2"])
+        out["v3_seconds"] = min(walls["v3"])
     print(f"default, both effects: {t_def:.1f} s wall, {c_def:.1f} s CPU (levels M = "
           f"{exchange.DEFAULT_LEVELS} of h = {exchange.DEFAULT_H * 1e3:.0f} mm: {sizes} sub-patches; "
           f"load {os.getloadavg()[0]:.1f})   target <= 2 s warm: {t_def / 2.0:.1f}x the target")
     if not args.no_peer:
         print(f"  speed-up vs the array code: {t_peer / t_def:.2f}x wall, {c_peer / c_def:.2f}x CPU; "
-              f"vs version 2's scheme {out['v2_seconds'] / t_def:.2f}x wall")
+              f"vs version 3's scheme {out['v3_seconds'] / t_def:.2f}x wall")
     out["default_seconds"] = t_def
 
     if not args.no_reference:

@@ -21,11 +21,12 @@ from . import thermal_model as thermal
 from .forces import force_block, gain_matrix
 from .geometry import Geometry, SurfaceOptics
 from .requirement import requirement_asd, snr
-from .telemetry import acceleration_noise_psd, sensor_noise_psd, telemetry, telemetry_v1
+from .telemetry import acceleration_noise_psd, sensor_noise_psd, telemetry, telemetry_v1, telemetry_v2
 from .thermal_model import heater_inputs, thermal_model, thermal_transfer_functions
 
 __all__ = [
-    "Geometry", "SurfaceOptics", "families", "telemetry", "telemetry_v1", "sensor_noise_psd", "acceleration_noise_psd",
+    "Geometry", "SurfaceOptics", "families", "telemetry", "telemetry_v1", "telemetry_v2", "sensor_noise_psd",
+    "acceleration_noise_psd",
     "force_block", "forces", "gain_matrix", "heater_inputs", "requirement",
     "requirement_asd", "snr", "thermal", "thermal_model", "thermal_transfer_functions",
 ]

@@ -26,8 +26,9 @@ parameters, so that a fit can rebuild them at any parameter vector and replay.
     :mod:`.forces`, with inputs ``T_<facet>`` and outputs ``F_x ... tau_z``: per-effect scale
     factors of the radiation-pressure and radiometer gain matrices (both 1 nominally). The
     family is linear in its parameters (see :func:`ltpda_py.analysis.forces.force_coefficients`).
-    Version 2 uses the gains of ``lpf.force_block`` version 3, version 1
-    (:func:`force_effects_v1`, kept for replay) those of version 2 (:data:`.forces.SCHEMES`).
+    Version 3 uses the gains of ``lpf.force_block`` version 4; version 2
+    (:func:`force_effects_v2`) those of version 3 and version 1 (:func:`force_effects_v1`)
+    those of version 2, both kept for replay (:data:`.forces.SCHEMES`).
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ from .forces import AXES, gain_matrix
 from .thermal_model import geometry_from
 from .thermal_network import ThermalParameters, build_network
 
-__all__ = ["eh_thermal", "force_effects", "force_effects_v1", "THERMAL_PARAMETERS", "FORCE_PARAMETERS"]
+__all__ = ["eh_thermal", "force_effects", "force_effects_v1", "force_effects_v2", "THERMAL_PARAMETERS",
+           "FORCE_PARAMETERS"]
 
 THERMAL_PARAMETERS = (
     FamilyParameter("heat_capacity_scale", 1.0, "", 1e-3, 1e3, "scale of every EH node heat capacity"),
@@ -116,7 +118,7 @@ def eh_thermal(
                                 "efficiency), T relative to T0")
 
 
-@model_family("lpf.families.force_effects", 2, FORCE_PARAMETERS, public_path="lp.lpf.families.force_effects")
+@model_family("lpf.families.force_effects", 3, FORCE_PARAMETERS, public_path="lp.lpf.families.force_effects")
 def force_effects(
     parameters: dict[str, float] | None = None,
     geometry: dict[str, Any] | None = None,
@@ -144,6 +146,20 @@ def force_effects(
     StateSpaceModel
         No states; inputs ``T_<facet>`` (K); outputs ``F_x ... tau_z`` (N, N m).
     """
+    return _force_effects(parameters, geometry, optics, mesh, variant, name, 4)
+
+
+@model_family("lpf.families.force_effects", 2, FORCE_PARAMETERS, public_path="lp.lpf.families.force_effects_v2")
+def force_effects_v2(
+    parameters: dict[str, float] | None = None,
+    geometry: dict[str, Any] | None = None,
+    optics: dict[str, Any] | None = None,
+    mesh: float = DEFAULT_H,
+    variant: str = "accommodation",
+    name: str = "forces_scaled",
+) -> StateSpaceModel:
+    """Version 2 of :func:`force_effects`: the gains of ``lpf.force_block`` version 3. Kept so
+    that files holding version 2 replay bit-exactly; use :func:`force_effects`."""
     return _force_effects(parameters, geometry, optics, mesh, variant, name, 3)
 
 

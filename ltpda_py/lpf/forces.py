@@ -11,7 +11,14 @@ The gain matrices are also available as plain arrays (:func:`gain_matrix`, or ``
 Versions of ``lpf.force_block`` (the older ones are kept, so that files holding them replay
 bit-exactly):
 
-* 3 (:func:`force_block`): the gains of the ``"blended"`` radiosity-mesh grading and the shadow
+* 4 (:func:`force_block`): version 3's mesh and quadrature with the economy assembly
+  (``economy=True`` of :mod:`.exchange`, the default since session 14): the M = 2 level
+  restricted exactly from the M = 4 operators instead of assembled, 4 instead of 8 Gauss points
+  per axis for the TM momentum, and the shadow between opposite walls computed for one pair of
+  each reciprocal couple. About 12 % less CPU time; the gains differ from version 3's by up to
+  1.0e-6 of the largest entry on the default mesh (docs/performance.md, session 14), far inside
+  its error.
+* 3 (:func:`force_block_v3`): the gains of the ``"blended"`` radiosity-mesh grading and the shadow
   quadrature without the edge-crossing split points (:func:`~ltpda_py.lpf.exchange.exchange_operators`),
   the defaults of :mod:`.exchange` since session 8: worst torque entry 0.79-0.84e-4 of the
   largest torque (radiation pressure; radiometer 3.9-4.6e-5) instead of 1.1-1.3e-4 against the
@@ -43,8 +50,8 @@ from .exchange.solve import caller_blas_solve, solve_threads
 from .geometry import SurfaceOptics
 from .thermal_model import geometry_from
 
-__all__ = ["force_block", "force_block_v1", "force_block_v2", "gain_matrix", "EFFECTS", "AXES", "DEFAULT_OPTICS",
-           "SCHEMES"]
+__all__ = ["force_block", "force_block_v1", "force_block_v2", "force_block_v3", "gain_matrix", "EFFECTS", "AXES",
+           "DEFAULT_OPTICS", "SCHEMES"]
 
 AXES = ("F_x", "F_y", "F_z", "tau_x", "tau_y", "tau_z")
 EFFECTS = {"radiation_pressure": "_RP", "radiometer": "_RM", "total": ""}
@@ -81,10 +88,12 @@ def _max_mesh_cells() -> float:
     return 80_000.0 if not mem else 8.0 * math.sqrt(mem / OPERATOR_BYTES_PER_CELL2)
 
 #: The gain scheme of each ``lpf.force_block`` version: (radiosity-mesh grading, edge crossings
-#: in the shadow quadrature), see :func:`~ltpda_py.lpf.exchange.radiation_pressure_gains`.
-SCHEMES: dict[int, tuple[str, bool]] = {1: ("graded", True), 2: ("graded", True), 3: ("blended", False)}
+#: in the shadow quadrature, economy assembly), see
+#: :func:`~ltpda_py.lpf.exchange.radiation_pressure_gains`.
+SCHEMES: dict[int, tuple[str, bool, bool]] = {1: ("graded", True, False), 2: ("graded", True, False),
+                                              3: ("blended", False, False), 4: ("blended", False, True)}
 #: The current version of ``lpf.force_block`` (the scheme of :func:`force_block` and :func:`gain_matrix`).
-VERSION: int = 3
+VERSION: int = 4
 
 
 def _optics(optics: dict[str, Any] | None) -> dict[str, float]:
@@ -102,20 +111,20 @@ def _optics(optics: dict[str, Any] | None) -> dict[str, float]:
 
 @lru_cache(maxsize=32)
 def _gains_cached(effect: str, geometry_key: tuple, optics_key: tuple, mesh: float, variant: str,
-                  threads: int | None = 1, scheme: tuple[str, bool] = SCHEMES[VERSION]) -> np.ndarray:
+                  threads: int | None = 1, scheme: tuple[str, bool, bool] = SCHEMES[VERSION]) -> np.ndarray:
     """The gains; ``threads`` is :func:`solve_threads` of the call (a key only: the solve reads it)."""
     geometry = geometry_from({"side": geometry_key[0], "gaps": list(geometry_key[1]), "n": geometry_key[2]})
     o = dict(optics_key)
-    grading, crossings = scheme
+    grading, crossings, economy = scheme
     try:
         if effect == "radiation_pressure":
             g = radiation_pressure_gains(geometry, SurfaceOptics(o["eps_tm"], o["rho_tm"]),
                                          SurfaceOptics(o["eps_eh"], o["rho_eh"]), T0=o["T0"], mesh=mesh,
-                                         grading=grading, edge_crossings=crossings)
+                                         grading=grading, edge_crossings=crossings, economy=economy)
         elif effect == "radiometer":
             g = radiometer_gains(geometry, p=o["p"], T0=o["T0"], rho_tm=o["rm_rho_tm"], rho_eh=o["rm_rho_eh"],
                                  variant=variant, mesh=mesh, eps_tm=o["rm_eps_tm"], eps_eh=o["rm_eps_eh"],
-                                 grading=grading, edge_crossings=crossings)
+                                 grading=grading, edge_crossings=crossings, economy=economy)
         else:
             g = (_gains_cached("radiation_pressure", geometry_key, optics_key, mesh, variant, threads, scheme)
                  + _gains_cached("radiometer", geometry_key, optics_key, mesh, variant, threads, scheme))
@@ -209,7 +218,7 @@ def _check_mesh_size(geo: Any, h: float, grading: str) -> None:
                          f"and {have}; use a larger mesh (default {DEFAULT_H} m)")
 
 
-@operation("lpf.force_block", 3, public_path="lp.lpf.force_block")
+@operation("lpf.force_block", 4, public_path="lp.lpf.force_block")
 def force_block(
     effect: str = "total",
     geometry: dict[str, Any] | None = None,
@@ -238,7 +247,29 @@ def force_block(
     -------
     StateSpaceModel
         No states; inputs ``T_<facet>`` (K); outputs ``F_x<sfx> ... tau_z<sfx>`` (N, N m).
+
+    Notes
+    -----
+    Version 4: the gains of the ``"blended"`` mesh with the economy assembly (:data:`SCHEMES`;
+    docs/performance.md, session 14); they differ from version 3's by <= 1.0e-6 of the
+    largest entry. Versions 1-3 are kept for replay (:func:`force_block_v3` ...).
     """
+    return _force_block(effect, geometry, optics, mesh, variant, name, 4)
+
+
+@operation("lpf.force_block", 3, public_path="lp.lpf.forces.force_block_v3")
+def force_block_v3(
+    effect: str = "total",
+    geometry: dict[str, Any] | None = None,
+    optics: dict[str, Any] | None = None,
+    mesh: float = DEFAULT_H,
+    variant: str = "accommodation",
+    name: str | None = None,
+) -> StateSpaceModel:
+    """Version 3 of :func:`force_block`: the gains of the ``"blended"`` mesh without edge
+    crossings, every Richardson level assembled with 8-point TM momentum and both estimates of
+    each reciprocal couple averaged (:data:`SCHEMES`). Kept so that files holding version 3
+    replay bit-exactly; use :func:`force_block`."""
     return _force_block(effect, geometry, optics, mesh, variant, name, 3)
 
 

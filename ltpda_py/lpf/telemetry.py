@@ -46,9 +46,16 @@ from ..dsp import _noise
 from ..dsp.noise import psd_model
 from ..ssm.ops import discretize, simulate
 from .exchange import DEFAULT_H
-from .families import FORCE_PARAMETERS, THERMAL_PARAMETERS, eh_thermal, force_effects, force_effects_v1
+from .families import (
+    FORCE_PARAMETERS,
+    THERMAL_PARAMETERS,
+    eh_thermal,
+    force_effects,
+    force_effects_v1,
+    force_effects_v2,
+)
 
-__all__ = ["telemetry", "telemetry_v1", "sensor_noise_psd", "acceleration_noise_psd", "TRUTH_NAMES",
+__all__ = ["telemetry", "telemetry_v1", "telemetry_v2", "sensor_noise_psd", "acceleration_noise_psd", "TRUTH_NAMES",
            "DEFAULT_SENSOR_NOISE", "DEFAULT_ACCELERATION_NOISE"]
 
 #: Every parameter a study may inject: the thermal family's and the force family's.
@@ -119,7 +126,7 @@ def _heater_series(heaters: Any) -> dict[str, TimeSeries]:
     return pairs
 
 
-@operation("lpf.telemetry", 2, public_path="lp.lpf.telemetry", multi_output=True, normalize={"seed": seed_arg})
+@operation("lpf.telemetry", 3, public_path="lp.lpf.telemetry", multi_output=True, normalize={"seed": seed_arg})
 def telemetry(
     heaters: Any,
     truth: dict[str, float] | None = None,
@@ -171,11 +178,35 @@ def telemetry(
 
     Notes
     -----
-    Version 2 builds the force family's version 2 (the gains of ``lpf.force_block`` version 3);
-    version 1 (:func:`telemetry_v1`, kept for replay) its version 1.
+    Version 3 builds the force family's version 3 (the gains of ``lpf.force_block`` version 4);
+    version 2 (:func:`telemetry_v2`) its version 2 and version 1 (:func:`telemetry_v1`) its
+    version 1, both kept for replay.
     """
     return _telemetry(heaters, truth, seed, sensor_noise, acceleration_noise, geometry, thermal, optics, mesh,
                       variant, tm_mass, axis, pad, force_effects)
+
+
+@operation("lpf.telemetry", 2, public_path="lp.lpf.telemetry_v2", multi_output=True, normalize={"seed": seed_arg})
+def telemetry_v2(
+    heaters: Any,
+    truth: dict[str, float] | None = None,
+    seed: int | None = None,
+    sensor_noise: dict[str, float] | None = None,
+    acceleration_noise: dict[str, float] | None = None,
+    geometry: dict[str, Any] | None = None,
+    thermal: dict[str, Any] | None = None,
+    optics: dict[str, Any] | None = None,
+    mesh: float = DEFAULT_H,
+    variant: str = "accommodation",
+    tm_mass: float = 1.96,
+    axis: str = "x",
+    pad: int = 2,
+) -> Collection:
+    """Version 2 of :func:`telemetry`: the acceleration from the force family's version 2 (the
+    gains of ``lpf.force_block`` version 3). Kept so that files holding version 2 replay
+    bit-exactly; use :func:`telemetry`."""
+    return _telemetry(heaters, truth, seed, sensor_noise, acceleration_noise, geometry, thermal, optics, mesh,
+                      variant, tm_mass, axis, pad, force_effects_v2)
 
 
 @operation("lpf.telemetry", 1, public_path="lp.lpf.telemetry_v1", multi_output=True, normalize={"seed": seed_arg})

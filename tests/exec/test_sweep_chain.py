@@ -14,7 +14,7 @@ from threadpoolctl import threadpool_limits
 import ltpda_py as lp
 from ltpda_py.exec import ResultCache, member_settings, sweep
 from ltpda_py.lpf.exchange.solve import caller_blas_solve
-from ltpda_py.lpf.forces import force_block, force_block_v1, force_block_v2, gain_matrix
+from ltpda_py.lpf.forces import force_block, force_block_v1, force_block_v2, force_block_v3, gain_matrix
 
 EH1 = Path(__file__).resolve().parents[2] / "pipelines" / "eh1_heater_experiment.py"
 SMALL = {"mesh": 0.046, "total": 2000.0, "duration": 1000.0, "period": 500.0}  # seconds per member
@@ -90,12 +90,15 @@ def test_force_gains_do_not_depend_on_the_blas_thread_count():
         # v1 differs from v2 at most in the last bits (it ran the same solve on `threads` threads)
         np.testing.assert_allclose(v1, out[threads], rtol=0, atol=1e-14 * np.abs(out[threads]).max())
     assert out[1].tobytes() == out[2].tobytes() == out[3].tobytes()
-    b3, b2, b1 = (force_block("total", mesh=0.046), force_block_v2("total", mesh=0.046),
-                  force_block_v1("total", mesh=0.046))
-    assert (b3.history.node.version, b2.history.node.version, b1.history.node.version) == (3, 2, 1)
-    assert len({b3.history.node.id, b2.history.node.id, b1.history.node.id}) == 3
-    for b in (b1, b2, b3):
+    b4, b3, b2, b1 = (force_block("total", mesh=0.046), force_block_v3("total", mesh=0.046),
+                      force_block_v2("total", mesh=0.046), force_block_v1("total", mesh=0.046))
+    assert [b.history.node.version for b in (b4, b3, b2, b1)] == [4, 3, 2, 1]
+    assert len({b.history.node.id for b in (b4, b3, b2, b1)}) == 4
+    for b in (b1, b2, b3, b4):
         assert lp.replay(b).D.tobytes() == b.D.tobytes()
-    # version 2 is the old scheme; version 3 the new one (a different quadrature and mesh)
+    # version 2 is the old scheme; version 3 the blended mesh without edge crossings; version 4
+    # its economy assembly (a few 1e-6 apart on this coarse mesh)
     assert b2.D.tobytes() == gain_matrix("total", mesh=0.046, version=2).tobytes()
-    assert b3.D.tobytes() == gain_matrix("total", mesh=0.046).tobytes() != b2.D.tobytes()
+    assert b3.D.tobytes() == gain_matrix("total", mesh=0.046, version=3).tobytes() != b2.D.tobytes()
+    assert b4.D.tobytes() == gain_matrix("total", mesh=0.046).tobytes() != b3.D.tobytes()
+    assert np.abs(b4.D - b3.D).max() < 2e-5 * np.abs(b3.D).max()

@@ -567,13 +567,14 @@ def test_spd_solve_matches_scipy_and_rejects_indefinite():
         ex._spd_solve(-s, b)
 
 
-@pytest.mark.parametrize("crossings", [True, False])
-def test_compiled_split_and_fold_equal_the_array_code(crossings, monkeypatch):
+@pytest.mark.parametrize("crossings, once", [(True, False), (False, False), (False, True)])
+def test_compiled_split_and_fold_equal_the_array_code(crossings, once, monkeypatch):
     """The compiled shadow split quadrature (``_split_kernel``) and block folding
     (``_fold_kernel``) compute what the numpy array code they replace computes, bit for bit:
     operators and gains of a mesh with every face-pair type (parallel and perpendicular EH
     walls, EH–TM), each path switched alone; with and without the edge-crossing split points
-    (the quadratures of force_block versions 2 and 3)."""
+    (the quadratures of force_block versions 2 and 3), and with the opposite walls' shadow
+    computed once per reciprocal couple (version 4)."""
     from ltpda_py.lpf import _vf_kernel
     from ltpda_py.lpf.exchange import operators
     from ltpda_py.lpf.viewfactors import grid_obstruction
@@ -585,7 +586,7 @@ def test_compiled_split_and_fold_equal_the_array_code(crossings, monkeypatch):
     for split, fold in ((False, False), (True, False), (False, True), (True, True)):
         monkeypatch.setattr(grid_obstruction, "_USE_SPLIT_KERNEL", split)
         monkeypatch.setattr(operators, "_USE_FOLD_KERNEL", fold)
-        ops = ex._symmetric_operators(mesh, 3, 2, 8, crossings)
+        ops = ex._symmetric_operators(mesh, 3, 2, 8, crossings, once)
         out[split, fold] = (ops, ex.exchange_gains(ops, *ex._rp_params()))
     ref_ops, ref_g = out[False, False]
     for key, (ops, g) in out.items():
@@ -595,10 +596,11 @@ def test_compiled_split_and_fold_equal_the_array_code(crossings, monkeypatch):
                     np.testing.assert_array_equal(ops.blocks[chi][name], arr, err_msg=f"{key} {chi} {name}")
         np.testing.assert_array_equal(g, ref_g, err_msg=str(key))
     # the shadow did something: the unobstructed rows would not close (by ~0.1); on this
-    # coarse mesh the rows close to 0.9e-4 with the edge crossings, 1.1e-4 without
-    assert ref_ops.raw_closure_error < 2e-4
+    # coarse mesh the rows close to 0.9e-4 with the edge crossings, 1.1e-4 without, 2.1e-4 with
+    # one estimate per opposite-wall couple (the average of two cancels part of the error)
+    assert ref_ops.raw_closure_error < (3e-4 if once else 2e-4)
     # the two quadratures differ, by little (docs/performance.md, session 8)
-    other = ex.exchange_gains(ex._symmetric_operators(mesh, 3, 2, 8, not crossings), *ex._rp_params())
+    other = ex.exchange_gains(ex._symmetric_operators(mesh, 3, 2, 8, not crossings, once), *ex._rp_params())
     d = np.abs(other - ref_g).max() / np.abs(ref_g).max()
     assert 0 < d < 1e-5
 

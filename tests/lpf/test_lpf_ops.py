@@ -99,7 +99,7 @@ def test_gain_scheme_bad_inputs():
     from ltpda_py.lpf import exchange
     from ltpda_py.lpf.forces import gain_matrix
 
-    for bad in (0, 4, "3", None, True):
+    for bad in (0, 5, "3", None, True):
         with pytest.raises(lp.ShapeError, match="version: expected one of"):
             gain_matrix("radiometer", mesh=COARSE, version=bad)
     mesh = exchange.build_mesh(lp.lpf.Geometry(), 0.046)

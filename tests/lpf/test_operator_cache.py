@@ -17,7 +17,7 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from ltpda_py.lpf import exchange as ex
-from ltpda_py.lpf.exchange import build_mesh, exchange_operators, radiation_pressure_gains
+from ltpda_py.lpf.exchange import build_mesh, exchange_operators, nested, radiation_pressure_gains
 from ltpda_py.lpf.exchange import operator_cache as oc
 from ltpda_py.lpf.geometry import Geometry
 
@@ -80,11 +80,16 @@ def test_gains_are_the_same_bits_with_the_store_off_cold_and_warm(store, monkeyp
     assert not store.exists()  # switched off: nothing written
     monkeypatch.setenv(oc.ENV_DIR, str(store))
     out = []
-    for _ in range(2):  # cold (assembles and stores the three levels), then warm (reads them)
+    for _ in range(2):  # cold (assembles and stores the levels), then warm (reads them)
         exchange_operators.cache_clear()
+        nested.cache_clear()
         out.append(radiation_pressure_gains(G0, mesh=H))
-        assert len(_entries(store)) == 3
+        # the economy scheme (default) assembles M = 3 and 4 and restricts M = 2 from M = 4
+        assert len(_entries(store)) == 2
     assert off.tobytes() == out[0].tobytes() == out[1].tobytes()
+    exchange_operators.cache_clear()
+    v3 = radiation_pressure_gains(G0, mesh=H, economy=False)  # all three assembled and stored
+    assert len(_entries(store)) == 5 and v3.tobytes() != off.tobytes()
 
 
 @pytest.mark.parametrize("damage", ["flip", "truncate", "other_key", "garbage_header"])

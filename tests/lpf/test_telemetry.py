@@ -108,28 +108,34 @@ def test_bad_arguments_are_refused(heaters, kwargs, match):
 
 
 def test_telemetry_versions_use_their_force_family_and_replay(heaters):
-    """``lpf.telemetry`` 2 builds the force family 2 (gains of ``lpf.force_block`` 3), version 1
-    the family 1 (version 2's gains): the acceleration follows each version's gains (oracle:
-    the same temperatures times the gains of ``gain_matrix(version=...)``), the sensors are the
-    same, and both replay bit for bit with their own version."""
-    from ltpda_py.lpf.telemetry import telemetry_v1
+    """``lpf.telemetry`` 3 builds the force family 3 (gains of ``lpf.force_block`` 4), version 2
+    the family 2 (version 3's gains), version 1 the family 1 (version 2's gains): the
+    acceleration follows each version's gains (oracle: the same temperatures times the gains of
+    ``gain_matrix(version=...)``), the sensors are the same, and all replay bit for bit with
+    their own version."""
+    from ltpda_py.lpf.telemetry import telemetry_v1, telemetry_v2
 
     new = lp.lpf.telemetry(heaters, truth=TRUTH, seed=1, mesh=MESH, **QUIET)
+    mid = telemetry_v2(heaters, truth=TRUTH, seed=1, mesh=MESH, **QUIET)
     old = telemetry_v1(heaters, truth=TRUTH, seed=1, mesh=MESH, **QUIET)
-    assert (new.history.node.version, old.history.node.version) == (2, 1)
+    assert (new.history.node.version, mid.history.node.version, old.history.node.version) == (3, 2, 1)
     np.testing.assert_array_equal(new["TS_+X_1"].y, old["TS_+X_1"].y)
+    np.testing.assert_array_equal(new["TS_+X_1"].y, mid["TS_+X_1"].y)
     temps = _oracle_temperatures(heaters)
     names = [f"T_{n}" for n in lp.lpf.thermal.geometry_from(None).facets().names]
-    for tel, version in ((new, 3), (old, 2)):
+    for tel, version in ((new, 4), (mid, 3), (old, 2)):
         g = (1.3 * gain_matrix("radiation_pressure", mesh=MESH, version=version)
              + 0.4 * gain_matrix("radiometer", mesh=MESH, version=version))
         force = sum(g[0, j] * temps[n] for j, n in enumerate(names) if n in temps)
         np.testing.assert_allclose(tel["a_x"].y, force / 1.96, rtol=1e-8, atol=1e-22)
     assert not np.array_equal(new["a_x"].y, old["a_x"].y)
-    for tel in (new, old):
+    assert not np.array_equal(new["a_x"].y, mid["a_x"].y)
+    for tel in (new, mid, old):
         again = lp.replay(tel["a_x"])
         assert again.y.tobytes() == tel["a_x"].y.tobytes()
-    fam1 = lp.lpf.families.force_effects_v1({"rp_scale": 1.0, "rm_scale": 1.0}, mesh=MESH)
-    assert fam1.history.node.version == 1
-    assert fam1.D.tobytes() == gain_matrix("total", mesh=MESH, version=2).tobytes()
-    assert lp.replay(fam1).D.tobytes() == fam1.D.tobytes()
+    for fam, version, gains in ((lp.lpf.families.force_effects_v1, 1, 2), (lp.lpf.families.force_effects_v2, 2, 3),
+                                (lp.lpf.families.force_effects, 3, 4)):
+        f = fam({"rp_scale": 1.0, "rm_scale": 1.0}, mesh=MESH)
+        assert f.history.node.version == version
+        assert f.D.tobytes() == gain_matrix("total", mesh=MESH, version=gains).tobytes()
+        assert lp.replay(f).D.tobytes() == f.D.tobytes()

@@ -23,6 +23,13 @@ that depend on the force gains were dropped from the reference record (it cannot
 off its platform) and the EH1 temperatures keep their data fingerprints without the history
 id (which now holds force_block version 3). The Zen 5 record was then completed with
 ``--write`` from that commit (new ``gains_*_default`` and EH1 entries).
+
+``lpf.force_block`` version 4 (session 14: the economy assembly) was recorded the same way: the
+Zen 5 record's ``gains_*_default`` became ``gains_*_v3`` (values unchanged, computed explicitly
+with ``economy=False``), its EH1 entries that depend on the force gains were dropped and the
+test passed with that record (version 3 and everything else the same bits); ``--write`` then
+added the new ``gains_*_default`` and EH1 entries, and a diff of the two records showed no other
+change. The reference record holds no force-dependent entries since session 8.
 """
 
 from __future__ import annotations
@@ -70,8 +77,11 @@ def fingerprints() -> dict[str, Any]:
     out["gains_rp_default"] = _h(radiation_pressure_gains(g))
     out["gains_rm_default"] = _h(radiometer_gains(g))
     # the scheme of lpf.force_block version 2 (the default until session 8)
-    out["gains_rp_v2"] = _h(radiation_pressure_gains(g, grading="graded", edge_crossings=True))
-    out["gains_rm_v2"] = _h(radiometer_gains(g, grading="graded", edge_crossings=True))
+    out["gains_rp_v2"] = _h(radiation_pressure_gains(g, grading="graded", edge_crossings=True, economy=False))
+    out["gains_rm_v2"] = _h(radiometer_gains(g, grading="graded", edge_crossings=True, economy=False))
+    # the scheme of lpf.force_block version 3 (the default until session 14)
+    out["gains_rp_v3"] = _h(radiation_pressure_gains(g, economy=False))
+    out["gains_rm_v3"] = _h(radiometer_gains(g, economy=False))
 
     wn = lp.noise.white(fs=10.0, nsecs=2000.0, sigma=1.0, units="m", seed=7, name="wn")
     p = wn.psd(window="hanning", nfft=2000)

@@ -76,9 +76,9 @@ Operators and solution (numerical choices)
   partial pairs, kink functions, shadowed point view factors) runs in numba
   (:mod:`ltpda_py.lpf._vf_kernel`; the numpy code is the fallback and the tests compare
   the two); the face pairs are spread over threads (``_ASSEMBLY_THREADS``) and folded onto
-  the symmetry blocks there.  Measured: both effects' default gains in ≈ 1.3–2.0 s on 2
-  cores, warm, with the CPU's own OpenBLAS kernels, depending on the host's load
-  (``benchmarks/bench_lpf_gains.py``, docs/performance.md, session 11).
+  the symmetry blocks there.  Measured: both effects' default gains in ≈ 1.4–1.9 s on 2
+  cores, warm, with the CPU's own OpenBLAS kernels, depending on the host's speed
+  (``benchmarks/bench_lpf_gains.py``, docs/performance.md, session 14).
 * **Symmetry** (``solver="symmetric"``, default): the cavity is invariant under the three
   coordinate mirrors (group Z₂³).  Only the rows of the EH patches with all centre
   coordinates > 0 (one per orbit) are assembled, directly into the 8 symmetry-adapted
@@ -92,6 +92,15 @@ Operators and solution (numerical choices)
   above, ``Q``'s diagonal apart), a third less memory for the cached operators.
 * **Adjoint**: one solve per output gives the output's row of the gain matrix for all 48
   facets at once.
+* **Economy assembly** (``economy=True``, the default since session 14, ``lpf.force_block``
+  version 4; ``False`` is version 3): a Richardson level whose cells nest in a finer level's is
+  restricted from it exactly (the M = 2 level from M = 4, :mod:`.nested`: area-weighted sums,
+  the same integrals with the finer quadrature), the TM momentum of each EH patch uses 4
+  Gauss points per axis instead of 8, and the TM shadow between the two walls of one axis is
+  computed for one pair of each reciprocal couple (``opposite_once`` of
+  :func:`exchange_operators`; the symmetric block takes the other from reciprocity instead of
+  averaging both estimates). About 12 % less CPU; the default gains move by <= 1.0e-6 of their
+  largest entry (docs/performance.md, session 14).
 * ``solver="full"`` assembles the whole dense ``F`` from the same face-pair blocks and
   solves the full radiosity system (for checks); the pairwise assembly of the first version
   (one analytic view factor per pair, Gauss visible fractions, closure by Sinkhorn) is kept
@@ -113,6 +122,7 @@ module                 question it answers
 :mod:`.solve`          the radiosity solve → gain matrix (:func:`exchange_gains`)
 :mod:`.effects`        radiation pressure / radiometer as emission, reflectivity, scale
 :mod:`.richardson`     extrapolation over refinements, error estimate (:func:`gain_estimate`)
+:mod:`.nested`         a coarse level's operators restricted exactly from a finer nested one
 :mod:`.gains`          :func:`radiation_pressure_gains`, :func:`radiometer_gains`
 =====================  ======================================================================
 

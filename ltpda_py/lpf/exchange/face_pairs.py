@@ -81,7 +81,8 @@ def _face_pair_tasks(mesh: RadiosityMesh, emitters, skip=frozenset()) -> list[tu
 
 
 def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: int,
-                      skip=frozenset(), post=None, edge_crossings: bool = False, tasks=None):
+                      skip=frozenset(), post=None, edge_crossings: bool = False, tasks=None,
+                      pair_ranks=None):
     """Yield ``(k1, rows, k2, cols, block)``: view factors from (a quadrant of) face ``k1``
     to face ``k2`` for every pair of faces that see each other, except the ``(k1, k2)`` in
     ``skip``; ``emitters`` lists ``(k1, quadrant)``.  With ``post``, yield
@@ -89,7 +90,9 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
     ``edge_crossings``: as for
     :func:`~ltpda_py.lpf.viewfactors.grid_obstruction._obstructed_grid_view_factors`.
     ``tasks``: the list :func:`_face_pair_tasks` returns for these arguments, if the caller
-    has it already."""
+    has it already.  ``pair_ranks``: None, or ``pair_ranks(k1, rows, k2, cols)`` → None or the
+    ``ranks`` of :func:`~ltpda_py.lpf.viewfactors.grid_obstruction._obstructed_grid_view_factors`
+    for an obstructed block (the shadow of only one pair of each reciprocal couple)."""
     a = mesh.geometry.half
     if tasks is None:
         tasks = _face_pair_tasks(mesh, emitters, skip)
@@ -98,9 +101,10 @@ def _face_pair_blocks(mesh: RadiosityMesh, emitters, n_prism: int, n_general: in
         k1, rows, k2, cols, e1, r2, obstructed = task
         blk = grid_view_factors(e1, r2)
         if obstructed:
+            ranks = None if pair_ranks is None else pair_ranks(k1, rows, k2, cols)
             blk = obstructed_grid_view_factors(e1, r2, a, blk, n_prism=n_prism,
                                                n_general=n_general, edge_crossings=edge_crossings,
-                                               overwrite_F=True)
+                                               overwrite_F=True, ranks=ranks)
         return (k1, rows, k2, cols, blk) if post is None else post(k1, rows, k2, cols, blk)
 
     # The face pairs are independent; numpy releases the GIL in the large array

@@ -15,23 +15,24 @@ from ..geometry import Geometry, SurfaceOptics
 from .effects import EH_OPTICS, TM_OPTICS, _rm_params, _rp_params
 from .mesh import DEFAULT_GRADING, DEFAULT_H, build_mesh
 from .operators import exchange_operators
-from .richardson import DEFAULT_LEVELS, _check_levels, _extrapolate_levels, _level_gains
+from .richardson import DEFAULT_LEVELS, _check_levels, _extrapolate_levels, _level_gains, assembly_options
 from .solve import exchange_gains
 
 __all__ = ["radiation_pressure_gains", "radiometer_gains"]
 
 
 def _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params,
-           edge_crossings):
+           edge_crossings, economy):
     if uniform_facets:
         m = build_mesh(geometry, mesh, grading)
-        ops = exchange_operators(m, "full", edge_crossings=edge_crossings)
+        ops = exchange_operators(m, "full", edge_crossings=edge_crossings, **assembly_options(economy, "full"))
         return exchange_gains(ops, *params, uniform_facets=True)
     if not extrapolate:
         return exchange_gains(exchange_operators(build_mesh(geometry, mesh, grading), solver,
-                                                 edge_crossings=edge_crossings), *params)
+                                                 edge_crossings=edge_crossings,
+                                                 **assembly_options(economy, solver)), *params)
     levels = _check_levels(levels)
-    g, _ = _level_gains(geometry, mesh, grading, levels, solver, params, edge_crossings)
+    g, _ = _level_gains(geometry, mesh, grading, levels, solver, params, edge_crossings, economy)
     return _extrapolate_levels(g, levels)
 
 
@@ -48,6 +49,7 @@ def radiation_pressure_gains(
     extrapolate: bool = True,
     levels: tuple[int, ...] = DEFAULT_LEVELS,
     edge_crossings: bool = False,
+    economy: bool = True,
 ) -> np.ndarray:
     """Radiation-pressure gain matrix (PHYSICS.md Eq. 2 generalised by multi-reflection).
 
@@ -76,6 +78,11 @@ def radiation_pressure_gains(
     edge_crossings : bool
         The shadow quadrature's extra outer split points (see :func:`exchange_operators`):
         ``True`` with ``grading="graded"`` gives the gains of ``lpf.force_block`` version 2.
+    economy : bool
+        The cheaper assembly of ``lpf.force_block`` version 4 (default; see
+        :func:`~ltpda_py.lpf.exchange.gain_estimate`); ``False`` with the other defaults gives
+        the gains of version 3, with ``grading="graded"`` and ``edge_crossings=True`` those of
+        version 2.
 
     Returns
     -------
@@ -89,7 +96,7 @@ def radiation_pressure_gains(
     """
     params = _rp_params(tm, eh, T0)
     return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params,
-                  edge_crossings)
+                  edge_crossings, economy)
 
 
 def radiometer_gains(
@@ -109,6 +116,7 @@ def radiometer_gains(
     extrapolate: bool = True,
     levels: tuple[int, ...] = DEFAULT_LEVELS,
     edge_crossings: bool = False,
+    economy: bool = True,
 ) -> np.ndarray:
     """Radiometer-effect gain matrix (PHYSICS.md Eq. 3 generalised by multi-reflection).
 
@@ -130,7 +138,7 @@ def radiometer_gains(
         Base radiosity-mesh size ``h``, m (as for :func:`radiation_pressure_gains`).
     eps_tm, eps_eh : float
         Equivalent emissivities, used only by the paper variant.
-    solver, uniform_facets, grading, extrapolate, levels, edge_crossings
+    solver, uniform_facets, grading, extrapolate, levels, edge_crossings, economy
         As for :func:`radiation_pressure_gains`.
 
     Returns
@@ -140,4 +148,4 @@ def radiometer_gains(
     """
     params = _rm_params(p, T0, rho_tm, rho_eh, variant, eps_tm=eps_tm, eps_eh=eps_eh)
     return _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels, params,
-                  edge_crossings)
+                  edge_crossings, economy)

@@ -193,10 +193,10 @@ def _mesh_digest(mesh: Any) -> str:
 
 
 def operator_key(mesh: Any, n_prism: int, n_general: int, ng: int,
-                 edge_crossings: bool = False) -> tuple[str, dict[str, Any]]:
+                 edge_crossings: bool = False, opposite_once: bool = False) -> tuple[str, dict[str, Any]]:
     """The store key of the symmetric operators of ``mesh`` and what it was made of."""
     made_of = {"format": FORMAT, "solver": "symmetric", "n_prism": int(n_prism), "n_general": int(n_general),
-               "edge_crossings": bool(edge_crossings),
+               "edge_crossings": bool(edge_crossings), "opposite_once": bool(opposite_once),
                "ng": int(ng), "mesh": _mesh_digest(mesh), "mesh_size": int(mesh.size),
                "mesh_params": [float(mesh.h), mesh.grading, int(mesh.level), int(mesh.refine)],
                "code": _code_digest(), "switches": _switches(), "platform": _platform()}
@@ -383,14 +383,14 @@ def _claim(root: Path, key: str, wait: bool) -> Iterator[bool]:
 
 
 def fetch(mesh: Any, n_prism: int, n_general: int, ng: int, build: Callable[[], Any], *,
-          edge_crossings: bool = False) -> Any:
+          edge_crossings: bool = False, opposite_once: bool = False) -> Any:
     """The symmetric operators of ``mesh``: from the store, else ``build()`` (once across
     processes) and stored. Without a store (switched off), just ``build()``."""
     root = cache_dir()
     if root is None:
         return build()
     try:
-        key, made_of = operator_key(mesh, n_prism, n_general, ng, edge_crossings)
+        key, made_of = operator_key(mesh, n_prism, n_general, ng, edge_crossings, opposite_once)
         ops = load(root, key, mesh)
         if ops is not None:
             return ops
@@ -405,9 +405,11 @@ def fetch(mesh: Any, n_prism: int, n_general: int, ng: int, build: Callable[[], 
         return build()
 
 
-def prefetch(meshes: Sequence[Any], solver: str = "symmetric", edge_crossings: bool = False) -> None:
-    """Make sure the store holds the default symmetric operators of every mesh (what
-    ``exchange_operators(mesh, solver, edge_crossings=edge_crossings)`` returns): the missing
+def prefetch(meshes: Sequence[Any], solver: str = "symmetric", edge_crossings: bool = False,
+             **assembly: Any) -> None:
+    """Make sure the store holds the symmetric operators of every mesh that
+    ``exchange_operators(mesh, solver, edge_crossings=edge_crossings, **assembly)`` returns
+    (``assembly``: its ``ng`` and ``opposite_once``, else their defaults): the missing
     ones are assembled here, largest first, except those another process is assembling right
     now (it stores them; :func:`fetch` then waits for them). Two processes that start together
     thus split the work. No-op without a store or for another solver."""
@@ -419,16 +421,18 @@ def prefetch(meshes: Sequence[Any], solver: str = "symmetric", edge_crossings: b
     if root is None or solver != "symmetric":
         return
     defaults = inspect.signature(exchange_operators).parameters
-    n_prism, n_general, ng = (defaults[k].default for k in ("n_prism", "n_general", "ng"))
+    n_prism, n_general = (defaults[k].default for k in ("n_prism", "n_general"))
+    ng = assembly.get("ng", defaults["ng"].default)
+    opposite_once = assembly.get("opposite_once", defaults["opposite_once"].default)
     try:
         for mesh in sorted(meshes, key=lambda m: m.size, reverse=True):
-            key, _ = operator_key(mesh, n_prism, n_general, ng, edge_crossings)
+            key, _ = operator_key(mesh, n_prism, n_general, ng, edge_crossings, opposite_once)
             if (root / f"{key}.ops").exists():
                 continue
             with _claim(root, key, wait=False) as free:
                 pass
             if free:  # nobody is building it: build it now (fetch claims it again)
                 # the caller's very call: one in-process cache entry
-                exchange_operators(mesh, solver, edge_crossings=edge_crossings)
+                exchange_operators(mesh, solver, edge_crossings=edge_crossings, **assembly)
     except OSError as exc:
         log.warning("operator store %s unusable (%s)", root, exc)

@@ -92,6 +92,7 @@ def exchange_operators(
     ng: int = 8,
     enforce_closure: bool = False,
     edge_crossings: bool = False,
+    opposite_once: bool = False,
 ) -> ExchangeOperators:
     """Assemble the exchange operators on a radiosity mesh (cached in-process; the symmetric
     ones also on disk, shared by processes and runs: :mod:`.operator_cache`).
@@ -120,13 +121,23 @@ def exchange_operators(
         of the emitter patch (regula falsi): the quadrature of ``lpf.force_block`` versions 1
         and 2. Without it (default) the default gains take ~10 % less time and move by
         <= 4e-7 of their largest entry (docs/performance.md, session 8).
+    opposite_once : bool
+        ``solver="symmetric"``: the TM shadow between the two walls of one axis is computed
+        for one pair of each reciprocal couple of representatives (``I <= J``); the symmetric
+        block takes the other from reciprocity instead of averaging the two estimates (the
+        assembly of ``lpf.force_block`` version 4: a quarter of the opposite walls' shadow
+        work saved, the gains move by <= 1.4e-7 of their largest entry;
+        docs/performance.md, session 14). The full solver assembles every pair either way.
     """
     if solver not in ("symmetric", "full"):
         raise ValueError(f"solver must be 'symmetric' or 'full', got {solver!r}")
     if assembly not in ("grid", "pairwise"):
         raise ValueError(f"assembly must be 'grid' or 'pairwise', got {assembly!r}")
-    if not isinstance(edge_crossings, (bool, np.bool_)):
-        raise ValueError(f"edge_crossings must be True or False, got {edge_crossings!r}")
+    for flag, value in (("edge_crossings", edge_crossings), ("opposite_once", opposite_once)):
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{flag} must be True or False, got {value!r}")
+    if isinstance(ng, (bool, np.bool_)) or not isinstance(ng, (int, np.integer)) or ng < 1:
+        raise ValueError(f"ng must be an int >= 1 (Gauss points per axis), got {ng!r}")
     if assembly == "pairwise":
         if solver != "full":
             raise ValueError("assembly='pairwise' requires solver='full'")
@@ -139,8 +150,9 @@ def exchange_operators(
         return _full_operators(mesh, n_prism, n_general, ng, edge_crossings)
     # shared with other processes and later runs through the verified on-disk store
     return operator_cache.fetch(mesh, n_prism, n_general, ng,
-                                lambda: _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings),
-                                edge_crossings=edge_crossings)
+                                lambda: _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings,
+                                                             bool(opposite_once)),
+                                edge_crossings=edge_crossings, opposite_once=bool(opposite_once))
 
 
 def _reciprocal_average(P: np.ndarray, AE: np.ndarray, lower: np.ndarray, block: int = 64) -> np.ndarray:
@@ -322,7 +334,7 @@ def _full_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
                              timings={"assembly": t1 - t0, "vector": time.perf_counter() - t1})
 
 
-def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
+def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False, opposite_once=False):
     t0 = time.perf_counter()
     grids = mesh.grids
     reps = mesh.reps
@@ -389,13 +401,23 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
 
     ehr = reps[:nre]
     tmr = reps[nre:]
+    pair_ranks = None
+    if opposite_once:
+        # the walls of one axis: the raw entries (I, g·J) and (J, g·I) are equal (mirror
+        # symmetry and reciprocity), so only I <= J are shadowed; `lower` below takes I > J
+        # from the transpose
+        def pair_ranks(k1, rows, k2, cols):
+            if grids[k1].axis != grids[k2].axis:
+                return None
+            return rep_pos[rows], rep_pos[cols]
     # the TM momentum of the EH patches (numpy, one thread) beside the face-pair threads
     vector: dict = {}
     side = threading.Thread(target=_vector_rows, args=(mesh, ehr, ng, vector), name="ltpda-vector")
     side.start()
     try:
         for folded in _face_pair_blocks(mesh, emitters, n_prism, n_general, skip,
-                                        post=reduce_block, edge_crossings=edge_crossings, tasks=tasks):
+                                        post=reduce_block, edge_crossings=edge_crossings, tasks=tasks,
+                                        pair_ranks=pair_ranks):
             if folded is not None:
                 key, rpos, uq, accs = folded
                 with locks[key]:  # workers may be adding other blocks of this emitter face
@@ -413,6 +435,9 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False):
     nT = mesh.normal[tmr]
     axis_of = np.array([grids[k].axis for k in face_of_rep[:nre]])
     lower = axis_of[:, None] > axis_of[None, :]  # entries filled from the transpose
+    if opposite_once:  # the opposite walls' entries I > J (not shadowed) from the transpose
+        idx = np.arange(nre)
+        lower |= (axis_of[:, None] == axis_of[None, :]) & (idx[:, None] > idx[None, :])
     blocks = {"AE": AE, "AT": AT,
               "cT": np.concatenate([-(2.0 / 3.0) * nT,
                                     -(2.0 / 3.0) * np.cross(mesh.centre[tmr], nT)], axis=1)}

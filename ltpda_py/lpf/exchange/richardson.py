@@ -9,19 +9,21 @@ the observed order (see :mod:`ltpda_py.lpf.exchange`, "Discretisation").
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal
+from types import MappingProxyType
+from typing import Any, Literal
 
 import numpy as np
 
 from ..geometry import Geometry
-from . import operator_cache
+from . import nested, operator_cache
 from .effects import _rm_params, _rp_params
 from .mesh import DEFAULT_GRADING, DEFAULT_H, build_mesh
 from .operators import exchange_operators
 from .solve import exchange_gains
 
-__all__ = ["DEFAULT_LEVELS", "GainEstimate", "gain_estimate"]
+__all__ = ["DEFAULT_LEVELS", "ECONOMY", "GainEstimate", "assembly_options", "gain_estimate", "restricted_levels"]
 
 #: Refinement multipliers of the default Richardson extrapolation.
 DEFAULT_LEVELS: tuple[int, ...] = (2, 3, 4)
@@ -119,12 +121,53 @@ def _observed_order(g, k):
     return 0.5 * (lo + hi)
 
 
-def _level_gains(geometry, h, grading, levels, solver, params, edge_crossings=False):
+#: What ``economy=True`` changes in the assembly (:func:`~.operators.exchange_operators`):
+#: 4 Gauss points per axis for the TM momentum instead of 8 (on the default levels the gains
+#: move by < 1e-8) and the opposite walls' shadow for one pair of each reciprocal couple;
+#: besides, a level that divides a finer one is restricted from it (:func:`restricted_levels`).
+ECONOMY: Mapping[str, Any] = MappingProxyType({"ng": 4, "opposite_once": True})
+
+
+def assembly_options(economy: bool, solver: str = "symmetric") -> dict:
+    """The :func:`~.operators.exchange_operators` keywords of ``economy`` for ``solver``."""
+    if not isinstance(economy, (bool, np.bool_)):
+        raise ValueError(f"economy must be True or False, got {economy!r}")
+    if not economy:
+        return {}
+    out = dict(ECONOMY)
+    if solver != "symmetric":  # the full solver assembles every pair
+        del out["opposite_once"]
+    return out
+
+
+def restricted_levels(meshes, solver: str = "symmetric") -> dict[int, int]:
+    """``{i: j}``: level ``i`` restricted from the finer level ``j`` (the finest level whose
+    cells nest those of ``i``, :func:`~.nested.nested_ratio`); symmetric solver only."""
+    if solver != "symmetric":
+        return {}
+    out = {}
+    for i, coarse in enumerate(meshes):
+        finer = [j for j, fine in enumerate(meshes) if fine.size > coarse.size and fine.refine % coarse.refine == 0
+                 and nested.nested_ratio(fine, coarse) is not None]
+        if finer:
+            out[i] = max(finer, key=lambda j: meshes[j].size)
+    return {i: j for i, j in out.items() if j not in out}
+
+
+def _level_gains(geometry, h, grading, levels, solver, params, edge_crossings=False, economy=False):
     meshes = [build_mesh(geometry, h, grading, 0, k) for k in levels]
+    opts = assembly_options(economy, solver)
+    restricted = restricted_levels(meshes, solver) if economy else {}
     # missing levels: shared out with concurrent processes
-    operator_cache.prefetch(meshes, solver, edge_crossings)
-    g = np.stack([exchange_gains(exchange_operators(m, solver, edge_crossings=edge_crossings), *params)
-                  for m in meshes])
+    operator_cache.prefetch([m for i, m in enumerate(meshes) if i not in restricted], solver, edge_crossings,
+                            **opts)
+    ops = {}
+    for i in sorted(range(len(meshes)), key=lambda i: i in restricted):  # assembled levels first
+        if i in restricted:
+            ops[i] = nested.coarsened_operators(ops[restricted[i]], meshes[i])
+        else:
+            ops[i] = exchange_operators(meshes[i], solver, edge_crossings=edge_crossings, **opts)
+    g = np.stack([exchange_gains(ops[i], *params) for i in range(len(meshes))])
     return g, np.array([m.size for m in meshes])
 
 
@@ -148,6 +191,7 @@ def gain_estimate(
     grading: str = DEFAULT_GRADING,
     solver: Literal["symmetric", "full"] = "symmetric",
     edge_crossings: bool = False,
+    economy: bool = True,
     **kwargs,
 ) -> GainEstimate:
     """Richardson-extrapolated gains of one effect with an error estimate.
@@ -163,6 +207,12 @@ def gain_estimate(
         ``(2, 3, 4)``.  ``L`` levels remove the error terms ``M⁻², …, M^(−2(L−1))``.
     grading, solver, edge_crossings
         As for :func:`build_mesh` / :func:`exchange_operators`.
+    economy : bool
+        The cheaper assembly of ``lpf.force_block`` version 4 (default; :data:`ECONOMY`, and a
+        level that divides a finer one restricted from it: the default M = 2 from M = 4);
+        ``False``: every level assembled with 8-point TM momentum and both estimates of each
+        reciprocal couple averaged (version 3). The default gains move by 1.0e-6 of their largest
+        entry (docs/performance.md, session 14).
     **kwargs
         Optics and parameters of :func:`radiation_pressure_gains` /
         :func:`radiometer_gains`.
@@ -175,7 +225,7 @@ def gain_estimate(
     else:
         raise ValueError(f"effect must be 'radiation_pressure' or 'radiometer', got {effect!r}")
     t0 = time.perf_counter()
-    g, sizes = _level_gains(geometry, mesh, grading, levels, solver, params, edge_crossings)
+    g, sizes = _level_gains(geometry, mesh, grading, levels, solver, params, edge_crossings, economy)
     best, err, order = _estimate(g, levels)
     return GainEstimate(
         gains=best, levels=g, refine=levels, h=float(mesh), error=err,

@@ -56,6 +56,7 @@ def _obstructed_grid_view_factors(
     n_max: int = 8,
     edge_crossings: bool = True,
     overwrite_F: bool = False,
+    ranks: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """View factors between two EH face grids around the opaque cube ``|x| < half``.
 
@@ -82,6 +83,11 @@ def _obstructed_grid_view_factors(
         Without it the gains move by <= 4e-7 of their largest entry (docs/performance.md).
     overwrite_F : bool
         The result may be written into ``F`` (a C-ordered float64 array) instead of a copy.
+    ranks : (ndarray of int, ndarray of int), optional
+        ``(r1, r2)``, one rank per patch of ``g1`` and of ``g2``: the shadow of the pairs
+        beyond the prism pairs is computed only where ``r1[i] <= r2[j]``; the others keep
+        the unobstructed view factor of ``F`` (their value is not meaningful: the caller
+        takes them from the reciprocal pairs).
 
     Returns
     -------
@@ -149,6 +155,9 @@ def _obstructed_grid_view_factors(
     lo2, hi2 = g2.boxes()
     flat = out.reshape(-1)
     rest = rest[flat[rest] > 0]
+    if ranks is not None:  # only one pair of each reciprocal couple (the caller's choice)
+        p1, p2 = np.divmod(rest, n2u * n2v)
+        rest = rest[np.asarray(ranks[0])[p1] <= np.asarray(ranks[1])[p2]]
     compiled = shadows._USE_KERNEL and HAVE_NUMBA
     if compiled and _classify_ready():
         # the same three tests fused in one compiled pass (see ltpda_py/lpf/_vf_kernel.py)
