@@ -1,7 +1,7 @@
 """Benchmark: LPF radiation-pressure and radiometer gain matrices — time and convergence.
 
 Usage: ``python benchmarks/bench_lpf_gains.py [--no-reference] [--no-baseline] [--no-peer]
-[--first-run]``
+[--first-run] [--one-thread N]``
 
 The BLAS kernels: it prints the OpenBLAS kernels it runs (threadpoolctl) and, where the
 environment forces them with ``OPENBLAS_CORETYPE`` (the project machine sets ``Haswell`` for
@@ -22,8 +22,8 @@ Prints, for the default 48-facet geometry, with a cold operator cache each time:
    0.1.x (shadow split quadrature and block folding in numpy, the compiled split and fold
    kernels switched off), timed alternately with the default (2 rounds each); the gains must
    agree bit for bit (correctness assertion) and the ratio of the best times is printed.
-   Also in the same rounds: the scheme of ``lpf.force_block`` version 3 (every level
-   assembled, ``economy=False``), the default until session 14; its gains must be those of
+   Also in the same rounds, four times like the default: the scheme of ``lpf.force_block``
+   version 3 (every level assembled, ``economy=False``), the default until session 14; its gains must be those of
    ``gain_matrix(version=3)`` bit for bit and differ from the default's by less than 1e-5 of
    the largest entry (docs/performance.md, session 14).
 2. **Reference** (``--no-reference`` skips it; a few minutes): the same extrapolation from
@@ -41,6 +41,9 @@ Prints, for the default 48-facet geometry, with a cold operator cache each time:
    view-factor kernels the gains need (numba's ``numba:compile`` events) and the wall time of
    the first operators; then the same in a second child with that cache filled.  Both
    children compute the coarse gains and must agree bit for bit (correctness assertion).
+6. **One thread** (``--one-thread N``): N alternating runs each of the default (version 4) and
+   version 3's scheme with one assembly thread and one solve worker, so that the CPU time is
+   the work and not the host's scheduling; both must give their version's gains bit for bit.
 """
 
 from __future__ import annotations
@@ -90,6 +93,35 @@ def _default_gains(g, compiled: bool = True, scheme: tuple[str, bool, bool] | No
         return out, wall, time.process_time() - c
     finally:
         grid_obstruction._USE_SPLIT_KERNEL, operators._USE_FOLD_KERNEL = old
+
+
+def one_thread(g, rounds: int) -> dict[str, float]:
+    """Both effects' default gains (version 4) and version 3's, alternating, with one assembly
+    thread and one solve worker: the CPU time is the work, whatever the other threads of the
+    machine do. Prints the min and median CPU seconds of each; their gains must be
+    ``gain_matrix(version=...)``'s bit for bit."""
+    from ltpda_py.lpf.exchange import face_pairs, operators, solve
+    from ltpda_py.lpf.forces import SCHEMES, gain_matrix
+
+    saved = face_pairs._ASSEMBLY_THREADS, operators.max_workers, solve.max_workers
+    face_pairs._ASSEMBLY_THREADS = 1
+    operators.max_workers = solve.max_workers = lambda: 1
+    cpu: dict[int, list[float]] = {4: [], 3: []}
+    try:
+        for _ in range(rounds):
+            for version in (4, 3):
+                (rp, rm), _, c = _default_gains(g, True, SCHEMES[version])
+                assert np.array_equal(rp, gain_matrix("radiation_pressure", version=version))
+                assert np.array_equal(rm, gain_matrix("radiometer", version=version))
+                cpu[version].append(c)
+    finally:
+        face_pairs._ASSEMBLY_THREADS, operators.max_workers, solve.max_workers = saved
+    for version, cs in cpu.items():
+        print(f"one thread, version {version}: CPU min {min(cs):.2f} s, median {float(np.median(cs)):.2f} s "
+              f"({', '.join(f'{c:.2f}' for c in cs)})")
+    print(f"one thread: version 4 / version 3 CPU, min {min(cpu[4]) / min(cpu[3]):.3f}, median "
+          f"{float(np.median(cpu[4])) / float(np.median(cpu[3])):.3f}")
+    return {"one_thread_v4_cpu": min(cpu[4]), "one_thread_v3_cpu": min(cpu[3])}
 
 
 def _both_estimates(g, h, levels):
@@ -150,6 +182,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--no-peer", action="store_true",
                     help="skip the same-run timing of the 0.1.x array code")
+    ap.add_argument("--one-thread", type=int, default=0, metavar="N",
+                    help="also N alternating runs each of versions 4 and 3 on one thread (CPU time = work)")
     ap.add_argument("--first-run", action="store_true",
                     help="also measure numba compilation with an empty cache (child processes)")
     args = ap.parse_args(argv)
@@ -159,6 +193,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     out: dict[str, float] = {}
     if args.first_run:
         out.update(first_run())
+    if args.one_thread:
+        out.update(one_thread(g, args.one_thread))
 
     exchange.radiation_pressure_gains(g, mesh=0.024, extrapolate=False)  # compile / load kernels
     # the first full run of the process (its first large allocations; "warm" is from the second)
@@ -171,7 +207,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
 
         walls, cpus = {True: [t_def], False: [], "v3": []}, {True: [c_def], False: [], "v3": []}
         v3 = None
-        for mode in (False, "v3", True, False, "v3", True, True):
+        for mode in (False, "v3", True, False, "v3", True, "v3", True, "v3"):  # 4 runs each of v4, v3
             if mode == "v3":
                 v3, t, c = _default_gains(g, True, SCHEMES[3])
             else:

@@ -14,10 +14,10 @@ bit-exactly):
 * 4 (:func:`force_block`): version 3's mesh and quadrature with the economy assembly
   (``economy=True`` of :mod:`.exchange`, the default since session 14): the M = 2 level
   restricted exactly from the M = 4 operators instead of assembled, 4 instead of 8 Gauss points
-  per axis for the TM momentum, and the shadow between opposite walls computed for one pair of
-  each reciprocal couple. About 12 % less CPU time; the gains differ from version 3's by up to
-  1.0e-6 of the largest entry on the default mesh (docs/performance.md, session 14), far inside
-  its error.
+  per axis for the TM momentum on cells of at most 6 mm, and the shadow between opposite walls
+  computed for one pair of each reciprocal couple. About 12 % less CPU time; the gains differ
+  from version 3's by up to 1.0e-6 of the largest entry on the default mesh
+  (docs/performance.md, session 14), far inside its error.
 * 3 (:func:`force_block_v3`): the gains of the ``"blended"`` radiosity-mesh grading and the shadow
   quadrature without the edge-crossing split points (:func:`~ltpda_py.lpf.exchange.exchange_operators`),
   the defaults of :mod:`.exchange` since session 8: worst torque entry 0.79-0.84e-4 of the

@@ -19,7 +19,7 @@ import pytest
 
 from ltpda_py.lpf import exchange as ex
 from ltpda_py.lpf.exchange import build_mesh, exchange_operators, nested
-from ltpda_py.lpf.exchange.richardson import ECONOMY, assembly_options, restricted_levels
+from ltpda_py.lpf.exchange.richardson import ECONOMY, ECONOMY_NG_CELL, assembly_options, restricted_levels
 from ltpda_py.lpf.exchange.symmetry import _CHI_OUT, _GROUP, _char
 from ltpda_py.lpf.geometry import Geometry
 from ltpda_py.lpf.viewfactors import grid_obstruction, grid_view_factors, obstructed_grid_view_factors
@@ -149,7 +149,11 @@ def test_nested_ratio_and_restricted_levels():
         nested.coarsened_operators(exchange_operators(m[3]), m[2])
     with pytest.raises(ValueError, match="economy must be True or False"):
         assembly_options("yes")
-    assert assembly_options(True, "full") == {"ng": ECONOMY["ng"]}
+    fine = build_mesh(G0, H, refine=4)  # cells of at most 4.1 mm
+    assert assembly_options(True, "full", fine) == {"ng": ECONOMY["ng"]}
+    assert assembly_options(True, "symmetric", fine) == dict(ECONOMY)
+    assert assembly_options(True, "symmetric", m[1]) == {"opposite_once": True}  # 15.5 mm cells
+    assert assembly_options(True, "full") == {} and assembly_options(False, "symmetric", fine) == {}
 
 
 def test_parents_are_the_coarse_cells_that_contain_the_fine_ones(fine, coarse):
@@ -233,9 +237,10 @@ def test_restricted_level_gains_are_close_to_the_assembled_ones(fine, coarse):
 def test_economy_gains_are_version_3_within_a_few_parts_per_million():
     """The default (economy) gains against ``economy=False`` (version 3): the Richardson levels
     of the coarse base mesh differ by the quadrature changes only, inside the discretisation
-    error (here ~1e-3). ``ng = 4`` alone: on the first default level (6 mm cells) the gains
-    move by < 1e-8, on the 24 mm cells of this coarse mesh by 3e-5 (the Gauss rule over a patch
-    is exact to its size: docs/performance.md, session 14)."""
+    error (here ~1e-3). ``ng = 4`` alone: on the first default level (4.1 mm cells) the gains
+    move by < 1e-8, on the 15.5 mm cells of this coarse mesh by 3e-5 (the error of the Gauss
+    rule grows with the patch: docs/performance.md, session 14), which is why ``economy`` keeps
+    8 points there."""
     kw = dict(mesh=H)
     for fn, params in ((ex.radiation_pressure_gains, ex._rp_params()), (ex.radiometer_gains, ex._rm_params())):
         new, old = fn(G0, **kw), fn(G0, economy=False, **kw)
@@ -245,6 +250,17 @@ def test_economy_gains_are_version_3_within_a_few_parts_per_million():
             ng4, ng8 = (ex.exchange_gains(exchange_operators(mesh, opposite_once=True, ng=ng), *params)
                         for ng in (4, 8))
             assert 0 < np.abs(ng4 - ng8).max() < tol * np.abs(ng8).max()
+    # the 4-point rule only where the cells are small (ECONOMY_NG_CELL): a single coarse level
+    # keeps 8 points, bit for bit; a level of 5.4 mm cells gets 4
+    params = ex._rp_params()
+    coarse, finer = build_mesh(G0, H), build_mesh(G0, H, refine=3)
+    assert np.max(finer.hi - finer.lo) <= ECONOMY_NG_CELL < np.max(coarse.hi - coarse.lo)
+    single = ex.radiation_pressure_gains(G0, mesh=H, extrapolate=False)
+    ng8 = ex.exchange_gains(exchange_operators(coarse, opposite_once=True, ng=8), *params)
+    assert single.tobytes() == ng8.tobytes()
+    got = ex.exchange_gains(exchange_operators(finer, **assembly_options(True, "symmetric", finer)), *params)
+    ng4 = ex.exchange_gains(exchange_operators(finer, opposite_once=True, ng=4), *params)
+    assert got.tobytes() == ng4.tobytes()
     with pytest.raises(ValueError, match="economy must be True or False"):
         ex.radiation_pressure_gains(G0, economy=1, **kw)
     with pytest.raises(ValueError, match="opposite_once must be True or False"):

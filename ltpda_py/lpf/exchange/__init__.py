@@ -96,10 +96,10 @@ Operators and solution (numerical choices)
   version 4; ``False`` is version 3): a Richardson level whose cells nest in a finer level's is
   restricted from it exactly (the M = 2 level from M = 4, :mod:`.nested`: area-weighted sums,
   the same integrals with the finer quadrature), the TM momentum of each EH patch uses 4
-  Gauss points per axis instead of 8, and the TM shadow between the two walls of one axis is
-  computed for one pair of each reciprocal couple (``opposite_once`` of
-  :func:`exchange_operators`; the symmetric block takes the other from reciprocity instead of
-  averaging both estimates). About 12 % less CPU; the default gains move by <= 1.0e-6 of their
+  Gauss points per axis instead of 8 where the cells are at most 6 mm, and the TM shadow
+  between the two walls of one axis is computed for one pair of each reciprocal couple
+  (``opposite_once`` of :func:`exchange_operators`; the symmetric block takes the other from
+  reciprocity instead of averaging both estimates). About 12 % less CPU; the default gains move by <= 1.0e-6 of their
   largest entry (docs/performance.md, session 14).
 * ``solver="full"`` assembles the whole dense ``F`` from the same face-pair blocks and
   solves the full radiosity system (for checks); the pairwise assembly of the first version

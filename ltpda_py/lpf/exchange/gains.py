@@ -25,12 +25,12 @@ def _gains(geometry, mesh, solver, uniform_facets, grading, extrapolate, levels,
            edge_crossings, economy):
     if uniform_facets:
         m = build_mesh(geometry, mesh, grading)
-        ops = exchange_operators(m, "full", edge_crossings=edge_crossings, **assembly_options(economy, "full"))
+        ops = exchange_operators(m, "full", edge_crossings=edge_crossings, **assembly_options(economy, "full", m))
         return exchange_gains(ops, *params, uniform_facets=True)
     if not extrapolate:
-        return exchange_gains(exchange_operators(build_mesh(geometry, mesh, grading), solver,
-                                                 edge_crossings=edge_crossings,
-                                                 **assembly_options(economy, solver)), *params)
+        m = build_mesh(geometry, mesh, grading)
+        return exchange_gains(exchange_operators(m, solver, edge_crossings=edge_crossings,
+                                                 **assembly_options(economy, solver, m)), *params)
     levels = _check_levels(levels)
     g, _ = _level_gains(geometry, mesh, grading, levels, solver, params, edge_crossings, economy)
     return _extrapolate_levels(g, levels)

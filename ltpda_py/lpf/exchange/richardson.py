@@ -23,7 +23,8 @@ from .mesh import DEFAULT_GRADING, DEFAULT_H, build_mesh
 from .operators import exchange_operators
 from .solve import exchange_gains
 
-__all__ = ["DEFAULT_LEVELS", "ECONOMY", "GainEstimate", "assembly_options", "gain_estimate", "restricted_levels"]
+__all__ = ["DEFAULT_LEVELS", "ECONOMY", "ECONOMY_NG_CELL", "GainEstimate", "assembly_options", "gain_estimate",
+           "restricted_levels"]
 
 #: Refinement multipliers of the default Richardson extrapolation.
 DEFAULT_LEVELS: tuple[int, ...] = (2, 3, 4)
@@ -122,14 +123,21 @@ def _observed_order(g, k):
 
 
 #: What ``economy=True`` changes in the assembly (:func:`~.operators.exchange_operators`):
-#: 4 Gauss points per axis for the TM momentum instead of 8 (on the default levels the gains
-#: move by < 1e-8) and the opposite walls' shadow for one pair of each reciprocal couple;
-#: besides, a level that divides a finer one is restricted from it (:func:`restricted_levels`).
+#: 4 Gauss points per axis for the TM momentum instead of 8 on meshes whose cells are at most
+#: :data:`ECONOMY_NG_CELL` (every level of the default extrapolation) and the opposite walls'
+#: shadow for one pair of each reciprocal couple; besides, a level that divides a finer one is
+#: restricted from it (:func:`restricted_levels`).
 ECONOMY: Mapping[str, Any] = MappingProxyType({"ng": 4, "opposite_once": True})
+#: Largest cell side (m) of a mesh whose TM momentum ``economy`` computes with 4 Gauss points per
+#: axis: the gains move by 2.4e-8 of their largest entry with 5.4 mm cells, 2.3e-9 with 4.1 mm
+#: (6.2e-7 with 8.1 mm, 2.9e-5 with 15.5 mm, where 8 points are kept; docs/performance.md,
+#: session 14).
+ECONOMY_NG_CELL: float = 6e-3
 
 
-def assembly_options(economy: bool, solver: str = "symmetric") -> dict:
-    """The :func:`~.operators.exchange_operators` keywords of ``economy`` for ``solver``."""
+def assembly_options(economy: bool, solver: str = "symmetric", mesh: Any = None) -> dict:
+    """The :func:`~.operators.exchange_operators` keywords of ``economy`` for ``solver`` on
+    ``mesh`` (without a mesh: not the 4-point TM momentum)."""
     if not isinstance(economy, (bool, np.bool_)):
         raise ValueError(f"economy must be True or False, got {economy!r}")
     if not economy:
@@ -137,6 +145,8 @@ def assembly_options(economy: bool, solver: str = "symmetric") -> dict:
     out = dict(ECONOMY)
     if solver != "symmetric":  # the full solver assembles every pair
         del out["opposite_once"]
+    if mesh is None or float(np.max(mesh.hi - mesh.lo)) > ECONOMY_NG_CELL:
+        del out["ng"]
     return out
 
 
@@ -156,17 +166,17 @@ def restricted_levels(meshes, solver: str = "symmetric") -> dict[int, int]:
 
 def _level_gains(geometry, h, grading, levels, solver, params, edge_crossings=False, economy=False):
     meshes = [build_mesh(geometry, h, grading, 0, k) for k in levels]
-    opts = assembly_options(economy, solver)
+    opts = [assembly_options(economy, solver, m) for m in meshes]
     restricted = restricted_levels(meshes, solver) if economy else {}
-    # missing levels: shared out with concurrent processes
-    operator_cache.prefetch([m for i, m in enumerate(meshes) if i not in restricted], solver, edge_crossings,
-                            **opts)
+    # missing levels: shared out with concurrent processes, largest first
+    for i in sorted(set(range(len(meshes))) - set(restricted), key=lambda i: -meshes[i].size):
+        operator_cache.prefetch([meshes[i]], solver, edge_crossings, **opts[i])
     ops = {}
     for i in sorted(range(len(meshes)), key=lambda i: i in restricted):  # assembled levels first
         if i in restricted:
             ops[i] = nested.coarsened_operators(ops[restricted[i]], meshes[i])
         else:
-            ops[i] = exchange_operators(meshes[i], solver, edge_crossings=edge_crossings, **opts)
+            ops[i] = exchange_operators(meshes[i], solver, edge_crossings=edge_crossings, **opts[i])
     g = np.stack([exchange_gains(ops[i], *params) for i in range(len(meshes))])
     return g, np.array([m.size for m in meshes])
 
@@ -208,8 +218,9 @@ def gain_estimate(
     grading, solver, edge_crossings
         As for :func:`build_mesh` / :func:`exchange_operators`.
     economy : bool
-        The cheaper assembly of ``lpf.force_block`` version 4 (default; :data:`ECONOMY`, and a
-        level that divides a finer one restricted from it: the default M = 2 from M = 4);
+        The cheaper assembly of ``lpf.force_block`` version 4 (default; :data:`ECONOMY` with
+        :data:`ECONOMY_NG_CELL`, and a level that divides a finer one restricted from it: the
+        default M = 2 from M = 4);
         ``False``: every level assembled with 8-point TM momentum and both estimates of each
         reciprocal couple averaged (version 3). The default gains move by 1.0e-6 of their largest
         entry (docs/performance.md, session 14).
