@@ -267,3 +267,28 @@ def test_economy_gains_are_version_3_within_a_few_parts_per_million():
         exchange_operators(build_mesh(G0, H), opposite_once="yes")
     with pytest.raises(ValueError, match="ng must be an int >= 1"):
         exchange_operators(build_mesh(G0, H), ng=0)
+
+
+def test_checks_run_before_the_in_process_caches(coarse, fine):
+    """A bad value equal to a cached good one (``4.0 == 4``, ``1 == True``) is refused, not
+    answered from the cache; the restriction's cache computes once for concurrent callers and
+    names its arguments; ``prefetch`` refuses keywords it does not know (found by a probe)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ltpda_py.lpf.exchange import operator_cache
+
+    exchange_operators(coarse, ng=4, opposite_once=True, edge_crossings=True)
+    for kw, match in (({"ng": 4.0}, "ng must be an int"), ({"opposite_once": 1}, "opposite_once must be"),
+                      ({"edge_crossings": 1}, "edge_crossings must be")):
+        with pytest.raises(ValueError, match=match):
+            exchange_operators(coarse, **{"ng": 4, "opposite_once": True, "edge_crossings": True, **kw})
+    fine_ops = ex._symmetric_operators(fine, 3, 2, 8)
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda _: nested.coarsened_operators(fine_ops, coarse), range(8)))
+    assert all(o is got[0] for o in got)
+    with pytest.raises(TypeError, match="fine_ops: expected ExchangeOperators"):
+        nested.coarsened_operators("x", coarse)
+    with pytest.raises(TypeError, match="coarse: expected a RadiosityMesh"):
+        nested.coarsened_operators(fine_ops, "x")
+    with pytest.raises(TypeError, match="unknown assembly keywords"):
+        operator_cache.prefetch([coarse], foo=1)

@@ -126,14 +126,15 @@ def coarsened_operators(fine_ops: ExchangeOperators, coarse: RadiosityMesh) -> E
     ValueError
         If ``fine_ops`` are not symmetric operators or the meshes are not nested.
     """
-    with _LOCK:
+    if not isinstance(fine_ops, ExchangeOperators):
+        raise TypeError(f"fine_ops: expected ExchangeOperators, got {type(fine_ops).__name__}")
+    if not isinstance(coarse, RadiosityMesh):
+        raise TypeError(f"coarse: expected a RadiosityMesh, got {type(coarse).__name__}")
+    with _LOCK:  # held while computing (~0.06 s): concurrent callers wait instead of repeating it
         hit = _CACHE.get(fine_ops, {}).get(coarse)
-    if hit is not None:
-        return hit
-    ops = _restricted(fine_ops, coarse)
-    with _LOCK:
-        _CACHE.setdefault(fine_ops, {})[coarse] = ops
-    return ops
+        if hit is None:
+            hit = _CACHE.setdefault(fine_ops, {})[coarse] = _restricted(fine_ops, coarse)
+    return hit
 
 
 def cache_clear() -> None:

@@ -417,6 +417,9 @@ def prefetch(meshes: Sequence[Any], solver: str = "symmetric", edge_crossings: b
 
     from .operators import exchange_operators
 
+    unknown = sorted(set(assembly) - {"ng", "opposite_once"})
+    if unknown:
+        raise TypeError(f"prefetch: unknown assembly keywords {unknown}; expected 'ng', 'opposite_once'")
     root = cache_dir()
     if root is None or solver != "symmetric":
         return

@@ -81,7 +81,6 @@ class ExchangeOperators:
     timings: dict = field(default_factory=dict, repr=False)
 
 
-@functools.lru_cache(maxsize=8)
 def exchange_operators(
     mesh: RadiosityMesh,
     solver: Literal["symmetric", "full"] = "symmetric",
@@ -129,6 +128,8 @@ def exchange_operators(
         work saved, the gains move by <= 1.4e-7 of their largest entry;
         docs/performance.md, session 14). The full solver assembles every pair either way.
     """
+    # checked before the cache: a bad value equal to a cached good one (4.0 == 4, 1 == True)
+    # must not return the cached result
     if solver not in ("symmetric", "full"):
         raise ValueError(f"solver must be 'symmetric' or 'full', got {solver!r}")
     if assembly not in ("grid", "pairwise"):
@@ -138,6 +139,13 @@ def exchange_operators(
             raise ValueError(f"{flag} must be True or False, got {value!r}")
     if isinstance(ng, (bool, np.bool_)) or not isinstance(ng, (int, np.integer)) or ng < 1:
         raise ValueError(f"ng must be an int >= 1 (Gauss points per axis), got {ng!r}")
+    return _cached_operators(mesh, solver, assembly, n_prism, n_general, int(ng), enforce_closure,
+                             bool(edge_crossings), bool(opposite_once))
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_operators(mesh, solver, assembly, n_prism, n_general, ng, enforce_closure, edge_crossings,
+                      opposite_once) -> ExchangeOperators:
     if assembly == "pairwise":
         if solver != "full":
             raise ValueError("assembly='pairwise' requires solver='full'")
@@ -151,8 +159,12 @@ def exchange_operators(
     # shared with other processes and later runs through the verified on-disk store
     return operator_cache.fetch(mesh, n_prism, n_general, ng,
                                 lambda: _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings,
-                                                             bool(opposite_once)),
-                                edge_crossings=edge_crossings, opposite_once=bool(opposite_once))
+                                                             opposite_once),
+                                edge_crossings=edge_crossings, opposite_once=opposite_once)
+
+
+exchange_operators.cache_clear = _cached_operators.cache_clear  # type: ignore[attr-defined]
+exchange_operators.cache_info = _cached_operators.cache_info  # type: ignore[attr-defined]
 
 
 def _reciprocal_average(P: np.ndarray, AE: np.ndarray, lower: np.ndarray, block: int = 64) -> np.ndarray:
