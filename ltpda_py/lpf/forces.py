@@ -15,7 +15,7 @@ bit-exactly):
   (``economy=True`` of :mod:`.exchange`, the default since session 14): the M = 2 level
   restricted exactly from the M = 4 operators instead of assembled, 4 instead of 8 Gauss points
   per axis for the TM momentum on cells of at most 6 mm, and the shadow between opposite walls
-  computed for one pair of each reciprocal couple. About 12 % less CPU time; the gains differ
+  computed for one pair of each reciprocal couple. 5-13 % less CPU time; the gains differ
   from version 3's by up to 1.0e-6 of the largest entry on the default mesh
   (docs/performance.md, session 14), far inside its error.
 * 3 (:func:`force_block_v3`): the gains of the ``"blended"`` radiosity-mesh grading and the shadow

@@ -99,8 +99,8 @@ Operators and solution (numerical choices)
   Gauss points per axis instead of 8 where the cells are at most 6 mm, and the TM shadow
   between the two walls of one axis is computed for one pair of each reciprocal couple
   (``opposite_once`` of :func:`exchange_operators`; the symmetric block takes the other from
-  reciprocity instead of averaging both estimates). About 12 % less CPU; the default gains move by <= 1.0e-6 of their
-  largest entry (docs/performance.md, session 14).
+  reciprocity instead of averaging both estimates). 5-13 % less CPU; the default gains move
+  by <= 1.0e-6 of their largest entry (docs/performance.md, session 14).
 * ``solver="full"`` assembles the whole dense ``F`` from the same face-pair blocks and
   solves the full radiosity system (for checks); the pairwise assembly of the first version
   (one analytic view factor per pair, Gauss visible fractions, closure by Sinkhorn) is kept
