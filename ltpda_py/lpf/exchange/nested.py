@@ -33,7 +33,7 @@ import scipy.sparse as sp
 
 from ...ssm._threads import single_threaded_blas
 from .mesh import RadiosityMesh
-from .operators import ExchangeOperators, _pack_upper
+from .operators import ExchangeOperators, _area_blocks, _character_block
 from .symmetry import _CHI_OUT
 
 __all__ = ["cache_clear", "coarsened_operators", "nested_ratio"]
@@ -160,26 +160,13 @@ def _restricted(fine_ops: ExchangeOperators, coarse: RadiosityMesh) -> ExchangeO
     pe, pt = par[:nre_f], par[nre_f:] - nre_c
     R = sp.csr_matrix((A_f[:nre_f] / A_sum[pe], (pe, np.arange(nre_f))), shape=(nre_c, nre_f))
     C = sp.csr_matrix((np.ones(len(pt)), (pt, np.arange(len(pt)))), shape=(len(A_sum) - nre_c, len(pt)))
-    AE = np.array(coarse.area[coarse.reps[:nre_c]], dtype=float)
-    AT = np.array(coarse.area[coarse.reps[nre_c:]], dtype=float)
-    tmr = coarse.reps[nre_c:]
-    nT = coarse.normal[tmr]
-    blocks: dict = {"AE": AE, "AT": AT,
-                    "cT": np.concatenate([-(2.0 / 3.0) * nT,
-                                          -(2.0 / 3.0) * np.cross(coarse.centre[tmr], nT)], axis=1)}
-    sqrt_at = np.sqrt(AT)
-    for c in sorted(set(_CHI_OUT)):
-        fb = fine_ops.blocks[c]
-        Mc = _restrict_symmetric(fb["MQ"], R)
-        Pc = np.ascontiguousarray((C @ (R @ fb["P"]).T).T)
-        X = Pc / sqrt_at[None, :]
-        with single_threaded_blas():  # the bits of one thread on every machine, as operators.py
-            Q = X @ X.T
-        Qd = Q.diagonal().copy()
-        _pack_upper(Mc, Q)
-        blocks[c] = {"MQ": Mc, "Qd": Qd, "P": Pc}
-        for arr in blocks[c].values():
-            arr.flags.writeable = False
+    blocks = _area_blocks(coarse)
+    Q = np.empty((nre_c, nre_c))
+    with single_threaded_blas():  # the bits of one thread on every machine, as operators.py
+        for c in sorted(set(_CHI_OUT)):
+            fb = fine_ops.blocks[c]
+            Pc = np.ascontiguousarray((C @ (R @ fb["P"]).T).T)
+            blocks[c] = _character_block(_restrict_symmetric(fb["MQ"], R), Pc, blocks["AT"], Q)
     W = np.ascontiguousarray(R @ fine_ops.W)
     W.flags.writeable = False
     for key in ("AE", "AT", "cT"):

@@ -295,6 +295,31 @@ def _pack_upper(MQ: np.ndarray, Q: np.ndarray, block: int = 64) -> None:
         np.copyto(MQ[i0:i1, i0:i1], Q[i0:i1, i0:i1], where=above[: i1 - i0, : i1 - i0])
 
 
+def _area_blocks(mesh: RadiosityMesh) -> dict:
+    """``"AE"``, ``"AT"`` (areas of the EH and TM representatives, m²) and ``"cT"`` (the recoil
+    momentum and moment of each TM representative per unit power leaving it, ``-(2/3) n`` and
+    ``-(2/3) c × n``) of the symmetric operators of ``mesh``."""
+    nre = mesh.n_rep_eh
+    tmr = mesh.reps[nre:]
+    nT = mesh.normal[tmr]
+    return {"AE": mesh.area[mesh.reps[:nre]], "AT": mesh.area[tmr],
+            "cT": np.concatenate([-(2.0 / 3.0) * nT, -(2.0 / 3.0) * np.cross(mesh.centre[tmr], nT)], axis=1)}
+
+
+def _character_block(M: np.ndarray, P: np.ndarray, AT: np.ndarray, Q: np.ndarray) -> dict:
+    """One character's read-only ``{"MQ", "Qd", "P"}`` from the symmetric EH block ``M`` and the
+    coupling ``P``: ``Q = X Xᵀ`` with ``X = P / √A_T`` is computed into the scratch ``Q`` (numpy's
+    syrk, the same bits as ``X @ X.T``) and packed above the diagonal of ``M`` (in place)."""
+    X = P / np.sqrt(AT)[None, :]
+    np.matmul(X, X.T, out=Q)
+    Qd = Q.diagonal().copy()
+    _pack_upper(M, Q)
+    out = {"MQ": M, "Qd": Qd, "P": P}
+    for arr in out.values():
+        arr.flags.writeable = False
+    return out
+
+
 def _vector_rows(mesh: RadiosityMesh, ehr: np.ndarray, ng: int, out: dict) -> None:
     """``out["W"]``: momentum × c and moment × c on the TM per unit power leaving each EH
     representative ``ehr`` (shape (len(ehr), 6)), or ``out["error"]`` (run in a thread)."""
@@ -412,7 +437,6 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False, opp
         return (is_eh, k1), rpos, uq, accs
 
     ehr = reps[:nre]
-    tmr = reps[nre:]
     pair_ranks = None
     if opposite_once:
         # the walls of one axis: the raw entries (I, g·J) and (J, g·I) are equal (mirror
@@ -442,17 +466,13 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False, opp
     if "error" in vector:
         raise vector["error"]
     W = vector["W"]
-    AE = mesh.area[ehr]
-    AT = mesh.area[tmr]
-    nT = mesh.normal[tmr]
+    blocks = _area_blocks(mesh)
+    AE, AT = blocks["AE"], blocks["AT"]
     axis_of = np.array([grids[k].axis for k in face_of_rep[:nre]])
     lower = axis_of[:, None] > axis_of[None, :]  # entries filled from the transpose
     if opposite_once:  # the opposite walls' entries I > J (not shadowed) from the transpose
         idx = np.arange(nre)
         lower |= (axis_of[:, None] == axis_of[None, :]) & (idx[:, None] > idx[None, :])
-    blocks = {"AE": AE, "AT": AT,
-              "cT": np.concatenate([-(2.0 / 3.0) * nT,
-                                    -(2.0 / 3.0) * np.cross(mesh.centre[tmr], nT)], axis=1)}
     done: dict = {}
 
     qbuf = threading.local()  # one product buffer per thread, for this assembly
@@ -462,16 +482,10 @@ def _symmetric_operators(mesh, n_prism, n_general, ng, edge_crossings=False, opp
         if c == 0:
             done[c] = (M * AE[None, :]).sum(axis=1) + PET[c].sum(axis=1)  # the row sums
             return
-        X = PET[c] / np.sqrt(AT)[None, :]
         Q = getattr(qbuf, "Q", None)
         if Q is None:
             Q = qbuf.Q = np.empty((nre, nre))
-        np.matmul(X, X.T, out=Q)  # the same bits as X @ X.T (numpy's syrk), into reused memory
-        Qd = Q.diagonal().copy()
-        _pack_upper(M, Q)
-        done[c] = {"MQ": M, "Qd": Qd, "P": PET[c]}
-        for arr in done[c].values():
-            arr.flags.writeable = False
+        done[c] = _character_block(M, PET[c], AT, Q)
 
     # one character per thread, each product on a one-thread BLAS: the same bits as a
     # multi-threaded BLAS (syrk / gemm, measured), and no BLAS worker threads left spinning

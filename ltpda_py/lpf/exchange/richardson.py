@@ -157,11 +157,10 @@ def restricted_levels(meshes, solver: str = "symmetric") -> dict[int, int]:
         return {}
     out = {}
     for i, coarse in enumerate(meshes):
-        finer = [j for j, fine in enumerate(meshes) if fine.size > coarse.size and fine.refine % coarse.refine == 0
-                 and nested.nested_ratio(fine, coarse) is not None]
-        if finer:
+        finer = [j for j, fine in enumerate(meshes) if nested.nested_ratio(fine, coarse) is not None]
+        if finer:  # nesting is transitive, so the finest of them is itself assembled
             out[i] = max(finer, key=lambda j: meshes[j].size)
-    return {i: j for i, j in out.items() if j not in out}
+    return out
 
 
 def _level_gains(geometry, h, grading, levels, solver, params, edge_crossings=False, economy=False):
